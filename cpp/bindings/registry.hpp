@@ -1,0 +1,8 @@
+// Declarations of the binding functions each part of the core provides.
+#pragma once
+#include <pybind11/pybind11.h>
+
+namespace spill_hls {
+void bind_fixed(pybind11::module_& m);     // fixed.cpp
+inline void bind_all(pybind11::module_& m) { bind_fixed(m); }
+}  // namespace spill_hls

@@ -1,0 +1,3 @@
+"""spill-hls: Mu2e spill-regulation controllers from PyTorch to FPGA HLS C++, verified bit for bit."""
+
+__version__ = "0.1.0"

@@ -1,0 +1,52 @@
+"""The `spill-hls` command line: parses arguments and hands them to the library; holds no logic."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from spill_hls import __version__
+from spill_hls.errors import SpillHlsError
+
+# Each command is a module in this package with `add_parser(subparsers)` and `run(args) -> int`.
+# Listed explicitly (no folder scanning); a module is imported only when its command runs,
+# so `spill-hls --help` stays fast.
+COMMANDS: dict[str, str] = {}
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with the project's convention: one `error: ...` line and exit status 2."""
+
+    def error(self, message: str) -> None:  # noqa: D102
+        sys.stderr.write(f"error: {message}\n")
+        raise SystemExit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="spill-hls", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"spill-hls {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name, module in COMMANDS.items():
+        importlib.import_module(f"spill_hls.cli.{module}").add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "run", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.run(args) or 0)
+    except SpillHlsError as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("error: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

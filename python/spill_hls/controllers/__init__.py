@@ -1,0 +1,18 @@
+"""Controllers: the interface the loop drives, the trainable PID/GRU/TCN modules, and the baselines."""
+
+from spill_hls.controllers.base import RAIL_AMPS, Controller, TorchController, limit_action
+from spill_hls.controllers.gru import GRUController
+from spill_hls.controllers.pid import PIDController
+from spill_hls.controllers.tcn import TCNController
+
+#: The controller kinds a model.pt may hold, by the `kind` it records.
+KINDS: dict[str, type[TorchController]] = {
+    "pid": PIDController,
+    "gru": GRUController,
+    "tcn": TCNController,
+}
+
+__all__ = [
+    "KINDS", "RAIL_AMPS", "Controller", "GRUController", "PIDController", "TCNController",
+    "TorchController", "limit_action",
+]

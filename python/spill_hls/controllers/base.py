@@ -1,0 +1,72 @@
+"""The one controller interface the closed loop drives, and the output limiter every controller shares.
+
+A controller is anything with `reset(spills)` (start of a batch of spills) and `step(s)` (newest
+normalised intensity of each spill, shape (B,), to the action in amperes, shape (B,)).
+Trainable controllers are `torch.nn.Module`s deriving from `TorchController`.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol, runtime_checkable
+
+import torch
+from torch import nn
+
+#: The quadrupole power supply's range is [0, 80] A; no action can exceed the rail.
+RAIL_AMPS = 80.0
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """What the loop needs: reset for a batch of spills, then one step per 0.1 ms tick."""
+
+    def reset(self, spills: Any) -> None: ...
+
+    def step(self, s: torch.Tensor) -> torch.Tensor: ...
+
+
+def limit_action(a: torch.Tensor, clip: float | None) -> torch.Tensor:
+    """Clip to the action limit (if any) and the 80 A rail, as the hardware output stage does."""
+    bound = RAIL_AMPS if clip is None else min(float(clip), RAIL_AMPS)
+    return torch.clamp(a, -bound, bound)
+
+
+class TorchController(nn.Module):
+    """Base of the trainable controllers: the input is the error e = s - 1, the output is limited.
+
+    Subclasses implement `reset_state(batch, device, dtype)`, `step_error(e)` and
+    `hyperparameters()`; `kind` names them in model.pt.
+    """
+
+    kind: str = ""
+
+    def __init__(self, clip: float | None = None) -> None:
+        super().__init__()
+        if clip is not None and not (0.0 < float(clip) <= RAIL_AMPS):
+            raise ValueError(f"clip must be in (0, {RAIL_AMPS}] A or None, got {clip}")
+        self.clip = None if clip is None else float(clip)
+
+    def reset(self, spills: Any) -> None:
+        p = next(self.parameters(), None)
+        device = getattr(spills, "device", p.device if p is not None else "cpu")
+        dtype = getattr(spills, "dtype", p.dtype if p is not None else torch.float32)
+        self.reset_state(int(spills.size), torch.device(device), dtype)
+
+    def step(self, s: torch.Tensor) -> torch.Tensor:
+        return limit_action(self.step_error(s - 1.0), self.clip)
+
+    def reset_state(self, batch: int, device: torch.device, dtype: torch.dtype) -> None:
+        raise NotImplementedError
+
+    def step_error(self, e: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
+
+    def hyperparameters(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def parameter_count(self) -> int:
+        return sum(p.numel() for p in self.parameters())
+
+    def summary(self) -> str:
+        hp = ", ".join(f"{k}={v}" for k, v in self.hyperparameters().items())
+        return f"{self.kind.upper()}({hp}): {self.parameter_count():,} parameters"

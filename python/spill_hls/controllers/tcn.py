@@ -1,0 +1,71 @@
+"""TCN controller: causal dilated Conv1d layers over the most recent errors, run in streaming form.
+
+Each layer's input is zero-padded on the left (a standard causal TCN), so computing only the
+newest output of each layer from a line buffer of its input is exact: the torch step and the
+HLS kernel are the same computation. The default receptive field (59 samples) fits the
+paper's 60-sample window.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+from torch import nn
+
+from spill_hls.controllers.base import TorchController
+
+WINDOW = 60
+
+
+class TCNController(TorchController):
+    kind = "tcn"
+
+    def __init__(
+        self,
+        channels: int = 16,
+        kernel_size: int = 3,
+        dilations: tuple[int, ...] | list[int] = (1, 2, 4, 8, 14),
+        clip: float | None = None,
+    ) -> None:
+        super().__init__(clip)
+        dilations = tuple(int(d) for d in dilations)
+        if not (1 <= channels <= 256 and 1 <= kernel_size <= 16 and dilations):
+            raise ValueError("channels in [1, 256], kernel_size in [1, 16], at least one dilation")
+        if any(d < 1 for d in dilations):
+            raise ValueError(f"dilations must be >= 1, got {dilations}")
+        self.channels, self.kernel_size, self.dilations = channels, kernel_size, dilations
+        if self.receptive_field > WINDOW:
+            raise ValueError(f"receptive field {self.receptive_field} exceeds the {WINDOW}-sample window")
+        ins = [1] + [channels] * (len(dilations) - 1)
+        self.convs = nn.ModuleList(
+            nn.Conv1d(i, channels, kernel_size, dilation=d) for i, d in zip(ins, dilations)
+        )
+        self.head = nn.Linear(channels, 1)
+
+    @property
+    def receptive_field(self) -> int:
+        return 1 + (self.kernel_size - 1) * sum(self.dilations)
+
+    def reset_state(self, batch: int, device: torch.device, dtype: torch.dtype) -> None:
+        # One line buffer per layer holding the last (k-1)*d+1 inputs of that layer.
+        self._buffers = [
+            torch.zeros(batch, conv.in_channels, (self.kernel_size - 1) * d + 1, device=device, dtype=dtype)
+            for conv, d in zip(self.convs, self.dilations)
+        ]
+
+    def step_error(self, e: torch.Tensor) -> torch.Tensor:
+        x = e.unsqueeze(-1)  # (B, C_in)
+        new_buffers = []
+        for i, (conv, buf) in enumerate(zip(self.convs, self._buffers)):
+            buf = torch.cat([buf[:, :, 1:], x.unsqueeze(-1)], dim=-1)
+            new_buffers.append(buf)
+            taps = buf[:, :, :: conv.dilation[0]]  # (B, C_in, k), oldest first
+            x = torch.einsum("bik,oik->bo", taps, conv.weight) + conv.bias
+            if i < len(self.convs) - 1:
+                x = torch.relu(x)
+        self._buffers = new_buffers
+        return self.head(torch.relu(x)).squeeze(-1)
+
+    def hyperparameters(self) -> dict[str, Any]:
+        return {"channels": self.channels, "kernel_size": self.kernel_size, "dilations": list(self.dilations)}

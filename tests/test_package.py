@@ -1,0 +1,26 @@
+"""The package imports, the C++ core loads, and the CLI follows the error convention."""
+
+import subprocess
+import sys
+
+import spill_hls
+from spill_hls import _core
+from spill_hls.cli import main
+
+
+def test_core_extension_loads():
+    assert _core.__version__ == spill_hls.__version__
+
+
+def test_unknown_command_exits_2_with_one_line(capsys):
+    try:
+        main(["no-such-command"])
+    except SystemExit as exc:
+        assert exc.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ")
+
+
+def test_console_script_runs():
+    out = subprocess.run([sys.executable, "-m", "spill_hls", "--version"], capture_output=True, text=True)
+    assert out.returncode == 0 and spill_hls.__version__ in out.stdout
