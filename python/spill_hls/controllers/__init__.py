@@ -1,4 +1,4 @@
-"""Controllers: the interface the loop drives, the trainable PID/GRU/TCN modules, and the baselines."""
+"""Controllers: the interface the loop drives and the trainable PID, GRU and TCN modules."""
 
 from spill_hls.controllers.base import RAIL_AMPS, Controller, TorchController, limit_action
 from spill_hls.controllers.gru import GRUController

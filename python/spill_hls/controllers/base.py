@@ -1,4 +1,4 @@
-"""The one controller interface the closed loop drives, and the output limiter every controller shares.
+"""The controller interface the closed loop drives, and the output limiter all controllers share.
 
 A controller is anything with `reset(spills)` (start of a batch of spills) and `step(s)` (newest
 normalised intensity of each spill, shape (B,), to the action in amperes, shape (B,)).

@@ -55,4 +55,4 @@ class PIDController(TorchController):
 
     def gains(self) -> tuple[float, float, float]:
         """The gains of a single (non-batched) PID as plain floats."""
-        return float(self.gp[0]), float(self.gi[0]), float(self.gd[0])
+        return tuple(float(g.detach()[0]) for g in (self.gp, self.gi, self.gd))  # type: ignore[return-value]

@@ -36,10 +36,13 @@ class TCNController(TorchController):
             raise ValueError(f"dilations must be >= 1, got {dilations}")
         self.channels, self.kernel_size, self.dilations = channels, kernel_size, dilations
         if self.receptive_field > WINDOW:
-            raise ValueError(f"receptive field {self.receptive_field} exceeds the {WINDOW}-sample window")
+            raise ValueError(
+                f"receptive field {self.receptive_field} exceeds the {WINDOW}-sample window"
+            )
         ins = [1] + [channels] * (len(dilations) - 1)
         self.convs = nn.ModuleList(
-            nn.Conv1d(i, channels, kernel_size, dilation=d) for i, d in zip(ins, dilations)
+            nn.Conv1d(i, channels, kernel_size, dilation=d)
+            for i, d in zip(ins, dilations, strict=True)
         )
         self.head = nn.Linear(channels, 1)
 
@@ -50,14 +53,15 @@ class TCNController(TorchController):
     def reset_state(self, batch: int, device: torch.device, dtype: torch.dtype) -> None:
         # One line buffer per layer holding the last (k-1)*d+1 inputs of that layer.
         self._buffers = [
-            torch.zeros(batch, conv.in_channels, (self.kernel_size - 1) * d + 1, device=device, dtype=dtype)
-            for conv, d in zip(self.convs, self.dilations)
+            torch.zeros(batch, conv.in_channels, (self.kernel_size - 1) * d + 1,
+                        device=device, dtype=dtype)
+            for conv, d in zip(self.convs, self.dilations, strict=True)
         ]
 
     def step_error(self, e: torch.Tensor) -> torch.Tensor:
         x = e.unsqueeze(-1)  # (B, C_in)
         new_buffers = []
-        for i, (conv, buf) in enumerate(zip(self.convs, self._buffers)):
+        for i, (conv, buf) in enumerate(zip(self.convs, self._buffers, strict=True)):
             buf = torch.cat([buf[:, :, 1:], x.unsqueeze(-1)], dim=-1)
             new_buffers.append(buf)
             taps = buf[:, :, :: conv.dilation[0]]  # (B, C_in, k), oldest first
@@ -68,4 +72,5 @@ class TCNController(TorchController):
         return self.head(torch.relu(x)).squeeze(-1)
 
     def hyperparameters(self) -> dict[str, Any]:
-        return {"channels": self.channels, "kernel_size": self.kernel_size, "dilations": list(self.dilations)}
+        return {"channels": self.channels, "kernel_size": self.kernel_size,
+                "dilations": list(self.dilations)}
