@@ -1,0 +1,47 @@
+"""The closed loop, the only one in the project: T cycles of any controller against spills.
+
+Cycle k: the model integrates the cycle with the action the controller gave after cycle k-1
+(zero before the first sample), the controller reads the new sample s_k and gives a_k.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from spill_hls.controllers.base import Controller
+from spill_hls.sim.disturbance import SpillBatch
+from spill_hls.sim.model import SpillModel
+from spill_hls.sim.sdf import sdf
+
+
+@dataclass
+class LoopResult:
+    """Traces of a closed-loop run, each (B, T), and the SDF of each spill (B,)."""
+
+    intensity: torch.Tensor   #: observed normalised intensity s_k
+    action: torch.Tensor      #: controller output a_k (A), given after reading s_k
+    current: torch.Tensor     #: commanded quadrupole current at the end of cycle k (A)
+    sdf: torch.Tensor
+
+
+def run_loop(
+    controller: Controller, spills: SpillBatch, model: SpillModel | None = None
+) -> LoopResult:
+    """Run all cycles of `controller` against `spills`; differentiable when grad is enabled."""
+    model = model or SpillModel.for_spills(spills)
+    state = model.initial_state(spills)
+    controller.reset(spills)
+    action = torch.zeros(spills.size, device=spills.device, dtype=spills.dtype)
+    s_list, a_list, c_list = [], [], []
+    for _ in range(model.config.cycles):
+        s = model.step(state, action)
+        action = controller.step(s)
+        if action.dim() != 1:
+            action = action.reshape(-1)
+        s_list.append(s)
+        a_list.append(action)
+        c_list.append(state.current)
+    intensity = torch.stack(s_list, 1)
+    return LoopResult(intensity, torch.stack(a_list, 1), torch.stack(c_list, 1), sdf(intensity))
