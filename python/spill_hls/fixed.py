@@ -1,0 +1,177 @@
+"""Fixed-point formats and numpy quantisation, bit-exact with Xilinx ap_fixed.
+
+The rounding itself lives in the C++ core (cpp/fixed/quantise.hpp); this module parses
+format strings such as ``"ap_fixed<16,6,AP_RND,AP_SAT>"`` and moves numpy arrays across.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from spill_hls._core import fixed as _fx
+from spill_hls.errors import SpillHlsError
+
+Q_MODES = ("AP_RND", "AP_RND_ZERO", "AP_RND_MIN_INF", "AP_RND_INF", "AP_RND_CONV", "AP_TRN",
+           "AP_TRN_ZERO")
+O_MODES = ("AP_SAT", "AP_SAT_ZERO", "AP_SAT_SYM", "AP_WRAP", "AP_WRAP_SM")
+MAX_WIDTH = int(_fx.MAX_WIDTH)
+
+_TYPE = re.compile(r"^\s*(ap_fixed|ap_ufixed|ap_int|ap_uint)\s*<(.*)>\s*$", re.S)
+_INT = re.compile(r"^[+-]?\d+$")
+
+
+class FixedFormatError(SpillHlsError, ValueError):
+    """A fixed-point format string that is malformed or unsupported."""
+
+
+@dataclass(frozen=True)
+class Format:
+    """An ap_fixed / ap_ufixed format: value = raw * 2**-(W - I), then modes q, o and n."""
+
+    W: int
+    I: int  # noqa: E741 - the vendor's name
+    signed: bool = True
+    q: str = "AP_TRN"
+    o: str = "AP_WRAP"
+    n: int = 0
+
+    def __post_init__(self) -> None:
+        if self.q not in Q_MODES:
+            raise FixedFormatError(f"unknown quantisation mode {self.q!r}")
+        if self.o not in O_MODES:
+            raise FixedFormatError(f"unknown overflow mode {self.o!r}")
+        why = _fx.format_error(self.spec)
+        if why is not None:
+            raise FixedFormatError(f"{self}: {why}")
+
+    @property
+    def F(self) -> int:  # noqa: N802 - the vendor's name
+        """Fractional bits W - I (may be negative)."""
+        return self.W - self.I
+
+    @property
+    def spec(self) -> tuple[int, int, bool, int, int, int]:
+        """The tuple the C++ core takes: (W, I, signed, q, o, N) with the vendor's numbering."""
+        return (self.W, self.I, self.signed, Q_MODES.index(self.q), O_MODES.index(self.o), self.n)
+
+    @property
+    def lsb(self) -> float:
+        """Value of one raw step, 2**-F."""
+        return float(2.0 ** -self.F)
+
+    @property
+    def raw_min(self) -> int:
+        return -(1 << (self.W - 1)) if self.signed else 0
+
+    @property
+    def raw_max(self) -> int:
+        return (1 << (self.W - 1)) - 1 if self.signed else (1 << self.W) - 1
+
+    @property
+    def min(self) -> float:
+        """Smallest value the type holds (AP_SAT_SYM never produces it from a conversion)."""
+        return float(self.raw_min * 2.0 ** -self.F)
+
+    @property
+    def max(self) -> float:
+        """Largest value the type holds."""
+        return float(self.raw_max * 2.0 ** -self.F)
+
+    def __str__(self) -> str:
+        base = "ap_fixed" if self.signed else "ap_ufixed"
+        return f"{base}<{self.W},{self.I},{self.q},{self.o},{self.n}>"
+
+
+def parse_format(text: str | Format) -> Format:
+    """Parse a C++ type spelling: ap_fixed / ap_ufixed with 2 to 5 parameters, or ap_int<W> /
+    ap_uint<W> (integers: truncation toward zero, wrap-around), spaces allowed."""
+    if isinstance(text, Format):
+        return text
+    return _parse(str(text))
+
+
+@lru_cache(maxsize=256)
+def _parse(text: str) -> Format:
+    m = _TYPE.match(text)
+    if not m:
+        raise FixedFormatError(
+            f"not a fixed-point type: {text!r} (expected e.g. 'ap_fixed<16,6,AP_RND,AP_SAT>')")
+    kind, params = m.group(1), [p.strip() for p in m.group(2).split(",")]
+    if kind in ("ap_int", "ap_uint"):
+        if len(params) != 1 or not _INT.match(params[0]):
+            raise FixedFormatError(f"{text!r}: {kind} takes one integer parameter, the width")
+        w = int(params[0])
+        return _make(text, w, w, kind == "ap_int", "AP_TRN_ZERO", "AP_WRAP", 0)
+    if not 2 <= len(params) <= 5:
+        raise FixedFormatError(f"{text!r}: {kind} takes 2 to 5 parameters, got {len(params)}")
+    for name, p in zip(("W", "I"), params[:2]):
+        if not _INT.match(p):
+            raise FixedFormatError(f"{text!r}: {name} must be an integer literal, got {p!r}")
+    q = params[2] if len(params) > 2 else "AP_TRN"
+    o = params[3] if len(params) > 3 else "AP_WRAP"
+    if q not in Q_MODES:
+        raise FixedFormatError(f"{text!r}: unknown quantisation mode {q!r} "
+                               f"(one of {', '.join(Q_MODES)})")
+    if o not in O_MODES:
+        raise FixedFormatError(f"{text!r}: unknown overflow mode {o!r} "
+                               f"(one of {', '.join(O_MODES)})")
+    n = 0
+    if len(params) > 4:
+        if not _INT.match(params[4]):
+            raise FixedFormatError(f"{text!r}: N must be an integer literal, got {params[4]!r}")
+        n = int(params[4])
+    return _make(text, int(params[0]), int(params[1]), kind == "ap_fixed", q, o, n)
+
+
+def _make(text: str, w: int, i: int, signed: bool, q: str, o: str, n: int) -> Format:
+    why = _fx.format_error((w, i, signed, Q_MODES.index(q), O_MODES.index(o), n))
+    if why is not None:
+        raise FixedFormatError(f"{text!r}: {why}")
+    return Format(w, i, signed, q, o, n)
+
+
+def _raw_array(lo: np.ndarray, hi: np.ndarray, fmt: Format) -> np.ndarray:
+    if fmt.W <= 63 or (fmt.W == 64 and fmt.signed):
+        return lo.view(np.int64)
+    if fmt.W == 64:
+        return lo
+    out = np.empty(lo.shape, dtype=object)
+    for idx, (a, b) in enumerate(zip(lo.ravel().tolist(), hi.ravel().tolist())):
+        out.flat[idx] = (int(b) << 64) | int(a)
+    return out
+
+
+def quantize(x: np.typing.ArrayLike, fmt: str | Format) -> np.ndarray:
+    """The values that ``fmt`` represents for each double of x (float64, same shape).
+
+    Exact: the double's own value is quantised (no intermediate rounding); the result is the
+    nearest double to the fixed value (exact for W <= 53). NaN gives 0; +-inf saturates in the
+    AP_SAT* modes and wraps as +-2**1024 (raw 0 for most formats) in the AP_WRAP* modes.
+    """
+    f = parse_format(fmt)
+    return _fx.quantize(np.asarray(x, dtype=np.float64), f.spec)
+
+
+def quantize_raw(x: np.typing.ArrayLike, fmt: str | Format) -> np.ndarray:
+    """The raw integers of ``fmt`` for each double of x: int64 (uint64 for a 64-bit unsigned
+    format; an object array of Python ints for W > 64)."""
+    f = parse_format(fmt)
+    lo, hi = _fx.quantize_raw(np.asarray(x, dtype=np.float64), f.spec)
+    return _raw_array(lo, hi, f)
+
+
+def convert_raw(raw: np.typing.ArrayLike, src: str | Format, dst: str | Format) -> np.ndarray:
+    """Fixed-to-fixed assignment (``dst y = x``) of raw integers of ``src`` (W <= 64)."""
+    s, d = parse_format(src), parse_format(dst)
+    lo, hi = _fx.convert_raw(np.asarray(raw).astype(np.int64), s.spec, d.spec)
+    return _raw_array(lo, hi, d)
+
+
+def raw_to_float(raw: np.typing.ArrayLike, fmt: str | Format) -> np.ndarray:
+    """The value of raw integers of ``fmt`` (W <= 64) as the nearest doubles."""
+    f = parse_format(fmt)
+    return _fx.raw_to_double(np.asarray(raw).astype(np.int64), f.spec)
