@@ -1,0 +1,129 @@
+// spill-hls kernels: the arithmetic of each IR layer op, as C++ templates over config structs
+// (parameters.h). Every expression is evaluated in full precision, as ap_fixed does, and rounds
+// only where it is assigned to a typed variable; the IR documents the same sequence, so the
+// emulator computes the same bits. C++14, no dynamic memory, loops with constant bounds.
+#ifndef SPILL_KERNELS_H
+#define SPILL_KERNELS_H
+
+#include "ap_fixed.h"
+#include "spill_pragmas.h"
+
+namespace spill {
+
+// Table lookup: index = raw bits of index_t(x + range), an unsigned saturating type whose LSB is
+// the table step: it rounds (or truncates) and clamps to [0, size - 1] by itself.
+template <class TCFG, class in_t>
+typename TCFG::value_t lookup(const in_t& x, const typename TCFG::value_t table[TCFG::size]) {
+    SPILL_PRAGMA(HLS INLINE)
+    typename TCFG::index_t i = x + typename TCFG::range_t(TCFG::range);
+    return table[i.range(TCFG::index_bits - 1, 0).to_uint()];
+}
+
+// Dense: y[o] = act(acc), acc = bias[o] + sum_j w[o][j] * x[j], accumulated in order j = 0, 1, ...
+template <class CFG, class x_t, class y_t>
+void dense(const x_t x[CFG::n_in], y_t y[CFG::n_out], const typename CFG::weight_t w[CFG::n_out * CFG::n_in],
+           const typename CFG::bias_t b[CFG::n_out]) {
+    SPILL_PRAGMA(HLS PIPELINE II = CFG::reuse_factor)
+    SPILL_PRAGMA(HLS ARRAY_PARTITION variable = w cyclic factor = CFG::multipliers)
+    for (int o = 0; o < CFG::n_out; o++) {
+        typename CFG::accum_t acc = b[o];
+        for (int j = 0; j < CFG::n_in; j++) acc = acc + w[o * CFG::n_in + j] * x[j];
+        if (CFG::relu && acc < 0) acc = 0;
+        y[o] = acc;
+    }
+}
+
+// GRU cell, PyTorch gate order (r, z, n) and reset-after:
+//   r = sigmoid(W_ir x + b_ir + W_hr h + b_hr), z likewise,
+//   n = tanh(W_in x + b_in + r * (W_hn h + b_hn)), h' = n + z * (h - n)  (= (1 - z) n + z h).
+template <class CFG, class x_t>
+void gru(const x_t x[CFG::n_in], typename CFG::state_t h[CFG::n_hid],
+         const typename CFG::weight_t w_ih[3 * CFG::n_hid * CFG::n_in],
+         const typename CFG::weight_t w_hh[3 * CFG::n_hid * CFG::n_hid],
+         const typename CFG::bias_t b_ih[3 * CFG::n_hid], const typename CFG::bias_t b_hh[3 * CFG::n_hid],
+         const typename CFG::table_t sigmoid_table[CFG::sigmoid_cfg::size],
+         const typename CFG::table_t tanh_table[CFG::tanh_cfg::size]) {
+    SPILL_PRAGMA(HLS PIPELINE II = CFG::reuse_factor)
+    SPILL_PRAGMA(HLS ARRAY_PARTITION variable = w_ih cyclic factor = CFG::multipliers_ih)
+    SPILL_PRAGMA(HLS ARRAY_PARTITION variable = w_hh cyclic factor = CFG::multipliers_hh)
+    typedef typename CFG::accum_t accum_t;
+    accum_t ax[3 * CFG::n_hid], ah[3 * CFG::n_hid];
+    for (int g = 0; g < 3 * CFG::n_hid; g++) {
+        accum_t a = b_ih[g];
+        for (int j = 0; j < CFG::n_in; j++) a = a + w_ih[g * CFG::n_in + j] * x[j];
+        accum_t c = b_hh[g];
+        for (int j = 0; j < CFG::n_hid; j++) c = c + w_hh[g * CFG::n_hid + j] * h[j];
+        ax[g] = a;
+        ah[g] = c;
+    }
+    typename CFG::table_t r[CFG::n_hid], z[CFG::n_hid], n[CFG::n_hid];
+    for (int i = 0; i < CFG::n_hid; i++) {
+        typename CFG::act_t pr = ax[i] + ah[i];
+        typename CFG::act_t pz = ax[CFG::n_hid + i] + ah[CFG::n_hid + i];
+        r[i] = lookup<typename CFG::sigmoid_cfg>(pr, sigmoid_table);
+        z[i] = lookup<typename CFG::sigmoid_cfg>(pz, sigmoid_table);
+        typename CFG::act_t pn = ax[2 * CFG::n_hid + i] + r[i] * ah[2 * CFG::n_hid + i];
+        n[i] = lookup<typename CFG::tanh_cfg>(pn, tanh_table);
+    }
+    for (int i = 0; i < CFG::n_hid; i++) h[i] = n[i] + z[i] * (h[i] - n[i]);
+}
+
+// Causal dilated Conv1d, streaming: shift the newest input into the line buffer (oldest first,
+// buf_len = (k - 1) * dilation + 1 per input channel) and compute only the newest output:
+// y[o] = act(b[o] + sum_i sum_j w[o][i][j] * buf[i][j * dilation]), in order i, then j.
+template <class CFG, class x_t, class y_t>
+void conv1d_stream(const x_t x[CFG::c_in], x_t buf[CFG::c_in * CFG::buf_len], y_t y[CFG::c_out],
+                   const typename CFG::weight_t w[CFG::c_out * CFG::c_in * CFG::kernel],
+                   const typename CFG::bias_t b[CFG::c_out]) {
+    SPILL_PRAGMA(HLS PIPELINE II = CFG::reuse_factor)
+    SPILL_PRAGMA(HLS ARRAY_PARTITION variable = w cyclic factor = CFG::multipliers)
+    SPILL_PRAGMA(HLS ARRAY_PARTITION variable = buf complete)
+    for (int i = 0; i < CFG::c_in; i++) {
+        for (int t = 0; t < CFG::buf_len - 1; t++) buf[i * CFG::buf_len + t] = buf[i * CFG::buf_len + t + 1];
+        buf[i * CFG::buf_len + CFG::buf_len - 1] = x[i];
+    }
+    for (int o = 0; o < CFG::c_out; o++) {
+        typename CFG::accum_t acc = b[o];
+        for (int i = 0; i < CFG::c_in; i++)
+            for (int j = 0; j < CFG::kernel; j++)
+                acc = acc + w[(o * CFG::c_in + i) * CFG::kernel + j] * buf[i * CFG::buf_len + j * CFG::dilation];
+        if (CFG::relu && acc < 0) acc = 0;
+        y[o] = acc;
+    }
+}
+
+// PID with a clamped integrator and anti-windup (controllers/pid.py):
+//   candidate = state(clamp(integral + e, -L, L)),
+//   u = -(gp e + gi candidate + gd (e - prev_e)), accumulated in that order,
+//   the integrator takes the candidate only while u lies within [-bound, bound].
+template <class CFG, class e_t, class y_t>
+void pid(const e_t e[1], y_t y[1], typename CFG::state_t integral[1], e_t prev_e[1],
+         const typename CFG::weight_t gains[3], const typename CFG::state_t limit[1], const y_t& bound) {
+    SPILL_PRAGMA(HLS PIPELINE II = CFG::reuse_factor)
+    typename CFG::state_t candidate;
+    if (integral[0] + e[0] > limit[0]) candidate = limit[0];
+    else if (integral[0] + e[0] < -limit[0]) candidate = -limit[0];
+    else candidate = integral[0] + e[0];
+    typename CFG::accum_t acc = gains[0] * e[0];
+    acc = acc + gains[1] * candidate;
+    acc = acc + gains[2] * (e[0] - prev_e[0]);
+    y_t u = -acc;
+    if (!(u > bound || u < -bound)) integral[0] = candidate;
+    prev_e[0] = e[0];
+    y[0] = u;
+}
+
+// Output stage: clamp to [-bound, bound] (the action limit and the 80 A rail), saturating.
+template <class out_t, class y_t>
+out_t limit_action(const y_t& y, const out_t& bound) {
+    SPILL_PRAGMA(HLS INLINE)
+    out_t a;
+    if (y > bound) a = bound;
+    else if (y < -bound) a = -bound;
+    else a = y;
+    return a;
+}
+
+}  // namespace spill
+
+#endif

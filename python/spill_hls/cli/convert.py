@@ -1,0 +1,76 @@
+"""`spill-hls convert MODEL -o DIR`: render an HLS project (firmware, testbench, csim, Vitis script)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from spill_hls.convert.api import DEFAULT_MODEL, convert
+from spill_hls.convert.formats import format_info
+from spill_hls.convert.precision import apply_overrides, load_config
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("convert", help="convert a model.pt into an HLS project", description=__doc__)
+    p.add_argument(
+        "model",
+        nargs="?",
+        default=DEFAULT_MODEL,
+        help=f"model file or builtin:NAME (default {DEFAULT_MODEL})",
+    )
+    p.add_argument("-o", "--output", required=True, metavar="DIR", help="project folder to write")
+    p.add_argument("--config", metavar="YAML", help="hls4ml-shaped precision/reuse configuration")
+    p.add_argument(
+        "--precision", metavar="TYPE", help='default precision, e.g. "ap_fixed<16,6,AP_RND,AP_SAT>"'
+    )
+    p.add_argument("--reuse-factor", type=int, metavar="N", help="reuse factor of every layer")
+    p.add_argument("--part", help="FPGA part for Vitis HLS")
+    p.add_argument("--clock-period", type=float, metavar="NS", help="clock period in ns")
+    p.add_argument("--table-size", type=int, metavar="N", help="entries of the sigmoid and tanh tables")
+    p.add_argument("--force", action="store_true", help="replace the contents of a non-empty output folder")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    cfg = apply_overrides(
+        load_config(args.config),
+        args.precision,
+        args.reuse_factor,
+        args.table_size,
+        args.part,
+        args.clock_period,
+    )
+    ir = convert(args.model, args.output, cfg, force=args.force)
+    for w in ir.warnings:
+        sys.stderr.write(f"warning: {w}\n")
+    n_const = sum(
+        len(getattr(ly, k).raw)
+        for ly in ir.layers
+        for k in ("weight", "bias", "w_ih", "w_hh", "b_ih", "b_hh", "gains")
+        if getattr(ly, k, None)
+    )
+    print(
+        f"converted {args.model} ({ir.kind.upper()}, {len(ir.layers)} layers, {n_const} constants) "
+        f"-> {args.output}"
+    )
+    for ly in ir.layers:
+        res = ir.tensor(ly.output)
+        print(
+            f"  {ly.name:<13} {ly.op:<14} -> {res.name}[{res.size}] {res.precision}  accum {ly.accum}  "
+            f"reuse {ly.reuse_factor}"
+        )
+    for tb in ir.tables:
+        print(
+            f"  table {tb.function:<7} {tb.size} entries over [-{tb.range:g}, {tb.range:g}), "
+            f"{tb.indexing} indexing, {tb.values.precision}"
+        )
+    out = format_info(ir.output.precision)
+    print(
+        f"  output {out.text}, clipped to +-{ir.output.bound_raw * out.lsb:g} A; "
+        f"part {ir.target.part} at {ir.target.clock_period_ns:g} ns"
+    )
+    print(
+        f"build the csim: cmake -S {args.output} -B {args.output}/build && cmake --build {args.output}/build "
+        f"&& ctest --test-dir {args.output}/build"
+    )
+    return 0

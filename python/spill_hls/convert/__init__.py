@@ -1,0 +1,5 @@
+"""The converter: model.pt -> typed IR -> rendered HLS project (firmware, testbench, csim, Vitis script)."""
+
+from spill_hls.convert.ir import IR, IR_FORMAT, IR_VERSION, load_ir
+
+__all__ = ["IR", "IR_FORMAT", "IR_VERSION", "load_ir"]

@@ -1,0 +1,20 @@
+"""One call from a model file to a project folder: load, configure, build the IR, write."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from spill_hls.convert.frontend import build_ir, load_for_convert
+from spill_hls.convert.ir import IR
+from spill_hls.convert.precision import HLSConfig
+from spill_hls.convert.project import write_project
+
+DEFAULT_MODEL = "builtin:gru16"
+
+
+def convert(model: str | Path, out: str | Path, config: HLSConfig | None = None, force: bool = False) -> IR:
+    """Convert `model` (a model.pt or builtin:NAME) into the project folder `out`; returns its IR."""
+    controller, source, name = load_for_convert(model)
+    ir = build_ir(controller, config or HLSConfig(), name, source)
+    write_project(ir, controller, out, force=force)
+    return ir

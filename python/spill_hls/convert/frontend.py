@@ -1,0 +1,257 @@
+"""model.pt (a TorchController) -> IR, with the precision config applied; refuses what it cannot represent.
+
+One builder per controller kind; each names its layers as the torch module does (embed_error,
+cell, head, conv0.., pid), so `LayerName:` overrides use the names a user sees in the model.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from spill_hls.artifact import controller_from_artifact, read_artifact, resolve_model_path
+from spill_hls.controllers import RAIL_AMPS, GRUController, PIDController, TCNController, TorchController
+from spill_hls.controllers.tcn import WINDOW
+from spill_hls.convert.formats import format_info, quantize_raw
+from spill_hls.convert.ir import GRU, IR, PID, Const, Conv1DStream, Dense, Output, Target, Tensor, validate
+from spill_hls.convert.precision import HLSConfig, resolve_accum
+from spill_hls.convert.tables import build_table
+from spill_hls.errors import SpillHlsError
+
+
+class _Builder:
+    """Collects tensors, layers and warnings while one controller is translated."""
+
+    def __init__(self, cfg: HLSConfig) -> None:
+        self.cfg = cfg
+        self.tensors: list[Tensor] = []
+        self.warnings: list[str] = []
+        self.input = cfg.precision_for(None, "input")
+        self.out = cfg.precision_for(None, "output")
+        self.tensor("e", 1, self.input, "input")
+
+    def tensor(self, name: str, size: int, precision: str, role: str) -> str:
+        self.tensors.append(Tensor(name, size, format_info(precision).text, role))
+        return name
+
+    def const(
+        self, values: torch.Tensor | np.ndarray | list[float], shape: list[int], precision: str, where: str
+    ) -> Const:
+        arr = np.asarray(torch.as_tensor(values).detach().double().cpu().numpy(), dtype=np.float64).reshape(
+            -1
+        )
+        if not np.all(np.isfinite(arr)):
+            raise SpillHlsError(f"{where}: the model holds non-finite values (NaN or infinity)")
+        f = format_info(precision)
+        if f.width > 53:
+            raise SpillHlsError(
+                f"{where}: {f.text} is wider than 53 bits (constants are exact double literals)"
+            )
+        over = int(np.sum((arr > f.max_value) | (arr < f.min_value)))
+        if over:
+            self.warnings.append(
+                f"{where}: {over} of {arr.size} values lie outside {f.text} "
+                f"([{f.min_value:g}, {f.max_value:g}]) and {'saturate' if f.saturates else 'wrap'}"
+            )
+        return Const(list(shape), f.text, [float(v) for v in arr], quantize_raw(arr, f.text))
+
+    def result(self, layer: str, final: bool) -> str:
+        """A layer's result precision: its `activation` class; the final layer's defaults to the output's."""
+        if final and self.cfg.explicit(layer, "activation") is None:
+            return self.out
+        return self.cfg.precision_for(layer, "activation")
+
+    def dense(
+        self, name: str, lin: torch.nn.Linear, inputs: list[str], activation: str, final: bool
+    ) -> Dense:
+        x = self.tensors_by_name(inputs)
+        w_p = self.cfg.precision_for(name, "weight")
+        b_p = self.cfg.precision_for(name, "bias") if lin.bias is not None else None
+        n_in, n_out = lin.in_features, lin.out_features
+        accum = resolve_accum(self.cfg, name, [([(w_p, x, n_in)], b_p)], self.warnings)
+        out = self.tensor(f"{name}_out", n_out, self.result(name, final), "activation")
+        bias = None if lin.bias is None else self.const(lin.bias, [n_out], b_p or "", f"{name}.bias")
+        return Dense(
+            name,
+            inputs,
+            out,
+            n_in,
+            n_out,
+            activation,
+            self.cfg.reuse_for(name),
+            accum,
+            self.const(lin.weight, [n_out, n_in], w_p, f"{name}.weight"),
+            bias,
+        )
+
+    def tensors_by_name(self, names: list[str]) -> str:
+        precisions = {t.precision for t in self.tensors if t.name in names}
+        if len(precisions) != 1:
+            raise SpillHlsError(
+                f"config: the inputs {', '.join(names)} must share one precision "
+                f"(got {', '.join(sorted(precisions))})"
+            )
+        return precisions.pop()
+
+    def output(self, source: str, clip: float | None, feedback: str | None) -> Output:
+        bound = RAIL_AMPS if clip is None else min(float(clip), RAIL_AMPS)
+        f = format_info(self.out)
+        if not f.signed:
+            raise SpillHlsError(f"output precision {f.text} must be signed (actions are +- amperes)")
+        raw = quantize_raw([bound], f.with_modes("AP_TRN", "AP_SAT"))[0]
+        if bound - raw * f.lsb > f.lsb:
+            self.warnings.append(f"output: {f.text} reaches only {raw * f.lsb:g} A of the {bound:g} A bound")
+        return Output(source, f.text, bound, int(raw), feedback)
+
+
+def _gru(c: GRUController, b: _Builder) -> tuple[list[Any], list[Any], str, str | None]:
+    h = c.hidden
+    a_prev = b.tensor("a_prev", 1, b.out, "state")
+    emb_e = b.dense("embed_error", c.embed_error, ["e"], "linear", False)
+    emb_a = b.dense("embed_action", c.embed_action, [a_prev], "linear", False)
+    cfg = b.cfg
+    x_p = b.tensors_by_name([emb_e.output, emb_a.output])
+    w_p, b_p = cfg.precision_for("cell", "weight"), cfg.precision_for("cell", "bias")
+    st_p, act_p, tab_p = (cfg.precision_for("cell", k) for k in ("state", "activation", "table"))
+    accum = resolve_accum(cfg, "cell", [([(w_p, x_p, 2 * h)], b_p), ([(w_p, st_p, h)], b_p)], b.warnings)
+    hid = b.tensor("h", h, st_p, "state")
+    tables = [
+        build_table(fn, cfg.tables[fn].size, cfg.tables[fn].range, cfg.tables[fn].indexing, act_p, tab_p)
+        for fn in ("sigmoid", "tanh")
+    ]
+    cell = c.cell
+    gru = GRU(
+        "cell",
+        [emb_e.output, emb_a.output],
+        hid,
+        2 * h,
+        h,
+        cfg.reuse_for("cell"),
+        accum,
+        format_info(act_p).text,
+        format_info(tab_p).text,
+        b.const(cell.weight_ih, [3 * h, 2 * h], w_p, "cell.weight_ih"),
+        b.const(cell.weight_hh, [3 * h, h], w_p, "cell.weight_hh"),
+        b.const(cell.bias_ih, [3 * h], b_p, "cell.bias_ih"),
+        b.const(cell.bias_hh, [3 * h], b_p, "cell.bias_hh"),
+    )
+    head = b.dense("head", c.head, [hid], "linear", True)
+    return [emb_e, emb_a, gru, head], tables, head.output, a_prev
+
+
+def _tcn(c: TCNController, b: _Builder) -> tuple[list[Any], list[Any], str, str | None]:
+    if c.receptive_field > WINDOW:
+        raise SpillHlsError(f"TCN receptive field {c.receptive_field} exceeds the {WINDOW}-sample window")
+    layers: list[Any] = []
+    x = "e"
+    cfg = b.cfg
+    for i, conv in enumerate(c.convs):
+        name = f"conv{i}"
+        if conv.padding != (0,) or conv.stride != (1,) or conv.groups != 1 or conv.bias is None:
+            raise SpillHlsError(f"{name}: only stride 1, no padding, groups 1, with bias is supported")
+        d, k = int(conv.dilation[0]), int(conv.kernel_size[0])
+        c_in, c_out = conv.in_channels, conv.out_channels
+        x_p = b.tensors_by_name([x])
+        buf = b.tensor(f"{name}_buf", c_in * ((k - 1) * d + 1), x_p, "state")
+        w_p, b_p = cfg.precision_for(name, "weight"), cfg.precision_for(name, "bias")
+        accum = resolve_accum(cfg, name, [([(w_p, x_p, c_in * k)], b_p)], b.warnings)
+        out = b.tensor(f"{name}_out", c_out, cfg.precision_for(name, "activation"), "activation")
+        layers.append(
+            Conv1DStream(
+                name,
+                [x],
+                out,
+                buf,
+                c_in,
+                c_out,
+                k,
+                d,
+                "relu",
+                cfg.reuse_for(name),
+                accum,
+                b.const(conv.weight, [c_out, c_in, k], w_p, f"{name}.weight"),
+                b.const(conv.bias, [c_out], b_p, f"{name}.bias"),
+            )
+        )
+        x = out
+    head = b.dense("head", c.head, [x], "linear", True)
+    return [*layers, head], [], head.output, None
+
+
+def _pid(c: PIDController, b: _Builder) -> tuple[list[Any], list[Any], str, str | None]:
+    if c.gp.numel() != 1 or c.gi.numel() != 1 or c.gd.numel() != 1:
+        raise SpillHlsError(
+            f"a PID with {c.gp.numel()} gain triplets (a grid-search batch) cannot be converted; "
+            "save one triplet"
+        )
+    cfg = b.cfg
+    w_p, st_p = cfg.precision_for("pid", "weight"), cfg.precision_for("pid", "state")
+    if cfg.explicit("pid", "state") is None:  # the default integrator holds its limit
+        f = format_info(st_p)
+        need = max(f.integer, math.ceil(math.log2(c.integral_limit + 1.0)) + 1)
+        st_p = f"ap_fixed<{f.frac + need},{need},{f.quant},{f.overflow}>"
+    integral = b.tensor("integral", 1, st_p, "state")
+    prev_e = b.tensor("prev_e", 1, b.input, "state")
+    fi = format_info(b.input)
+    de_p = f"ap_fixed<{fi.width + 1},{fi.integer + 1}>"
+    accum = resolve_accum(
+        cfg, "pid", [([(w_p, b.input, 1), (w_p, st_p, 1), (w_p, de_p, 1)], None)], b.warnings
+    )
+    out = b.tensor("pid_out", 1, b.out, "activation")
+    gains = b.const(torch.cat([c.gp, c.gi, c.gd]), [3], w_p, "pid.gains")
+    limit = b.const([c.integral_limit], [1], st_p, "pid.integral_limit")
+    return [PID("pid", ["e"], out, integral, prev_e, accum, gains, limit)], [], out, None
+
+
+_BUILDERS = {"gru": _gru, "tcn": _tcn, "pid": _pid}
+
+
+def build_ir(
+    controller: TorchController, cfg: HLSConfig, name: str, source: dict[str, Any] | None = None
+) -> IR:
+    """Translate a controller under `cfg`; refuses with one line what the kernels cannot compute."""
+    if controller.kind not in _BUILDERS:
+        raise SpillHlsError(
+            f"cannot convert a {controller.kind!r} controller (supported: {', '.join(_BUILDERS)})"
+        )
+    b = _Builder(cfg)
+    layers, tables, y, feedback = _BUILDERS[controller.kind](controller, b)
+    cfg.check_layers({ly.name: ly.op for ly in layers})
+    ir = IR(
+        name=name,
+        kind=controller.kind,
+        input_precision=format_info(b.input).text,
+        tensors=b.tensors,
+        layers=layers,
+        tables=tables,
+        output=b.output(y, controller.clip, feedback),
+        target=Target(cfg.part, cfg.clock_period_ns),
+        source=dict(source or {}),
+        warnings=b.warnings,
+    )
+    validate(ir)
+    return ir
+
+
+def load_for_convert(spec: str | Path) -> tuple[TorchController, dict[str, Any], str]:
+    """(controller, source description, project name) of a model file or `builtin:NAME`."""
+    path = resolve_model_path(spec)
+    payload = read_artifact(spec)
+    controller = controller_from_artifact(payload)
+    source = {
+        "model": str(spec),
+        "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+        "kind": payload["kind"],
+        "hyperparameters": payload["hyperparameters"],
+        "clip": payload.get("clip"),
+        "provenance": {
+            k: v for k, v in payload["provenance"].items() if isinstance(v, (str, int, float, bool))
+        },
+    }
+    name = "".join(ch if ch.isalnum() else "_" for ch in path.stem) or "controller"
+    return controller, source, name

@@ -1,0 +1,314 @@
+"""The HLS configuration: precision per tensor class, reuse factors, tables, part and clock.
+
+An hls4ml-shaped YAML file::
+
+    Model:
+      Precision: ap_fixed<16,6,AP_RND,AP_SAT>     # a default, or a mapping of classes
+      ReuseFactor: 1
+      Tables: {sigmoid: {Size: 1024, Range: 8, Indexing: round}, tanh: {Size: 1024, Range: 4}}
+    LayerName:
+      cell: {Precision: {accum: "ap_fixed<40,16>"}, ReuseFactor: 4}
+    Part: xcu50-fsvh2104-2-e
+    ClockPeriod: 5
+
+Classes: input, weight, bias, accum, activation (a layer's result / a table's input), table,
+state, output. Unset classes derive from the default: accum gets the exact width (cannot
+overflow, cannot round), table keeps the default's width with 2 integer bits, output keeps its
+fraction bits with at least 8 integer bits (the 80 A rail). Anything unknown is refused.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from spill_hls.convert.formats import FormatInfo, format_info
+from spill_hls.convert.ir import INDEXING
+from spill_hls.errors import SpillHlsError
+
+CLASSES = ("default", "input", "weight", "bias", "accum", "activation", "table", "state", "output")
+#: The classes each layer op may override in `LayerName:`.
+LAYER_CLASSES = {
+    "dense": ("weight", "bias", "accum", "activation"),
+    "gru": ("weight", "bias", "accum", "activation", "table", "state"),
+    "conv1d_stream": ("weight", "bias", "accum", "activation"),
+    "pid": ("weight", "accum", "state"),
+}
+DEFAULT_PRECISION = "ap_fixed<16,6,AP_RND,AP_SAT>"
+DEFAULT_PART = "xcu50-fsvh2104-2-e"
+DEFAULT_CLOCK_NS = 5.0
+DEFAULT_TABLES = {"sigmoid": (1024, 8.0), "tanh": (1024, 4.0)}
+MAX_ACCUM_WIDTH = 64
+
+
+@dataclass
+class TableConfig:
+    size: int
+    range: float
+    indexing: str = "round"
+
+
+@dataclass
+class LayerConfig:
+    precision: dict[str, str] = field(default_factory=dict)
+    reuse_factor: int | None = None
+
+
+@dataclass
+class HLSConfig:
+    """Validated configuration; `precision_for` resolves one tensor class of one layer."""
+
+    model: dict[str, str] = field(default_factory=dict)
+    reuse_factor: int = 1
+    layers: dict[str, LayerConfig] = field(default_factory=dict)
+    tables: dict[str, TableConfig] = field(
+        default_factory=lambda: {k: TableConfig(*v) for k, v in DEFAULT_TABLES.items()}
+    )
+    part: str = DEFAULT_PART
+    clock_period_ns: float = DEFAULT_CLOCK_NS
+
+    @property
+    def default(self) -> str:
+        return self.model.get("default", DEFAULT_PRECISION)
+
+    def explicit(self, layer: str | None, cls: str) -> str | None:
+        """The precision set for (layer, class) in the config, or None if it is left to derive."""
+        if layer is not None and layer in self.layers and cls in self.layers[layer].precision:
+            return self.layers[layer].precision[cls]
+        return self.model.get(cls)
+
+    def precision_for(self, layer: str | None, cls: str) -> str:
+        """Resolved precision of a class other than accum (accum derives from its operands)."""
+        chosen = self.explicit(layer, cls)
+        if chosen is not None:
+            return chosen
+        d = format_info(self.default)
+        if cls == "table":
+            return _fmt(True, d.width, 2, d)
+        if cls == "output":
+            integer = max(d.integer, 8)
+            return _fmt(True, d.frac + integer, integer, d)
+        return d.text
+
+    def reuse_for(self, layer: str) -> int:
+        lc = self.layers.get(layer)
+        return lc.reuse_factor if lc and lc.reuse_factor else self.reuse_factor
+
+    def check_layers(self, known: dict[str, str]) -> None:
+        """Refuse LayerName entries that name no layer, or classes the layer does not have."""
+        for name, lc in self.layers.items():
+            if name not in known:
+                raise SpillHlsError(f"config: LayerName.{name}: no such layer (layers: {', '.join(known)})")
+            allowed = LAYER_CLASSES[known[name]]
+            for cls in lc.precision:
+                if cls not in allowed:
+                    raise SpillHlsError(
+                        f"config: LayerName.{name}.Precision.{cls}: a {known[name]} layer has "
+                        f"{', '.join(allowed)}"
+                    )
+
+
+def _fmt(signed: bool, width: int, integer: int, like: FormatInfo) -> str:
+    base = "ap_fixed" if signed else "ap_ufixed"
+    return format_info(f"{base}<{width},{integer},{like.quant},{like.overflow}>").text
+
+
+# ----- accumulators
+def exact_accum(products: list[tuple[str, str, int]], bias: str | None) -> tuple[int, int]:
+    """(width, integer bits) of a sum that holds `n` products a*b of each (a, b, n), plus a bias, exactly."""
+    frac, integer, terms = 0, 1, 0
+    for a, b, n in products:
+        fa, fb = format_info(a), format_info(b)
+        frac = max(frac, fa.frac + fb.frac)
+        integer = max(integer, fa.integer + fb.integer)
+        terms += n
+    if bias is not None:
+        fb = format_info(bias)
+        frac, integer, terms = max(frac, fb.frac), max(integer, fb.integer), terms + 1
+    integer += math.ceil(math.log2(max(terms, 1))) if terms > 1 else 0
+    return frac + integer, integer
+
+
+def resolve_accum(
+    cfg: HLSConfig, layer: str, sums: list[tuple[list[tuple[str, str, int]], str | None]], warnings: list[str]
+) -> str:
+    """The layer's accumulator: the configured one (warning if it can overflow) or the exact width.
+
+    `sums` lists every sum the accumulator holds (its products and bias); exact covers them all.
+    """
+    exact = [exact_accum(p, b) for p, b in sums]
+    integer = max(i for _, i in exact)
+    frac = max(w - i for w, i in exact)
+    width = frac + integer
+    exact_text = f"ap_fixed<{width},{integer}>"
+    chosen = cfg.explicit(layer, "accum")
+    if chosen is not None:
+        f = format_info(chosen)
+        if f.integer < integer or not f.signed:
+            warnings.append(f"{layer}: accum {f.text} can overflow (the exact width is {exact_text})")
+        return f.text
+    if width > MAX_ACCUM_WIDTH:
+        capped = f"ap_fixed<{MAX_ACCUM_WIDTH},{integer}>"
+        warnings.append(
+            f"{layer}: exact accum {exact_text} exceeds {MAX_ACCUM_WIDTH} bits; using {capped}, which rounds"
+        )
+        return format_info(capped).text
+    return format_info(exact_text).text
+
+
+# ----- YAML
+_TOP_KEYS = {"Model", "LayerName", "Part", "ClockPeriod"}
+_MODEL_KEYS = {"Precision", "ReuseFactor", "Tables"}
+_LAYER_KEYS = {"Precision", "ReuseFactor"}
+_TABLE_KEYS = {"Size", "Range", "Indexing"}
+
+
+def _mapping(v: Any, where: str) -> dict[str, Any]:
+    if not isinstance(v, dict):
+        raise SpillHlsError(f"config: {where} must be a mapping, got {type(v).__name__}")
+    return v
+
+
+def _keys(d: dict[str, Any], allowed: set[str], where: str) -> None:
+    for k in d:
+        if k not in allowed:
+            raise SpillHlsError(f"config: {where}: unknown key {k!r} (known: {', '.join(sorted(allowed))})")
+
+
+def _posint(v: Any, where: str) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+        raise SpillHlsError(f"config: {where} must be a positive integer, got {v!r}")
+    return v
+
+
+def _precisions(v: Any, where: str, allowed: tuple[str, ...]) -> dict[str, str]:
+    if isinstance(v, str):
+        return {"default": format_info(v).text}
+    out = {}
+    for k, p in _mapping(v, where).items():
+        if k not in allowed:
+            raise SpillHlsError(f"config: {where}: unknown class {k!r} (known: {', '.join(allowed)})")
+        if not isinstance(p, str):
+            raise SpillHlsError(f"config: {where}.{k} must be a precision string, got {p!r}")
+        try:
+            out[k] = format_info(p).text
+        except SpillHlsError as exc:
+            raise SpillHlsError(f"config: {where}.{k}: {exc}") from None
+    return out
+
+
+def config_from_dict(d: Any, where: str = "config") -> HLSConfig:
+    """Validate an hls4ml-shaped mapping into an HLSConfig."""
+    cfg = HLSConfig()
+    if d is None:
+        return cfg
+    d = _mapping(d, where)
+    _keys(d, _TOP_KEYS, "top level")
+    model = _mapping(d.get("Model", {}) or {}, "Model")
+    _keys(model, _MODEL_KEYS, "Model")
+    if "Precision" in model:
+        cfg.model = _precisions(model["Precision"], "Model.Precision", CLASSES)
+    if "ReuseFactor" in model:
+        cfg.reuse_factor = _posint(model["ReuseFactor"], "Model.ReuseFactor")
+    for fn, td in _mapping(model.get("Tables", {}) or {}, "Model.Tables").items():
+        if fn not in DEFAULT_TABLES:
+            raise SpillHlsError(f"config: Model.Tables: unknown table {fn!r} (known: sigmoid, tanh)")
+        td = _mapping(td, f"Model.Tables.{fn}")
+        _keys(td, _TABLE_KEYS, f"Model.Tables.{fn}")
+        t = cfg.tables[fn]
+        if "Size" in td:
+            t.size = _table_size(td["Size"], f"Model.Tables.{fn}.Size")
+        if "Range" in td:
+            r = td["Range"]
+            if (
+                isinstance(r, bool)
+                or not isinstance(r, (int, float))
+                or r < 1
+                or int(r) != r
+                or int(r) & (int(r) - 1)
+            ):
+                raise SpillHlsError(f"config: Model.Tables.{fn}.Range must be a power of two >= 1, got {r!r}")
+            t.range = float(r)
+        if "Indexing" in td:
+            if td["Indexing"] not in INDEXING:
+                raise SpillHlsError(
+                    f"config: Model.Tables.{fn}.Indexing must be one of {', '.join(INDEXING)}"
+                )
+            t.indexing = td["Indexing"]
+    for name, ld in _mapping(d.get("LayerName", {}) or {}, "LayerName").items():
+        ld = _mapping(ld, f"LayerName.{name}")
+        _keys(ld, _LAYER_KEYS, f"LayerName.{name}")
+        lc = LayerConfig()
+        if "Precision" in ld:
+            lc.precision = _precisions(ld["Precision"], f"LayerName.{name}.Precision", CLASSES[1:])
+            if "default" in lc.precision:
+                raise SpillHlsError(f"config: LayerName.{name}.Precision must map classes to precisions")
+        if "ReuseFactor" in ld:
+            lc.reuse_factor = _posint(ld["ReuseFactor"], f"LayerName.{name}.ReuseFactor")
+        cfg.layers[str(name)] = lc
+    if "Part" in d:
+        if not isinstance(d["Part"], str) or not d["Part"].strip():
+            raise SpillHlsError("config: Part must be a part name string")
+        cfg.part = d["Part"].strip()
+    if "ClockPeriod" in d:
+        cfg.clock_period_ns = _clock(d["ClockPeriod"], "ClockPeriod")
+    return cfg
+
+
+def _table_size(v: Any, where: str) -> int:
+    n = _posint(v, where)
+    if n < 2 or n & (n - 1) or n > 1 << 16:
+        raise SpillHlsError(f"config: {where} must be a power of two in [2, 65536], got {n}")
+    return n
+
+
+def _clock(v: Any, where: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < 1000:
+        raise SpillHlsError(f"config: {where} must be a clock period in ns in (0, 1000), got {v!r}")
+    return float(v)
+
+
+def load_config(path: str | Path | None) -> HLSConfig:
+    """Read and validate a YAML config (None: all defaults)."""
+    if path is None:
+        return HLSConfig()
+    p = Path(path)
+    try:
+        d = yaml.safe_load(p.read_text())
+    except FileNotFoundError:
+        raise SpillHlsError(f"config file not found: {p}") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}" if mark is not None else ""
+        raise SpillHlsError(f"{p}: not valid YAML{at}") from None
+    try:
+        return config_from_dict(d)
+    except SpillHlsError as exc:
+        raise SpillHlsError(f"{p}: {exc}") from None
+
+
+def apply_overrides(
+    cfg: HLSConfig,
+    precision: str | None = None,
+    reuse_factor: int | None = None,
+    table_size: int | None = None,
+    part: str | None = None,
+    clock_period_ns: float | None = None,
+) -> HLSConfig:
+    """Command-line options override the file's Model-level settings."""
+    if precision is not None:
+        cfg.model["default"] = format_info(precision).text
+    if reuse_factor is not None:
+        cfg.reuse_factor = _posint(reuse_factor, "--reuse-factor")
+    if table_size is not None:
+        for t in cfg.tables.values():
+            t.size = _table_size(table_size, "--table-size")
+    if part is not None:
+        cfg.part = part
+    if clock_period_ns is not None:
+        cfg.clock_period_ns = _clock(clock_period_ns, "--clock-period")
+    return cfg

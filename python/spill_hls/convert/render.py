@@ -1,0 +1,85 @@
+"""Render the project's files from the IR with Jinja (hls_templates/); the templates hold all C++ text."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import jinja2
+
+from spill_hls import __version__
+from spill_hls.convert.formats import format_info, raw_to_float
+from spill_hls.convert.ir import IR, Const
+from spill_hls.convert.paths import templates_dir
+
+#: (template, file written in the project), in the order they are rendered.
+FILES = [
+    ("firmware/parameters.h.j2", "firmware/parameters.h"),
+    ("firmware/weights.h.j2", "firmware/weights.h"),
+    ("firmware/controller.h.j2", "firmware/controller.h"),
+    ("firmware/controller.cpp.j2", "firmware/controller.cpp"),
+    ("firmware/kernels.h", "firmware/kernels.h"),
+    ("firmware/spill_pragmas.h", "firmware/spill_pragmas.h"),
+    ("tb/testbench.cpp.j2", "tb/testbench.cpp"),
+    ("CMakeLists.txt.j2", "CMakeLists.txt"),
+    ("build_prj.tcl.j2", "build_prj.tcl"),
+    ("README.md.j2", "README.md"),
+]
+
+
+def literal(v: float) -> str:
+    """A C++ double literal that parses back to exactly `v`."""
+    if v == 0.0:
+        return "0.0"
+    r = repr(float(v))
+    return r if any(ch in r for ch in ".en") else r + ".0"
+
+
+def literals(c: Const) -> list[str]:
+    return [literal(v) for v in raw_to_float(c.raw, c.precision)]
+
+
+def multipliers(products: int, reuse_factor: int) -> int:
+    return max(1, math.ceil(products / reuse_factor))
+
+
+def weight_precision(layer: object) -> str:
+    for k in ("weight", "w_ih", "gains"):
+        if hasattr(layer, k):
+            return getattr(layer, k).precision
+    return "-"
+
+
+def environment() -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(templates_dir())),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+
+
+def render_project(ir: IR, extra: dict[str, object] | None = None) -> dict[str, str]:
+    """{relative path: text} of every rendered file."""
+    env = environment()
+    out = format_info(ir.output.precision)
+    ctx = {
+        "ir": ir,
+        "version": __version__,
+        "literals": literals,
+        "multipliers": multipliers,
+        "weight_precision": weight_precision,
+        "out_frac": out.frac,
+        "bound_literal": literal(ir.output.bound_raw * out.lsb),
+        **(extra or {}),
+    }
+    return {dst: env.get_template(src).render(**ctx) for src, dst in FILES}
+
+
+def write_rendered(files: dict[str, str], root: Path) -> None:
+    for rel, text in files.items():
+        p = root / rel
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(text)

@@ -1,0 +1,162 @@
+"""Test vectors of a generated project: intensity sequences, the float model's actions on them, and
+the bound within which the fixed-point csim must follow the float model.
+
+The sequences are synthetic (a start-of-spill transient, 60 Hz and 720 Hz ripple, noise), so the
+converter needs no spill model. The bound follows from the precision: for the TCN (a finite
+window, no feedback) and for the PID (while it neither saturates nor clamps) it is a worst-case
+error propagation through every cast and quantised constant; for the GRU, whose recurrence
+admits no useful worst case, it is a loose sanity bound (5 % of the largest action plus 16 LSB),
+and bit accuracy is `spill-hls verify`'s job.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from spill_hls.controllers import PIDController, TCNController, TorchController
+from spill_hls.convert.formats import format_info, quantize_raw, raw_to_float
+from spill_hls.convert.ir import IR, Const, Conv1DStream, Dense
+
+STEPS = 430
+SPILLS = 20
+TICK_S = 1e-4
+
+
+@dataclass
+class Vectors:
+    intensity: np.ndarray  # (spills, steps)
+    expected: np.ndarray  # (spills, steps), float model's actions
+    tolerance: float
+    bound_kind: str  # "worst-case" | "sanity"
+
+
+def synthetic_intensity(spills: int = SPILLS, steps: int = STEPS, seed: int = 0) -> np.ndarray:
+    """Deterministic intensity-like sequences around s = 1."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(steps) * TICK_S
+    out = np.empty((spills, steps))
+    for k in range(spills):
+        transient = -rng.uniform(0.0, 0.4) * np.exp(-t / rng.uniform(2e-3, 8e-3))
+        ripple = rng.uniform(0, 0.08) * np.sin(2 * np.pi * 60 * t + rng.uniform(0, 6.3))
+        ripple += rng.uniform(0, 0.03) * np.sin(2 * np.pi * 720 * t + rng.uniform(0, 6.3))
+        noise = np.convolve(rng.normal(0, 0.02, steps), np.ones(4) / 4, mode="same")
+        out[k] = 1.0 + transient + ripple + noise
+    return out
+
+
+def float_actions(controller: TorchController, intensity: np.ndarray) -> np.ndarray:
+    """The float model's actions (float64), spill-start reset, one step per sample."""
+    c = copy.deepcopy(controller).double().eval()
+    s = torch.as_tensor(intensity, dtype=torch.float64)
+    c.reset_state(s.shape[0], torch.device("cpu"), torch.float64)
+    with torch.no_grad():
+        return torch.stack([c.step(s[:, t]) for t in range(s.shape[1])], 1).numpy()
+
+
+def _cast_err(precision: str) -> float:
+    f = format_info(precision)
+    return f.lsb / 2 if f.rounds else f.lsb
+
+
+def _const_err(c: Const) -> np.ndarray:
+    return np.abs(np.asarray(raw_to_float(c.raw, c.precision)) - np.asarray(c.source)).reshape(c.shape)
+
+
+def _quantised(c: Const) -> np.ndarray:
+    return np.asarray(raw_to_float(c.raw, c.precision)).reshape(c.shape)
+
+
+def _input_error(ir: IR, intensity: np.ndarray) -> float:
+    q = np.asarray(raw_to_float(quantize_raw(intensity, ir.input_precision), ir.input_precision))
+    return float(np.max(np.abs(q - intensity.reshape(-1))))
+
+
+def _layer_error(ly: Dense | Conv1DStream, ir: IR, eps_in: float, x_max: float, y_max: float) -> float:
+    """Worst-case error of one layer's result given its input error and input/result magnitudes."""
+    w, dw = (
+        _quantised(ly.weight).reshape(ly.weight.shape[0], -1),
+        _const_err(ly.weight).reshape(ly.weight.shape[0], -1),
+    )
+    db = _const_err(ly.bias) if ly.bias is not None else np.zeros(w.shape[0])
+    err = np.abs(w).sum(1) * eps_in + dw.sum(1) * (x_max + eps_in) + db
+    err += (w.shape[1] + 1) * _cast_err(ly.accum) * _accum_rounds(ly, ir)
+    out = ir.tensor(ly.output).precision
+    if y_max + float(err.max()) > format_info(out).max_value:
+        return float("inf")  # the result can saturate: no bound
+    return float(err.max()) + _cast_err(out)
+
+
+def _accum_rounds(ly: Dense | Conv1DStream, ir: IR) -> float:
+    x = format_info(ir.tensor(ly.inputs[0]).precision)
+    need = format_info(ly.weight.precision).frac + x.frac
+    if ly.bias is not None:
+        need = max(need, format_info(ly.bias.precision).frac)
+    return 0.0 if format_info(ly.accum).frac >= need else 1.0
+
+
+def _tcn_bound(c: TCNController, ir: IR, intensity: np.ndarray) -> float:
+    x = torch.as_tensor(intensity - 1.0, dtype=torch.float64).unsqueeze(1)
+    eps = _input_error(ir, intensity)
+    with torch.no_grad():
+        for conv, ly in zip(c.convs, ir.layers[: len(c.convs)], strict=True):
+            pad = (conv.kernel_size[0] - 1) * conv.dilation[0]
+            y = torch.relu(
+                torch.nn.functional.conv1d(
+                    torch.nn.functional.pad(x, (pad, 0)),
+                    conv.weight.double(),
+                    conv.bias.double(),
+                    dilation=conv.dilation[0],
+                )
+            )
+            eps = _layer_error(ly, ir, eps, float(x.abs().max()), float(y.abs().max()))
+            x = y
+        head = ir.layers[-1]
+        y = torch.einsum("bct,oc->bot", x, c.head.weight.double()) + c.head.bias.double()[None, :, None]
+        eps = _layer_error(head, ir, eps, float(x.abs().max()), float(y.abs().max()))
+    return eps + format_info(ir.output.precision).lsb  # the bound is truncated into the output type
+
+
+def _pid_bound(c: PIDController, ir: IR, intensity: np.ndarray, expected: np.ndarray) -> float:
+    """Valid while the float PID neither saturates nor clamps its integrator (else: inf)."""
+    e = intensity - 1.0
+    integral = np.cumsum(e, axis=1)
+    if np.abs(integral).max() >= c.integral_limit or np.abs(expected).max() >= ir.output.bound:
+        return float("inf")
+    ly = ir.layers[0]
+    gq, dg = _quantised(ly.gains), _const_err(ly.gains)
+    eps_e = _input_error(ir, intensity)
+    state = ir.tensor(ly.integral).precision
+    eps_int = e.shape[1] * (eps_e + _cast_err(state))
+    mags = np.array([np.abs(e).max(), np.abs(integral).max(), 2 * np.abs(e).max()])
+    errs = np.array([eps_e, eps_int, 2 * eps_e])
+    err = float(np.sum(np.abs(gq) * errs + dg * (mags + errs)))
+    acc = format_info(ly.accum)
+    err += (
+        3 * _cast_err(ly.accum)
+        if acc.frac
+        < format_info(ly.gains.precision).frac
+        + max(format_info(ir.input_precision).frac, format_info(state).frac)
+        else 0.0
+    )
+    return err + _cast_err(ir.tensor(ly.output).precision) + format_info(ir.output.precision).lsb
+
+
+def make_vectors(
+    controller: TorchController, ir: IR, spills: int = SPILLS, steps: int = STEPS, seed: int = 0
+) -> Vectors:
+    """Inputs, float expectations and the csim tolerance for a project."""
+    intensity = synthetic_intensity(spills, steps, seed)
+    expected = float_actions(controller, intensity)
+    tol, kind = float("inf"), "worst-case"
+    if isinstance(controller, TCNController):
+        tol = _tcn_bound(controller, ir, intensity)
+    elif isinstance(controller, PIDController):
+        tol = _pid_bound(controller, ir, intensity, expected)
+    if not np.isfinite(tol):
+        tol = 0.05 * float(np.abs(expected).max()) + 16 * format_info(ir.output.precision).lsb
+        kind = "sanity"
+    return Vectors(intensity, expected, tol, kind)
