@@ -3,6 +3,14 @@
 [fact] values come from the public Mu2e record, [physics] from slow-extraction theory, [tuned]
 values are free parameters chosen so that the defaults meet the calibration targets
 (SPILL_MODEL.md section 6; see tests/test_calibration.py and bench/calibrate_pid.py).
+
+Departures from SPILL_MODEL.md's first-guess values, all [tuned] and recorded in
+bench/results/sim_calibration.md: latency 2 cycles (1 made the grid-searched PID too good,
+0.73 to 0.83), ripple 1.0 A at 180 Hz with a per-spill factor U(0.4, 1.6) (the spread of the
+paper's Figure 2), and a two-channel transit kernel: half of the release escapes through the
+fast gamma channel (0.1 ms, shape 2), half through a slow exponential channel of 2.5 ms (slow
+escape near the unstable fixed points), which fills the near-zero bins (29 % -> 6 %, reference
+5.6 %) without smoothing the bursts (ripple raised to keep the open-loop SDF).
 """
 
 from __future__ import annotations
@@ -42,7 +50,7 @@ class SpillConfig:
     dt: float = 1e-4                  #: control period, s (10 kHz) [fact]
     substeps: int = 5                 #: integration sub-steps per cycle M [tuned]
     # --- quadrupole current and tune ---------------------------------------------------------
-    latency: int = 1                  #: cycles from the action's computation to its effect [tuned]
+    latency: int = 2                  #: cycles from the action's computation to its effect [tuned]
     clip: float | None = None         #: action clipping c_clip in A (None: none) [fact: 3/5/10 A]
     current_max: float = 80.0         #: power-supply range [0, current_max] A [fact]
     slew: float | None = None         #: slew limit of the commanded current, A/cycle (None: none)
@@ -56,17 +64,17 @@ class SpillConfig:
     f_end: float = 0.01               #: circulating fraction at the nominal spill's end [tuned]
     transit_mean: float = 1e-4        #: mean transit time of the fast channel, s [tuned]
     transit_shape: int = 2            #: gamma shape (cascaded lags) of the fast channel [tuned]
-    slow_fraction: float = 0.0        #: share of the release through the slow channel [tuned]
-    slow_mean: float = 1.5e-3         #: mean transit time of the slow channel, s [tuned]
+    slow_fraction: float = 0.5        #: share of the release through the slow channel [tuned]
+    slow_mean: float = 2.5e-3         #: mean transit time of the slow channel, s [tuned]
     slow_shape: int = 1               #: gamma shape of the slow channel [tuned]
     # --- disturbances --------------------------------------------------------------------------
     harmonics: tuple[float, ...] = field(default=DEFAULT_HARMONICS)  #: ripple lines, Hz [physics]
-    ripple_amp: float = 0.5           #: amplitude at ripple_ref_freq, A [tuned]
+    ripple_amp: float = 1.0           #: amplitude at ripple_ref_freq, A [tuned]
     ripple_ref_freq: float = 180.0    #: reference frequency of the 1/f amplitude law, Hz [tuned]
     ripple_exponent: float = -1.0     #: A_h ~ (f_h / f_ref)^exponent [tuned]
     harmonic_spread: float = 2.0      #: per-harmonic factor U(0, harmonic_spread) [tuned]
-    spill_factor_lo: float = 0.6      #: per-spill ripple factor U(lo, hi) [tuned]
-    spill_factor_hi: float = 1.4
+    spill_factor_lo: float = 0.4      #: per-spill ripple factor U(lo, hi) [tuned]
+    spill_factor_hi: float = 1.6
     mains_freq: float = 60.0          #: nominal mains frequency, Hz [fact]
     mains_jitter: float = 0.3         #: rms of the per-spill mains frequency, Hz [tuned]
     ou_sigma: float = 0.05            #: Ornstein-Uhlenbeck current noise, rms A [tuned]

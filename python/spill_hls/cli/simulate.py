@@ -1,0 +1,97 @@
+"""`spill-hls simulate`: run spills of the model open loop or with the oracle; print their SDF."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import torch
+
+from spill_hls.errors import SpillHlsError
+
+CONTROLLERS = ("none", "oracle")
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("simulate", help="simulate spills and print their SDF",
+                              description=__doc__)
+    p.add_argument("--spills", type=int, default=100, help="number of spills (default 100)")
+    p.add_argument("--seed", type=int, default=1_000_000,
+                   help="seed of the first spill; spills are SEED..SEED+N-1 "
+                        "(default 1000000, the evaluation set)")
+    p.add_argument("--controller", default="none", help="none (open loop) or oracle")
+    p.add_argument("--plot", metavar="FILE.png", help="draw Figure 1 for the first spill")
+    p.add_argument("--force", action="store_true", help="overwrite the --plot file")
+    p.add_argument("--device", default="cpu", help="cpu or cuda")
+    p.add_argument("--dtype", default="float32", help="float32 or float64")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(run=run)
+
+
+def _check(args: argparse.Namespace) -> None:
+    if not 1 <= args.spills <= 100_000:
+        raise SpillHlsError(f"--spills must be in [1, 100000], got {args.spills}")
+    if not 0 <= args.seed <= 2**63 - 1 - args.spills:
+        raise SpillHlsError(f"--seed must be a non-negative integer, got {args.seed}")
+    if args.controller not in CONTROLLERS:
+        raise SpillHlsError(f"--controller must be one of {', '.join(CONTROLLERS)}, "
+                            f"got {args.controller!r}")
+    if args.device not in ("cpu", "cuda"):
+        raise SpillHlsError(f"--device must be cpu or cuda, got {args.device!r}")
+    if args.device == "cuda" and not torch.cuda.is_available():
+        raise SpillHlsError("--device cuda: no CUDA device is available here")
+    if args.dtype not in ("float32", "float64"):
+        raise SpillHlsError(f"--dtype must be float32 or float64, got {args.dtype!r}")
+    if args.plot:
+        path = Path(args.plot)
+        if path.suffix.lower() != ".png":
+            raise SpillHlsError(f"--plot must name a .png file, got {args.plot!r}")
+        if path.exists() and not args.force:
+            raise SpillHlsError(f"{args.plot} exists; pass --force to overwrite it")
+        if not path.parent.exists() if str(path.parent) else False:
+            raise SpillHlsError(f"--plot: folder {path.parent} does not exist")
+
+
+def run(args: argparse.Namespace) -> int:
+    _check(args)
+    from spill_hls.controllers.baselines import OpenLoop, Oracle
+    from spill_hls.loop import run_loop
+    from spill_hls.sim import SpillBatch, SpillConfig, SpillModel, summarize
+
+    dtype = getattr(torch, args.dtype)
+    t0 = time.perf_counter()
+    seeds = range(args.seed, args.seed + args.spills)
+    spills = SpillBatch.draw(seeds, SpillConfig(), device=args.device, dtype=dtype)
+    model = SpillModel.for_spills(spills)
+    controller = Oracle() if args.controller == "oracle" else OpenLoop()
+    with torch.no_grad():
+        result = run_loop(controller, spills, model)
+        raw = run_loop(OpenLoop(), spills, model) if args.plot and args.controller != "none" \
+            else result
+    mean, std = summarize(result.sdf)
+    seconds = time.perf_counter() - t0
+    if args.plot:
+        from spill_hls.figure_spill import plot_spill
+
+        plot_spill(raw, result, model, args.plot,
+                   title=f"spill seed {args.seed}, controller {args.controller}")
+    if args.json:
+        print(json.dumps({
+            "spills": args.spills, "seed": args.seed, "controller": args.controller,
+            "sdf_mean": round(mean, 6), "sdf_std": round(std, 6),
+            "sdf_min": round(float(result.sdf.min()), 6),
+            "sdf_max": round(float(result.sdf.max()), 6),
+            "device": args.device, "dtype": args.dtype, "seconds": round(seconds, 3),
+            **({"plot": args.plot} if args.plot else {}),
+        }))
+    else:
+        label = "open loop" if args.controller == "none" else args.controller
+        print(f"{args.spills} spills (seeds {args.seed}..{args.seed + args.spills - 1}), "
+              f"{label}: SDF {mean:.3f} +- {std:.3f} "
+              f"(min {float(result.sdf.min()):.3f}, max {float(result.sdf.max()):.3f}; "
+              f"{seconds:.2f} s on {args.device}, {args.dtype})")
+        if args.plot:
+            print(f"wrote {args.plot}")
+    return 0

@@ -1,0 +1,61 @@
+"""`spill-hls simulate` and `spill-hls compare-reference`: output, JSON, plot, and user errors."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from spill_hls.cli import main
+
+
+def run(capsys, *argv):
+    try:
+        code = main(list(argv))
+    except SystemExit as exc:
+        code = exc.code
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_simulate_prints_mean_and_std(capsys):
+    code, out, _ = run(capsys, "simulate", "--spills", "3", "--seed", "5")
+    assert code == 0 and "SDF" in out and "+-" in out
+
+
+def test_simulate_json_oracle_float64(capsys):
+    code, out, _ = run(capsys, "simulate", "--spills", "4", "--seed", "0", "--controller",
+                       "oracle", "--dtype", "float64", "--json")
+    data = json.loads(out)
+    assert code == 0 and data["spills"] == 4 and data["sdf_mean"] > 0.9 and data["sdf_std"] >= 0
+
+
+def test_simulate_plot_and_no_overwrite(capsys, tmp_path):
+    png = tmp_path / "fig1.png"
+    code, _, _ = run(capsys, "simulate", "--spills", "1", "--controller", "oracle",
+                     "--plot", str(png))
+    assert code == 0 and png.read_bytes()[:4] == b"\x89PNG"
+    code, _, err = run(capsys, "simulate", "--spills", "1", "--plot", str(png))
+    assert code == 2 and "--force" in err
+
+
+@pytest.mark.parametrize("argv", [
+    ["simulate", "--spills", "0"], ["simulate", "--spills", "x"],
+    ["simulate", "--controller", "gru"], ["simulate", "--dtype", "float16"],
+    ["simulate", "--device", "tpu"], ["simulate", "--seed", "-1"],
+    ["simulate", "--plot", "fig.jpg"], ["compare-reference", "--spills", "5000"],
+    ["compare-reference", "--reference-dir", "/no/such/dir"],
+])
+def test_bad_arguments_exit_2_with_one_line(capsys, argv):
+    code, out, err = run(capsys, *argv)
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("error: ")
+
+
+def test_compare_reference_table_and_json(capsys):
+    code, out, _ = run(capsys, "compare-reference", "--spills", "5")
+    assert code == 0 and "Normal.txt" in out and "bins < 0.1 x mean" in out
+    code, out, _ = run(capsys, "compare-reference", "--spills", "5", "--json")
+    data = json.loads(out)
+    assert data["spills"] == 5 and "Pathological.txt" in data["reference"]
+    assert 0 < data["model"]["mean"]["sdf"] < 1
