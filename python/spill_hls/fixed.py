@@ -108,7 +108,7 @@ def _parse(text: str) -> Format:
         return _make(text, w, w, kind == "ap_int", "AP_TRN_ZERO", "AP_WRAP", 0)
     if not 2 <= len(params) <= 5:
         raise FixedFormatError(f"{text!r}: {kind} takes 2 to 5 parameters, got {len(params)}")
-    for name, p in zip(("W", "I"), params[:2]):
+    for name, p in zip(("W", "I"), params[:2], strict=True):
         if not _INT.match(p):
             raise FixedFormatError(f"{text!r}: {name} must be an integer literal, got {p!r}")
     q = params[2] if len(params) > 2 else "AP_TRN"
@@ -140,7 +140,7 @@ def _raw_array(lo: np.ndarray, hi: np.ndarray, fmt: Format) -> np.ndarray:
     if fmt.W == 64:
         return lo
     out = np.empty(lo.shape, dtype=object)
-    for idx, (a, b) in enumerate(zip(lo.ravel().tolist(), hi.ravel().tolist())):
+    for idx, (a, b) in enumerate(zip(lo.ravel().tolist(), hi.ravel().tolist(), strict=True)):
         out.flat[idx] = (int(b) << 64) | int(a)
     return out
 
