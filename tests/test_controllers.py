@@ -95,3 +95,11 @@ def test_tcn_streaming_equals_causal_convolution():
 def test_tcn_rejects_window_overflow():
     with pytest.raises(ValueError, match="receptive field"):
         TCNController(dilations=(1, 2, 4, 8, 16))
+
+
+def test_tcn_state_does_not_break_module_methods():
+    # Regression: the line buffers once shadowed nn.Module._buffers, breaking .to()/state_dict.
+    tcn = TCNController(channels=2)
+    run_steps(tcn, torch.ones(1, 3))
+    tcn.to(torch.float64)
+    assert set(tcn.state_dict()) == {k for k, _ in tcn.named_parameters()}

@@ -52,7 +52,7 @@ class TCNController(TorchController):
 
     def reset_state(self, batch: int, device: torch.device, dtype: torch.dtype) -> None:
         # One line buffer per layer holding the last (k-1)*d+1 inputs of that layer.
-        self._buffers = [
+        self._lines = [
             torch.zeros(batch, conv.in_channels, (self.kernel_size - 1) * d + 1,
                         device=device, dtype=dtype)
             for conv, d in zip(self.convs, self.dilations, strict=True)
@@ -60,15 +60,15 @@ class TCNController(TorchController):
 
     def step_error(self, e: torch.Tensor) -> torch.Tensor:
         x = e.unsqueeze(-1)  # (B, C_in)
-        new_buffers = []
-        for i, (conv, buf) in enumerate(zip(self.convs, self._buffers, strict=True)):
+        new_lines = []
+        for i, (conv, buf) in enumerate(zip(self.convs, self._lines, strict=True)):
             buf = torch.cat([buf[:, :, 1:], x.unsqueeze(-1)], dim=-1)
-            new_buffers.append(buf)
+            new_lines.append(buf)
             taps = buf[:, :, :: conv.dilation[0]]  # (B, C_in, k), oldest first
             x = torch.einsum("bik,oik->bo", taps, conv.weight) + conv.bias
             if i < len(self.convs) - 1:
                 x = torch.relu(x)
-        self._buffers = new_buffers
+        self._lines = new_lines
         return self.head(torch.relu(x)).squeeze(-1)
 
     def hyperparameters(self) -> dict[str, Any]:

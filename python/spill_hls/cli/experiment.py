@@ -1,0 +1,39 @@
+"""`spill-hls experiment {table1,table2,table3,figure1,figure2}`: the paper's experiments.
+
+Each table cell is trained and evaluated once and cached in DIR/cells/ under a hash of its
+configuration, so an interrupted run resumes where it stopped; --quick is a small version.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+EXPERIMENTS = ("table1", "table2", "table3", "figure1", "figure2")
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("experiment", help="regenerate a table or figure of the paper",
+                       description=__doc__)
+    p.add_argument("name", choices=EXPERIMENTS)
+    p.add_argument("--quick", action="store_true", help="tiny version (seconds), for tests")
+    p.add_argument("-o", "--output", default="experiments", metavar="DIR",
+                   help="output folder (default ./experiments); cells are cached in DIR/cells")
+    p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
+    p.add_argument("--eval-spills", type=int, default=None,
+                   help="evaluation spills (default 1000; --quick 16)")
+    p.add_argument("--max-cells", type=int, default=None,
+                   help="train at most N new cells this run, then write what is done")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from spill_hls.training.common import resolve_device
+    from spill_hls.training.experiments import run_experiment
+
+    written = run_experiment(args.name, args.output, quick=args.quick,
+                             device=resolve_device(args.device), eval_spills=args.eval_spills,
+                             max_cells=args.max_cells, progress=not args.quiet)
+    for path in written:
+        print(f"wrote {path}")
+    return 0

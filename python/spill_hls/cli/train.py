@@ -1,0 +1,98 @@
+"""`spill-hls train {pid-grid,pid-gd,gru,tcn}`: train a controller through the spill model."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+from pathlib import Path
+
+from spill_hls.errors import SpillHlsError
+
+METHODS = ("pid-grid", "pid-gd", "gru", "tcn")
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("train", help="train a controller (PID grid/GD, GRU+SL, TCN+SL)",
+                       description=__doc__)
+    p.add_argument("method", choices=METHODS)
+    p.add_argument("--hidden", type=int, default=16, help="GRU hidden size / TCN channels (16)")
+    p.add_argument("--train-spills", type=int, default=100, help="training set size (100)")
+    p.add_argument("--clip", type=float, default=None, help="action clip in A (default none)")
+    p.add_argument("--epochs", type=int, default=None,
+                   help="passes over the training set (default: --steps Adam steps)")
+    p.add_argument("--steps", type=int, default=None, help="Adam steps (gru/tcn 300, pid-gd 60)")
+    p.add_argument("--batch", type=int, default=32, help="spills per Adam step (32)")
+    p.add_argument("--lr", type=float, default=None, help="Adam learning rate")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
+    p.add_argument("-o", "--output", required=True, help="model file to write (model.pt)")
+    p.add_argument("--force", action="store_true", help="overwrite the output file")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+
+
+def command_line(args: argparse.Namespace) -> str:
+    """The canonical command that reproduces this training (recorded in the provenance)."""
+    parts = ["spill-hls", "train", args.method]
+    if args.method in ("gru", "tcn"):
+        parts += ["--hidden", str(args.hidden)]
+    parts += ["--train-spills", str(args.train_spills)]
+    for flag, value in (("--clip", args.clip), ("--epochs", args.epochs), ("--steps", args.steps),
+                        ("--lr", args.lr)):
+        if value is not None:
+            parts += [flag, f"{value:g}" if isinstance(value, float) else str(value)]
+    if args.method != "pid-grid":
+        parts += ["--batch", str(args.batch), "--seed", str(args.seed)]
+    parts += ["-o", str(args.output)]
+    return " ".join(shlex.quote(p) for p in parts)
+
+
+def _check(args: argparse.Namespace) -> None:
+    if args.hidden < 1 or args.hidden > 1024:
+        raise SpillHlsError(f"--hidden must be in [1, 1024], got {args.hidden}")
+    if not 1 <= args.train_spills <= 500_000:
+        raise SpillHlsError(f"--train-spills must be in [1, 500000], got {args.train_spills}")
+    if args.clip is not None and not 0 < args.clip <= 80:
+        raise SpillHlsError(f"--clip must be in (0, 80] A, got {args.clip:g}")
+    for name in ("epochs", "steps", "batch"):
+        value = getattr(args, name)
+        if value is not None and value < 1:
+            raise SpillHlsError(f"--{name} must be >= 1, got {value}")
+    if args.lr is not None and not args.lr > 0:
+        raise SpillHlsError(f"--lr must be > 0, got {args.lr:g}")
+    out = Path(args.output)
+    if out.exists() and not args.force:
+        raise SpillHlsError(f"{out} exists; pass --force to overwrite it")
+    if out.suffix != ".pt":
+        raise SpillHlsError(f"-o must name a .pt file, got {out}")
+
+
+def run(args: argparse.Namespace) -> int:
+    _check(args)
+    from spill_hls.artifact import save_model
+    from spill_hls.training.common import resolve_device
+
+    device = resolve_device(args.device)
+    progress = not args.quiet
+    if args.method == "pid-grid":
+        from spill_hls.training.grid import train_pid_grid
+        result = train_pid_grid(args.train_spills, clip=args.clip, device=device)
+    elif args.method == "pid-gd":
+        from spill_hls.training.pid_gd import PIDGDConfig, train_pid_gd
+        cfg = PIDGDConfig(train_spills=args.train_spills, clip=args.clip, batch=args.batch,
+                          seed=args.seed, steps=args.steps or PIDGDConfig.steps,
+                          lr=args.lr or PIDGDConfig.lr)
+        result = train_pid_gd(cfg, device=device, progress=progress)
+    else:
+        from spill_hls.training.supervised import SLConfig, train_supervised
+        cfg = SLConfig(kind=args.method, hidden=args.hidden, train_spills=args.train_spills,
+                       clip=args.clip, epochs=args.epochs, steps=args.steps or SLConfig.steps,
+                       batch=args.batch, lr=args.lr or SLConfig.lr, seed=args.seed)
+        result = train_supervised(cfg, device=device, progress=progress)
+    prov = dict(result.provenance, command=command_line(args))
+    path = save_model(args.output, result.controller, prov, force=args.force)
+    print(result.controller.summary())
+    print(f"validation SDF {prov['validation_sdf']:.4f} on {prov.get('validation_spills', 64)} "
+          f"spills; trained on {args.train_spills} spills in {result.wall_s:.1f} s")
+    print(f"wrote {path}")
+    return 0

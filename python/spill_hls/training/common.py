@@ -1,0 +1,55 @@
+"""What all trainers share: seeding, device and thread choice, and the result they return."""
+
+from __future__ import annotations
+
+import os
+import random
+from dataclasses import dataclass, field
+from typing import Any
+
+import torch
+
+from spill_hls.controllers import TorchController
+from spill_hls.errors import SpillHlsError
+
+
+@dataclass
+class TrainResult:
+    """A trained controller, what produced it (model.pt provenance) and how long it took."""
+
+    controller: TorchController
+    provenance: dict[str, Any] = field(default_factory=dict)
+    wall_s: float = 0.0
+    history: list[dict[str, float]] = field(default_factory=list)
+
+
+def seed_everything(seed: int) -> torch.Generator:
+    """Seed python and torch; returns a CPU generator for shuffling, so runs are repeatable."""
+    random.seed(seed)
+    torch.manual_seed(seed)
+    gen = torch.Generator()
+    gen.manual_seed(seed)
+    return gen
+
+
+def resolve_device(name: str | None) -> torch.device:
+    """'cpu', 'cuda' (refused where absent) or None (cuda when present, else cpu)."""
+    if name is None or name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise SpillHlsError("--device cuda: no CUDA device is available here")
+    if name not in ("cpu", "cuda"):
+        raise SpillHlsError(f"--device must be cpu or cuda, got {name!r}")
+    return torch.device(name)
+
+
+def tune_threads() -> int:
+    """Intra-op threads: SPILL_HLS_THREADS if set, else 1.
+
+    The loop is about a dozen small ops per cycle, so intra-op threading only adds
+    synchronisation: measured on 2 shared cores, a GRU16 Adam step at batch 32 took 0.65 s
+    with 1 thread and 9 s with 2 (bench/bench_training.py). Set the variable to override.
+    """
+    n = os.environ.get("SPILL_HLS_THREADS")
+    torch.set_num_threads(max(1, int(n)) if n else 1)
+    return torch.get_num_threads()

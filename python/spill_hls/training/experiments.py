@@ -1,0 +1,298 @@
+"""The paper's experiments: tables 1-3 and figures 1-2, as Markdown + JSON (+ PNG).
+
+Every table cell (train one controller, evaluate it on the same evaluation spills) is its own
+result file DIR/cells/NAME-HASH.json, HASH a digest of the cell's whole configuration (method,
+sizes, training budget, spill-model configuration, spill-hls version): a rerun skips the cells
+already done, so full tables can be built up over several runs or machines. A cell shared by
+two tables (GRU+SL H=64 is both table 1's GRU row and table 3's 37.44K row) is trained once.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from spill_hls import __version__
+from spill_hls.artifact import save_model
+from spill_hls.errors import SpillHlsError
+from spill_hls.sim import SpillConfig, summarize
+from spill_hls.sim.sets import evaluation_seeds
+from spill_hls.training.evaluate import oracle_sdf, per_spill_sdf
+from spill_hls.training.grid import PIDGrid, train_pid_grid
+from spill_hls.training.pid_gd import PIDGDConfig, train_pid_gd
+from spill_hls.training.supervised import SLConfig, train_supervised
+
+METHOD_LABEL = {"pid-grid": "PID+GS", "pid-gd": "PID+GD", "gru": "GRU+SL", "tcn": "TCN+SL"}
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Training budget of every cell of a run (part of each cell's hash)."""
+
+    sl_steps: int = 300
+    sl_batch: int = 32
+    sl_lr: float = 1e-2
+    sl_val_spills: int = 64
+    sl_val_every: int = 10
+    sl_patience: int = 10
+    gd_steps: int = 60
+    grid: str = "default"          #: default or small
+    pid_val_spills: int = 200
+    eval_spills: int = 1000
+
+    @classmethod
+    def quick(cls) -> Budget:
+        return cls(sl_steps=2, sl_batch=4, sl_val_spills=4, sl_val_every=2, gd_steps=2,
+                   grid="small", pid_val_spills=4, eval_spills=16)
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One table cell: a method, its size, its training-set size and its action clip."""
+
+    method: str
+    train_spills: int
+    hidden: int = 16
+    clip: float | None = None
+    seed: int = 0
+
+    @property
+    def name(self) -> str:
+        h = f"-h{self.hidden}" if self.method in ("gru", "tcn") else ""
+        c = "" if self.clip is None else f"-clip{self.clip:g}"
+        return f"{self.method}{h}-n{self.train_spills}{c}"
+
+
+def cell_key(cell: Cell, budget: Budget) -> str:
+    """Digest of everything that determines a cell's result."""
+    blob = json.dumps({"cell": asdict(cell), "budget": asdict(budget),
+                       "spill_config": SpillConfig().to_dict(), "version": __version__},
+                      sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+
+def train_cell(cell: Cell, budget: Budget, device: torch.device, progress: bool):
+    """Train the controller of a cell with the run's budget; returns a TrainResult."""
+    if cell.method == "pid-grid":
+        grid = PIDGrid.small() if budget.grid == "small" else PIDGrid()
+        return train_pid_grid(cell.train_spills, grid=grid, clip=cell.clip,
+                              n_val=budget.pid_val_spills, device=device)
+    if cell.method == "pid-gd":
+        cfg = PIDGDConfig(train_spills=cell.train_spills, clip=cell.clip, steps=budget.gd_steps,
+                          batch=budget.sl_batch, seed=cell.seed, val_spills=budget.pid_val_spills,
+                          val_every=max(1, min(10, budget.gd_steps)))
+        return train_pid_gd(cfg, device=device, progress=progress)
+    cfg = SLConfig(kind=cell.method, hidden=cell.hidden, train_spills=cell.train_spills,
+                   clip=cell.clip, steps=budget.sl_steps, batch=budget.sl_batch, lr=budget.sl_lr,
+                   seed=cell.seed, val_spills=budget.sl_val_spills, val_every=budget.sl_val_every,
+                   patience=budget.sl_patience)
+    return train_supervised(cfg, device=device, progress=progress)
+
+
+class CellCache:
+    """Cell results on disk, DIR/cells/NAME-HASH.json (+ the trained model NAME-HASH.pt)."""
+
+    def __init__(self, root: Path, budget: Budget, device: torch.device, progress: bool,
+                 max_new: int | None) -> None:
+        self.dir = root / "cells"
+        self.budget, self.device, self.progress = budget, device, progress
+        self.max_new, self.new = max_new, 0
+
+    def path(self, cell: Cell) -> Path:
+        return self.dir / f"{cell.name}-{cell_key(cell, self.budget)}.json"
+
+    def get(self, cell: Cell) -> dict[str, Any] | None:
+        """The cell's result: from the cache, or trained now (None once max_new is reached)."""
+        path = self.path(cell)
+        if path.is_file():
+            return json.loads(path.read_text())
+        if self.max_new is not None and self.new >= self.max_new:
+            return None
+        self.new += 1
+        result = train_cell(cell, self.budget, self.device, self.progress)
+        start = time.perf_counter()
+        seeds = evaluation_seeds(self.budget.eval_spills)
+        sdf = per_spill_sdf(result.controller, seeds, device=self.device)
+        mean, std = summarize(sdf)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        model = save_model(path.with_suffix(".pt"), result.controller,
+                           dict(result.provenance, cell=asdict(cell)), force=True)
+        record = {
+            "cell": asdict(cell), "label": METHOD_LABEL[cell.method], "key": cell_key(cell, self.budget),
+            "budget": asdict(self.budget), "sdf_mean": mean, "sdf_std": std,
+            "eval_spills": len(seeds), "train_wall_s": round(result.wall_s, 2),
+            "eval_wall_s": round(time.perf_counter() - start, 2),
+            "validation_sdf": result.provenance.get("validation_sdf"),
+            "steps_run": result.provenance.get("steps_run"),
+            "parameters": result.controller.parameter_count(), "model": model.name,
+            "device": str(self.device), "machine": f"{platform.node()} {platform.machine()}",
+            "threads": torch.get_num_threads(),
+            "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "per_spill_sdf": [round(float(v), 6) for v in sdf],
+        }
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(record, indent=1))
+        tmp.replace(path)
+        return record
+
+
+def _fmt(rec: dict[str, Any] | None) -> str:
+    return "not run" if rec is None else f"{rec['sdf_mean']:.3f} ± {rec['sdf_std']:.3f}"
+
+
+def _table(title: str, head: str, cols: list[str], rows: list[tuple[str, list[Any]]],
+           note: str) -> str:
+    lines = [f"## {title}", "", f"| {head} | " + " | ".join(cols) + " |",
+             "|---" * (len(cols) + 1) + "|"]
+    for label, recs in rows:
+        lines.append(f"| {label} | " + " | ".join(
+            r if isinstance(r, str) else _fmt(r) for r in recs) + " |")
+    return "\n".join(lines + ["", note, ""])
+
+
+def _reference(sizes: list[int], cache: CellCache, clip: float | None = None) -> list[str]:
+    seeds = evaluation_seeds(cache.budget.eval_spills)
+    mean, std = summarize(oracle_sdf(seeds, clip=clip))
+    return [f"{mean:.3f} ± {std:.3f}"] * len(sizes)
+
+
+def _write(out: Path, name: str, title: str, md_parts: list[str], cells: list[dict | None],
+           extra: dict[str, Any]) -> list[Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    done = [c for c in cells if c is not None]
+    walls = ["| cell | SDF | train wall (s) | steps | device | date |", "|---|---|---|---|---|---|"]
+    for c in done:
+        walls.append(f"| {c['label']} {Path(c['model']).stem.rsplit('-', 1)[0]} | {_fmt(c)} | "
+                     f"{c['train_wall_s']} | {c.get('steps_run') or '-'} | {c['device']} | "
+                     f"{c['date']} |")
+    md = "\n".join([f"# {title}", "", *md_parts, "### Training wall time per cell", "", *walls,
+                    "", f"{len(done)} of {len(cells)} cells done.", ""])
+    md_path, json_path = out / f"{name}.md", out / f"{name}.json"
+    md_path.write_text(md)
+    slim = [None if c is None else {k: v for k, v in c.items() if k != "per_spill_sdf"}
+            for c in cells]
+    json_path.write_text(json.dumps(dict(extra, experiment=name, cells=slim), indent=1))
+    return [md_path, json_path]
+
+
+def _sizes(quick: bool) -> list[int]:
+    return [2, 4] if quick else [10, 100, 1000]
+
+
+def table1(out: Path, cache: CellCache, quick: bool) -> list[Path]:
+    sizes, hidden = _sizes(quick), 8 if quick else 64
+    rows, cells = [], []
+    for method in ("pid-grid", "pid-gd", "gru", "tcn"):
+        recs = [cache.get(Cell(method, n, hidden=hidden if method == "gru" else 16))
+                for n in sizes]
+        cells += recs
+        rows.append((METHOD_LABEL[method], recs))
+    rows.append(("Oracle (limit)", _reference(sizes, cache)))
+    md = _table("Table 1: sample efficiency", "Method", [f"{n} spills" for n in sizes], rows,
+                f"Mean SDF ± std on {cache.budget.eval_spills} evaluation spills; GRU hidden "
+                f"{hidden}, TCN 16 channels, no action clip.")
+    return _write(out, "table1", "Table 1", [md], cells, {"budget": asdict(cache.budget)})
+
+
+def table2(out: Path, cache: CellCache, quick: bool) -> list[Path]:
+    clips, n, hidden = [3.0, 5.0, 10.0], (4 if quick else 100), (8 if quick else 64)
+    rows, cells = [], []
+    for method in ("pid-grid", "pid-gd", "gru", "tcn"):
+        recs = [cache.get(Cell(method, n, hidden=hidden if method == "gru" else 16, clip=c))
+                for c in clips]
+        cells += recs
+        rows.append((METHOD_LABEL[method], recs))
+    rows.append(("Oracle (limit)", [_reference([0], cache, c)[0] for c in clips]))
+    md = _table("Table 2: action clipping", "Method", [f"{c:g} A" for c in clips], rows,
+                f"Trained on {n} spills; mean SDF ± std on {cache.budget.eval_spills} "
+                "evaluation spills.")
+    return _write(out, "table2", "Table 2", [md], cells, {"budget": asdict(cache.budget)})
+
+
+def table3(out: Path, cache: CellCache, quick: bool) -> list[Path]:
+    sizes = _sizes(quick)
+    hiddens = [4, 8] if quick else [16, 32, 64, 128]
+    rows, cells = [], []
+    for h in hiddens:
+        recs = [cache.get(Cell("gru", n, hidden=h)) for n in sizes]
+        cells += recs
+        rows.append((f"{(9 * h * h + 9 * h + 1) / 1000:.2f}K (H={h})", recs))
+    md = _table("Table 3: GRU+SL size", "Params", [f"{n} spills" for n in sizes], rows,
+                f"Mean SDF ± std on {cache.budget.eval_spills} evaluation spills.")
+    return _write(out, "table3", "Table 3", [md], cells, {"budget": asdict(cache.budget)})
+
+
+def figure2(out: Path, cache: CellCache, quick: bool) -> list[Path]:
+    from spill_hls.controllers.baselines import OpenLoop
+    from spill_hls.training.plots import sdf_scatter
+
+    n, hidden = (4 if quick else 500), (8 if quick else 64)
+    cells = [cache.get(Cell(m, n, hidden=hidden if m == "gru" else 16))
+             for m in ("pid-grid", "pid-gd", "gru", "tcn")]
+    seeds = evaluation_seeds(cache.budget.eval_spills)
+    before = per_spill_sdf(OpenLoop(), seeds)
+    after = {f"{c['label']} ({c['sdf_mean']:.3f})": torch.tensor(c["per_spill_sdf"])
+             for c in cells if c is not None}
+    png = sdf_scatter(out / "figure2.png", before, after,
+                      title=f"Trained on {n} spills, {len(seeds)} evaluation spills")
+    return [png, *_write(out, "figure2", "Figure 2", [f"![figure 2]({png.name})", ""], cells,
+                         {"open_loop_sdf_mean": summarize(before)[0]})]
+
+
+def figure1(out: Path, cache: CellCache, quick: bool) -> list[Path]:
+    from spill_hls.artifact import load_model
+    from spill_hls.controllers.baselines import OpenLoop
+    from spill_hls.loop import run_loop
+    from spill_hls.sim import SpillModel
+    from spill_hls.training.plots import spill_traces
+    from spill_hls.training.spills import draw
+
+    ctrl = load_model("builtin:gru16")
+    spills = draw(evaluation_seeds(1))
+    with torch.no_grad():
+        raw, corr = run_loop(OpenLoop(), spills), run_loop(ctrl, spills)
+    ramp = SpillModel.for_spills(spills).ramp_cycle
+    out.mkdir(parents=True, exist_ok=True)
+    png = spill_traces(out / "figure1.png", raw.intensity[0], corr.intensity[0], corr.action[0],
+                       corr.current[0], ramp, SpillConfig().current_max,
+                       title=f"spill {spills.seeds[0]}: SDF {raw.sdf[0]:.3f} raw, "
+                             f"{corr.sdf[0]:.3f} with builtin:gru16")
+    info = {"experiment": "figure1", "seed": spills.seeds[0], "model": "builtin:gru16",
+            "raw_sdf": float(raw.sdf[0]), "corrected_sdf": float(corr.sdf[0])}
+    (out / "figure1.json").write_text(json.dumps(info, indent=1))
+    (out / "figure1.md").write_text(f"# Figure 1\n\n![figure 1](figure1.png)\n\n{info}\n")
+    return [png, out / "figure1.json", out / "figure1.md"]
+
+
+EXPERIMENTS: dict[str, Callable[[Path, CellCache, bool], list[Path]]] = {
+    "table1": table1, "table2": table2, "table3": table3, "figure1": figure1, "figure2": figure2,
+}
+
+
+def run_experiment(name: str, out: str | Path, *, quick: bool = False,
+                   device: torch.device | str = "cpu", eval_spills: int | None = None,
+                   max_cells: int | None = None, progress: bool = True) -> list[Path]:
+    """Build one experiment in `out` (reusing cached cells); returns the files written."""
+    if name not in EXPERIMENTS:
+        raise SpillHlsError(f"unknown experiment {name!r} (known: {', '.join(EXPERIMENTS)})")
+    budget = Budget.quick() if quick else Budget()
+    if eval_spills is not None:
+        if not 1 <= eval_spills <= 1000:
+            raise SpillHlsError(f"--eval-spills must be in [1, 1000], got {eval_spills}")
+        budget = replace(budget, eval_spills=eval_spills)
+    if max_cells is not None and max_cells < 0:
+        raise SpillHlsError(f"--max-cells must be >= 0, got {max_cells}")
+    root = Path(out)
+    if root.exists() and not root.is_dir():
+        raise SpillHlsError(f"{root} exists and is not a folder")
+    cache = CellCache(root, budget, torch.device(device), progress, max_cells)
+    return EXPERIMENTS[name](root, cache, quick)

@@ -1,0 +1,119 @@
+"""GRU+SL and TCN+SL: backpropagation through the closed loop with L_SL = mean |I_corr - 1|.
+
+Adam on mini-batches of the training spills (drawn once), full backpropagation through all T
+cycles of spill_hls.loop.run_loop, gradient-norm clipping, validation SDF on a separate seed
+range every few steps, and the best validated weights kept (early stopping with patience).
+Deterministic for a seed on CPU.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import asdict, dataclass
+
+import torch
+from tqdm import tqdm
+
+from spill_hls.controllers import GRUController, TCNController, TorchController
+from spill_hls.loop import run_loop
+from spill_hls.sim import SpillConfig
+from spill_hls.sim.sets import training_seeds, validation_seeds
+from spill_hls.training.common import TrainResult, seed_everything, tune_threads
+from spill_hls.training.evaluate import per_spill_sdf
+from spill_hls.training.losses import sl_loss
+from spill_hls.training.spills import draw, subset
+
+
+@dataclass(frozen=True)
+class SLConfig:
+    """Hyperparameters of supervised training (recorded in the model's provenance)."""
+
+    kind: str = "gru"              #: gru or tcn
+    hidden: int = 16               #: GRU hidden size (TCN: channels)
+    train_spills: int = 100
+    clip: float | None = None
+    epochs: int | None = None      #: passes over the training set; None: use `steps`
+    steps: int = 300               #: Adam steps when epochs is None
+    batch: int = 32
+    lr: float = 1e-2
+    grad_clip: float = 1.0
+    seed: int = 0
+    val_spills: int = 64
+    val_every: int = 10            #: Adam steps between validations
+    patience: int = 10             #: validations without improvement before stopping
+
+    def total_steps(self) -> int:
+        per_epoch = math.ceil(self.train_spills / min(self.batch, self.train_spills))
+        return self.epochs * per_epoch if self.epochs is not None else self.steps
+
+
+def make_controller(kind: str, hidden: int, clip: float | None) -> TorchController:
+    if kind == "gru":
+        return GRUController(hidden=hidden, clip=clip)
+    if kind == "tcn":
+        return TCNController(channels=hidden, clip=clip)
+    raise ValueError(f"supervised training is for gru or tcn, not {kind!r}")
+
+
+def train_supervised(cfg: SLConfig, spill_config: SpillConfig | None = None, *,
+                     device: str | torch.device = "cpu", progress: bool = True) -> TrainResult:
+    """Train a GRU or TCN controller through the closed loop; returns the best validated one."""
+    tune_threads()
+    device = torch.device(device)
+    gen = seed_everything(cfg.seed)
+    ctrl = make_controller(cfg.kind, cfg.hidden, cfg.clip).to(device)
+    seeds = training_seeds(cfg.train_spills)
+    val_seeds = validation_seeds(cfg.val_spills)
+    train = draw(seeds, spill_config, device=device)
+    opt = torch.optim.Adam(ctrl.parameters(), lr=cfg.lr)
+    batch = min(cfg.batch, cfg.train_spills)
+    total = cfg.total_steps()
+    history: list[dict[str, float]] = []
+    best_sdf, best_state, best_step, stale = -math.inf, None, 0, 0
+    order: list[int] = []
+    start = time.perf_counter()
+    bar = tqdm(total=total, desc=f"{cfg.kind}{cfg.hidden} n={cfg.train_spills}",
+               disable=not progress, leave=False)
+    step = 0
+    for step in range(1, total + 1):
+        if len(order) < batch:
+            order += torch.randperm(cfg.train_spills, generator=gen).tolist()
+        idx, order = order[:batch], order[batch:]
+        ctrl.train()
+        res = run_loop(ctrl, subset(train, idx))
+        loss = sl_loss(res.intensity)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(ctrl.parameters(), cfg.grad_clip)
+        opt.step()
+        record = {"step": step, "loss": float(loss.detach())}
+        if step % cfg.val_every == 0 or step == total:
+            val = float(per_spill_sdf(ctrl, val_seeds, spill_config, device=device).mean())
+            record["val_sdf"] = val
+            if val > best_sdf:
+                best_sdf, best_step, stale = val, step, 0
+                best_state = copy.deepcopy(ctrl.state_dict())
+            else:
+                stale += 1
+            bar.set_postfix(loss=f"{record['loss']:.4f}", val_sdf=f"{val:.4f}", best=f"{best_sdf:.4f}")
+        else:
+            bar.set_postfix(loss=f"{record['loss']:.4f}", best=f"{best_sdf:.4f}")
+        history.append(record)
+        bar.update(1)
+        if stale >= cfg.patience:
+            break
+    bar.close()
+    if best_state is not None:
+        ctrl.load_state_dict(best_state)
+    wall = time.perf_counter() - start
+    prov = {
+        "method": f"{cfg.kind}-sl", "training": asdict(cfg),
+        "training_seeds": [seeds[0], seeds[-1] + 1], "train_spills": cfg.train_spills,
+        "loss": "L_SL = mean |I_corr - 1|", "validation_seeds": [val_seeds[0], val_seeds[-1] + 1],
+        "validation_sdf": best_sdf, "best_step": best_step, "steps_run": step,
+        "wall_s": round(wall, 2), "device": str(device),
+        "s_per_step": round(wall / max(step, 1), 3),
+    }
+    return TrainResult(ctrl.cpu().eval(), prov, wall, history)
