@@ -4,5 +4,9 @@
 
 namespace spill_hls {
 void bind_fixed(pybind11::module_& m);     // fixed.cpp
-inline void bind_all(pybind11::module_& m) { bind_fixed(m); }
+void bind_emulator(pybind11::module_& m);  // emulator.cpp
+inline void bind_all(pybind11::module_& m) {
+    bind_fixed(m);
+    bind_emulator(m);
+}
 }  // namespace spill_hls
