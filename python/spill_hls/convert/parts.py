@@ -1,0 +1,80 @@
+"""FPGA parts the estimator knows: resource totals and the DSP/memory primitives of their family.
+
+Totals are the public figures of each vendor's product table (AMD/Xilinx Alveo U50 and U250 data
+sheets DS965 / DS962, the UltraScale+ and 7-series product selection guides; Intel Arria 10
+product table). Block RAM is counted in the family's native block: BRAM18K (half a BRAM36) for
+Xilinx, M20K for Intel. Intel logic is counted in ALMs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from spill_hls.errors import SpillHlsError
+
+
+@dataclass(frozen=True)
+class Family:
+    """The arithmetic and memory primitives a family offers."""
+
+    name: str
+    vendor: str               # "xilinx" | "intel"
+    dsp_name: str
+    dsp_a: int                # signed multiplier operand widths of one DSP (a x b)
+    dsp_b: int
+    dsp_pair: tuple[int, int] | None  # two independent products per block of this size (Intel 18x19)
+    bram_name: str
+    bram_configs: tuple[tuple[int, int], ...]  # (depth, width) aspect ratios of one block
+    lut_name: str
+    luts_per_logic_unit: float  # LUT6-equivalents per counted logic unit (1 LUT, or 1 ALM ~ 2)
+
+
+ULTRASCALE_PLUS = Family(
+    "UltraScale+", "xilinx", "DSP48E2", 27, 18, None, "BRAM18K",
+    ((16384, 1), (8192, 2), (4096, 4), (2048, 9), (1024, 18), (512, 36)), "LUT", 1.0)
+SERIES7 = Family(
+    "7-series", "xilinx", "DSP48E1", 25, 18, None, "BRAM18K",
+    ((16384, 1), (8192, 2), (4096, 4), (2048, 9), (1024, 18), (512, 36)), "LUT", 1.0)
+ARRIA10 = Family(
+    "Arria 10", "intel", "DSP block", 27, 27, (18, 19), "M20K",
+    ((16384, 1), (8192, 2), (4096, 5), (2048, 10), (1024, 20), (512, 40)), "ALM", 2.0)
+
+
+@dataclass(frozen=True)
+class Part:
+    name: str      # the canonical full part name
+    prefix: str    # the device name a user's part string starts with (lower case)
+    family: Family
+    dsp: int
+    lut: int       # LUTs (Xilinx) or ALMs (Intel)
+    ff: int
+    bram: int      # BRAM18K (Xilinx) or M20K (Intel)
+    source: str
+
+
+_XU = "AMD/Xilinx product table"
+PARTS: tuple[Part, ...] = (
+    Part("xcu50-fsvh2104-2-e", "xcu50", ULTRASCALE_PLUS, 5952, 871_680, 1_743_360, 2688,
+         f"{_XU} (Alveo U50, DS965)"),
+    Part("xcu250-figd2104-2L-e", "xcu250", ULTRASCALE_PLUS, 12_288, 1_728_000, 3_456_000, 5376,
+         f"{_XU} (Alveo U250, DS962)"),
+    Part("xczu9eg-ffvb1156-2-e", "xczu9eg", ULTRASCALE_PLUS, 2520, 274_080, 548_160, 1824,
+         f"{_XU} (Zynq UltraScale+ MPSoC)"),
+    Part("xcvu9p-flga2104-2L-e", "xcvu9p", ULTRASCALE_PLUS, 6840, 1_182_240, 2_364_480, 4320,
+         f"{_XU} (Virtex UltraScale+)"),
+    Part("xc7z020clg400-1", "xc7z020", SERIES7, 220, 53_200, 106_400, 280,
+         f"{_XU} (Zynq-7000)"),
+    Part("10AX115S2F45I1SG", "10ax115", ARRIA10, 1518, 427_200, 1_708_800, 2713,
+         "Intel product table (Arria 10 GX 1150)"),
+)
+
+
+def lookup_part(name: str) -> Part:
+    """The part whose device name `name` starts with (case-insensitive); one-line refusal otherwise."""
+    key = "".join(str(name).split()).lower()
+    # longest prefix first, so that e.g. xcu250 never matches a shorter device name
+    for p in sorted(PARTS, key=lambda p: -len(p.prefix)):
+        if key.startswith(p.prefix):
+            return p
+    known = ", ".join(p.name for p in PARTS)
+    raise SpillHlsError(f"unknown part {name!r} for the resource estimate (known: {known})")
