@@ -25,24 +25,53 @@ def _zeros(shape: list[int], precision: str) -> Const:
     return Const(list(shape), format_info(precision).text, [0.0] * n, [0] * n)
 
 
-def gru_layer_ir(n_in: int = 64, hidden: int = 64, precision: str = "ap_fixed<16,8>",
-                 accum: str | None = None, table: str = "ap_fixed<18,8>", reuse_factor: int = 64,
-                 part: str = "xcu50-fsvh2104-2-e", clock_period_ns: float = 5.0,
-                 table_size: int = 1024) -> IR:
+def gru_layer_ir(
+    n_in: int = 64,
+    hidden: int = 64,
+    precision: str = "ap_fixed<16,8>",
+    accum: str | None = None,
+    table: str = "ap_fixed<18,8>",
+    reuse_factor: int = 64,
+    part: str = "xcu50-fsvh2104-2-e",
+    clock_period_ns: float = 5.0,
+    table_size: int = 1024,
+) -> IR:
     """One GRU layer as an IR (the anchor by default); sizes and types are parameters for tests."""
     p = format_info(precision).text
     acc = format_info(accum or precision).text
     tab = format_info(table).text
     h = hidden
     tensors = [Tensor("e", 1, p, "input"), Tensor("x", n_in, p, "input"), Tensor("h", h, p, "state")]
-    tables = [build_table("sigmoid", table_size, 8.0, "round", p, tab),
-              build_table("tanh", table_size, 4.0, "round", p, tab)]
-    cell = GRU("cell", ["x"], "h", n_in, h, reuse_factor, acc, p, tab,
-               _zeros([3 * h, n_in], p), _zeros([3 * h, h], p), _zeros([3 * h], p), _zeros([3 * h], p))
+    tables = [
+        build_table("sigmoid", table_size, 8.0, "round", p, tab),
+        build_table("tanh", table_size, 4.0, "round", p, tab),
+    ]
+    cell = GRU(
+        "cell",
+        ["x"],
+        "h",
+        n_in,
+        h,
+        reuse_factor,
+        acc,
+        p,
+        tab,
+        _zeros([3 * h, n_in], p),
+        _zeros([3 * h, h], p),
+        _zeros([3 * h], p),
+        _zeros([3 * h], p),
+    )
     out = format_info(p)
     bound = min(80.0, out.max_value)
-    ir = IR(name=f"gru_{n_in}x{h}", kind="gru", input_precision=p, tensors=tensors, layers=[cell],
-            tables=tables, output=Output("h", p, bound, int(bound / out.lsb)),
-            target=Target(part, clock_period_ns))
+    ir = IR(
+        name=f"gru_{n_in}x{h}",
+        kind="gru",
+        input_precision=p,
+        tensors=tensors,
+        layers=[cell],
+        tables=tables,
+        output=Output("h", p, bound, int(bound / out.lsb)),
+        target=Target(part, clock_period_ns),
+    )
     validate(ir)
     return ir

@@ -233,11 +233,21 @@ class _Acc:
         self.lutram += banks * lut
 
 
-def _matvec(c: _Ctx, acc: _Acc, products: int, n_in: int, n_out: int, rf: int,
-            w_w: int, w_x: int, w_acc: int, label: str) -> int:
+def _matvec(
+    c: _Ctx,
+    acc: _Acc,
+    products: int,
+    n_in: int,
+    n_out: int,
+    rf: int,
+    w_w: int,
+    w_x: int,
+    w_acc: int,
+    label: str,
+) -> int:
     """A product of a weight ROM with an input vector into n_out accumulators; returns its cycles."""
     m = max(1, math.ceil(products / rf))
-    issue = math.ceil(products / m)           # uses of each multiplier per tick
+    issue = math.ceil(products / m)  # uses of each multiplier per tick
     acc.multipliers_of(m, w_w, w_x, c.fam)
     acc.rom(m, issue, w_w, c.fam)
     # accumulators: one register per output; a fabric adder per multiplier unless the DSP's own
@@ -249,12 +259,11 @@ def _matvec(c: _Ctx, acc: _Acc, products: int, n_in: int, n_out: int, rf: int,
         acc.lut += m * w_acc
     if issue > 1:
         acc.lut += LUT_PER_SHARED_OPERAND_BIT * (w_w + w_x) * math.ceil(math.log2(issue)) * m
-    acc.notes.append(f"{label}: {products} products on {m} multipliers x {issue} cycles "
-                     f"({w_w}x{w_x} bit)")
+    acc.notes.append(f"{label}: {products} products on {m} multipliers x {issue} cycles ({w_w}x{w_x} bit)")
     path = _Path(c.usable)
-    path.clocked(1)                           # the first ROM read
+    path.clocked(1)  # the first ROM read
     c.mult(path, w_w, w_x)
-    path.clocked(issue - 1)                   # the remaining products, one per cycle (II = 1)
+    path.clocked(issue - 1)  # the remaining products, one per cycle (II = 1)
     per_out = max(1, math.ceil(n_in / issue))  # products of one output summed in the same cycle
     for _ in range(max(1, math.ceil(math.log2(per_out + 1)))):
         path.comb(t_add(w_acc))
@@ -268,7 +277,7 @@ def _lookups(c: _Ctx, acc: _Acc, table: Table, n: int, path: _Path | None) -> No
     index_bits = table.size.bit_length() - 1
     copies = math.ceil(n / 2)
     acc.rom(copies, table.size, vf.width, c.fam)
-    acc.lut += n * (fi.width + 2 * index_bits)   # x + range, then the saturating clamp of the index
+    acc.lut += n * (fi.width + 2 * index_bits)  # x + range, then the saturating clamp of the index
     acc.ff += n * vf.width
     acc.notes.append(f"{table.name}: {n} lookups, {copies} dual-port copies of {table.size} x {vf.width} bit")
     if path is not None:
@@ -333,8 +342,10 @@ def _gru(c: _Ctx, ly: GRU) -> LayerEstimate:
     c.mult(path, tab.width, d)
     path.comb(t_add(st.width))
     acc.ff += h * st.width  # the hidden state, registers
-    acc.notes.append(f"gate mixing: {2 * h} element-wise products (r*ah_n: {tab.width}x{a.width}, "
-                     f"z*(h-n): {tab.width}x{d} bit), one multiplier each")
+    acc.notes.append(
+        f"gate mixing: {2 * h} element-wise products (r*ah_n: {tab.width}x{a.width}, "
+        f"z*(h-n): {tab.width}x{d} bit), one multiplier each"
+    )
     return _finish(ly.name, ly.op, acc, path)
 
 
@@ -368,8 +379,18 @@ def _pid(c: _Ctx, ly: PID) -> LayerEstimate:
 
 def _finish(name: str, op: str, acc: _Acc, path: _Path) -> LayerEstimate:
     path.close()  # the layer's result is registered
-    return LayerEstimate(name, op, acc.multipliers, math.ceil(acc.dsp), math.ceil(acc.lut) + LAYER_CONTROL,
-                         math.ceil(acc.ff) + LAYER_CONTROL, acc.bram, acc.lutram, path.total(), acc.notes)
+    return LayerEstimate(
+        name,
+        op,
+        acc.multipliers,
+        math.ceil(acc.dsp),
+        math.ceil(acc.lut) + LAYER_CONTROL,
+        math.ceil(acc.ff) + LAYER_CONTROL,
+        acc.bram,
+        acc.lutram,
+        path.total(),
+        acc.notes,
+    )
 
 
 _LAYERS = {"dense": _dense, "conv1d_stream": _dense, "gru": _gru, "pid": _pid}
@@ -386,8 +407,18 @@ def _io_stage(c: _Ctx) -> LayerEstimate:
     path.close()
     lut = e.width + 3 * o.width
     ff = o.width + (o.width if c.ir.output.feedback else 0)
-    return LayerEstimate("io", "io", 0, 0, lut, ff + e.width, 0, 0, path.total() + TOP_OVERHEAD_CYCLES,
-                         ["input e = s - 1, output clamp, handshake"])
+    return LayerEstimate(
+        "io",
+        "io",
+        0,
+        0,
+        lut,
+        ff + e.width,
+        0,
+        0,
+        path.total() + TOP_OVERHEAD_CYCLES,
+        ["input e = s - 1, output clamp, handshake"],
+    )
 
 
 def estimate(ir: IR, part: str | None = None, clock_period_ns: float | None = None) -> Estimate:
@@ -411,12 +442,24 @@ def estimate(ir: IR, part: str | None = None, clock_period_ns: float | None = No
     used = {"dsp": totals["dsp"], "lut": lut_units, "ff": totals["ff"], "bram": totals["bram"]}
     share = {k: used[k] / available[k] for k in available}
     return Estimate(
-        name=ir.name, part=p.name, family=fam.name,
+        name=ir.name,
+        part=p.name,
+        family=fam.name,
         units={"dsp": fam.dsp_name, "lut": fam.lut_name, "bram": fam.bram_name},
-        clock_period_ns=period, layers=layers, latency_cycles=cycles, latency_us=latency_us,
-        budget_us=budget, dsp=used["dsp"], lut=used["lut"], ff=used["ff"], bram=used["bram"],
-        lutram=math.ceil(totals["lutram"] / fam.luts_per_logic_unit), available=available, share=share,
-        fits_latency=latency_us <= budget, fits_resources=all(v <= 1.0 for v in share.values()),
+        clock_period_ns=period,
+        layers=layers,
+        latency_cycles=cycles,
+        latency_us=latency_us,
+        budget_us=budget,
+        dsp=used["dsp"],
+        lut=used["lut"],
+        ff=used["ff"],
+        bram=used["bram"],
+        lutram=math.ceil(totals["lutram"] / fam.luts_per_logic_unit),
+        available=available,
+        share=share,
+        fits_latency=latency_us <= budget,
+        fits_resources=all(v <= 1.0 for v in share.values()),
     )
 
 
@@ -442,19 +485,56 @@ def format_estimate(est: Estimate) -> str:
         "",
         f"Resources on {est.part} ({est.family}; estimate, no vendor tool):",
         "",
-        _row(["layer", "op", "multipliers", u["dsp"], u["lut"], "FF", u["bram"], f"ROM in {u['lut']}",
-              "cycles"]),
+        _row(
+            [
+                "layer",
+                "op",
+                "multipliers",
+                u["dsp"],
+                u["lut"],
+                "FF",
+                u["bram"],
+                f"ROM in {u['lut']}",
+                "cycles",
+            ]
+        ),
         "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for ly in est.layers:
-        lines.append(_row([ly.name, ly.op, ly.multipliers, ly.dsp, ly.lut, ly.ff, ly.bram, ly.lutram,
-                           ly.cycles]))
-    lines.append(_row(["**total**", "", sum(ly.multipliers for ly in est.layers), f"**{est.dsp}**",
-                       f"**{est.lut}**", f"**{est.ff}**", f"**{est.bram}**", est.lutram,
-                       f"**{est.latency_cycles}**"]))
+        lines.append(
+            _row([ly.name, ly.op, ly.multipliers, ly.dsp, ly.lut, ly.ff, ly.bram, ly.lutram, ly.cycles])
+        )
+    lines.append(
+        _row(
+            [
+                "**total**",
+                "",
+                sum(ly.multipliers for ly in est.layers),
+                f"**{est.dsp}**",
+                f"**{est.lut}**",
+                f"**{est.ff}**",
+                f"**{est.bram}**",
+                est.lutram,
+                f"**{est.latency_cycles}**",
+            ]
+        )
+    )
     sh = est.share
-    lines.append(_row([f"share of {est.part}", "", "", f"{100 * sh['dsp']:.1f} %", f"{100 * sh['lut']:.1f} %",
-                       f"{100 * sh['ff']:.1f} %", f"{100 * sh['bram']:.1f} %", "", ""]))
+    lines.append(
+        _row(
+            [
+                f"share of {est.part}",
+                "",
+                "",
+                f"{100 * sh['dsp']:.1f} %",
+                f"{100 * sh['lut']:.1f} %",
+                f"{100 * sh['ff']:.1f} %",
+                f"{100 * sh['bram']:.1f} %",
+                "",
+                "",
+            ]
+        )
+    )
     if not est.fits_resources:
         over = ", ".join(k for k, v in sh.items() if v > 1.0)
         lines += ["", f"Does not fit {est.part}: {over} over 100 %."]

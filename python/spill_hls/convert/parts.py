@@ -18,9 +18,9 @@ class Family:
     """The arithmetic and memory primitives a family offers."""
 
     name: str
-    vendor: str               # "xilinx" | "intel"
+    vendor: str  # "xilinx" | "intel"
     dsp_name: str
-    dsp_a: int                # signed multiplier operand widths of one DSP (a x b)
+    dsp_a: int  # signed multiplier operand widths of one DSP (a x b)
     dsp_b: int
     dsp_pair: tuple[int, int] | None  # two independent products per block of this size (Intel 18x19)
     bram_name: str
@@ -30,42 +30,108 @@ class Family:
 
 
 ULTRASCALE_PLUS = Family(
-    "UltraScale+", "xilinx", "DSP48E2", 27, 18, None, "BRAM18K",
-    ((16384, 1), (8192, 2), (4096, 4), (2048, 9), (1024, 18), (512, 36)), "LUT", 1.0)
+    "UltraScale+",
+    "xilinx",
+    "DSP48E2",
+    27,
+    18,
+    None,
+    "BRAM18K",
+    ((16384, 1), (8192, 2), (4096, 4), (2048, 9), (1024, 18), (512, 36)),
+    "LUT",
+    1.0,
+)
 SERIES7 = Family(
-    "7-series", "xilinx", "DSP48E1", 25, 18, None, "BRAM18K",
-    ((16384, 1), (8192, 2), (4096, 4), (2048, 9), (1024, 18), (512, 36)), "LUT", 1.0)
+    "7-series",
+    "xilinx",
+    "DSP48E1",
+    25,
+    18,
+    None,
+    "BRAM18K",
+    ((16384, 1), (8192, 2), (4096, 4), (2048, 9), (1024, 18), (512, 36)),
+    "LUT",
+    1.0,
+)
 ARRIA10 = Family(
-    "Arria 10", "intel", "DSP block", 27, 27, (18, 19), "M20K",
-    ((16384, 1), (8192, 2), (4096, 5), (2048, 10), (1024, 20), (512, 40)), "ALM", 2.0)
+    "Arria 10",
+    "intel",
+    "DSP block",
+    27,
+    27,
+    (18, 19),
+    "M20K",
+    ((16384, 1), (8192, 2), (4096, 5), (2048, 10), (1024, 20), (512, 40)),
+    "ALM",
+    2.0,
+)
 
 
 @dataclass(frozen=True)
 class Part:
-    name: str      # the canonical full part name
-    prefix: str    # the device name a user's part string starts with (lower case)
+    name: str  # the canonical full part name
+    prefix: str  # the device name a user's part string starts with (lower case)
     family: Family
     dsp: int
-    lut: int       # LUTs (Xilinx) or ALMs (Intel)
+    lut: int  # LUTs (Xilinx) or ALMs (Intel)
     ff: int
-    bram: int      # BRAM18K (Xilinx) or M20K (Intel)
+    bram: int  # BRAM18K (Xilinx) or M20K (Intel)
     source: str
 
 
 _XU = "AMD/Xilinx product table"
 PARTS: tuple[Part, ...] = (
-    Part("xcu50-fsvh2104-2-e", "xcu50", ULTRASCALE_PLUS, 5952, 871_680, 1_743_360, 2688,
-         f"{_XU} (Alveo U50, DS965)"),
-    Part("xcu250-figd2104-2L-e", "xcu250", ULTRASCALE_PLUS, 12_288, 1_728_000, 3_456_000, 5376,
-         f"{_XU} (Alveo U250, DS962)"),
-    Part("xczu9eg-ffvb1156-2-e", "xczu9eg", ULTRASCALE_PLUS, 2520, 274_080, 548_160, 1824,
-         f"{_XU} (Zynq UltraScale+ MPSoC)"),
-    Part("xcvu9p-flga2104-2L-e", "xcvu9p", ULTRASCALE_PLUS, 6840, 1_182_240, 2_364_480, 4320,
-         f"{_XU} (Virtex UltraScale+)"),
-    Part("xc7z020clg400-1", "xc7z020", SERIES7, 220, 53_200, 106_400, 280,
-         f"{_XU} (Zynq-7000)"),
-    Part("10AX115S2F45I1SG", "10ax115", ARRIA10, 1518, 427_200, 1_708_800, 2713,
-         "Intel product table (Arria 10 GX 1150)"),
+    Part(
+        "xcu50-fsvh2104-2-e",
+        "xcu50",
+        ULTRASCALE_PLUS,
+        5952,
+        871_680,
+        1_743_360,
+        2688,
+        f"{_XU} (Alveo U50, DS965)",
+    ),
+    Part(
+        "xcu250-figd2104-2L-e",
+        "xcu250",
+        ULTRASCALE_PLUS,
+        12_288,
+        1_728_000,
+        3_456_000,
+        5376,
+        f"{_XU} (Alveo U250, DS962)",
+    ),
+    Part(
+        "xczu9eg-ffvb1156-2-e",
+        "xczu9eg",
+        ULTRASCALE_PLUS,
+        2520,
+        274_080,
+        548_160,
+        1824,
+        f"{_XU} (Zynq UltraScale+ MPSoC)",
+    ),
+    Part(
+        "xcvu9p-flga2104-2L-e",
+        "xcvu9p",
+        ULTRASCALE_PLUS,
+        6840,
+        1_182_240,
+        2_364_480,
+        4320,
+        f"{_XU} (Virtex UltraScale+)",
+    ),
+    Part("xc7z020clg400-1", "xc7z020", SERIES7, 220, 53_200, 106_400, 280, f"{_XU} (Zynq-7000)"),
+    Part(
+        "10AX115S2F45I1SG",
+        "10ax115",
+        ARRIA10,
+        1518,
+        427_200,
+        1_708_800,
+        2713,
+        "Intel product table (Arria 10 GX 1150)",
+    ),
 )
 
 
