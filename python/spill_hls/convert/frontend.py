@@ -15,7 +15,14 @@ import numpy as np
 import torch
 
 from spill_hls.artifact import controller_from_artifact, read_artifact, resolve_model_path
-from spill_hls.controllers import RAIL_AMPS, GRUController, PIDController, TCNController, TorchController
+from spill_hls.controllers import (
+    KINDS,
+    RAIL_AMPS,
+    GRUController,
+    PIDController,
+    TCNController,
+    TorchController,
+)
 from spill_hls.controllers.tcn import WINDOW
 from spill_hls.convert.formats import format_info, quantize_raw
 from spill_hls.convert.ir import GRU, IR, PID, Const, Conv1DStream, Dense, Output, Target, Tensor, validate
@@ -238,10 +245,32 @@ def build_ir(
     return ir
 
 
+def _check_layers_known(payload: dict[str, Any]) -> None:
+    """Refuse tensors the declared architecture does not have (an unknown layer), naming them."""
+    try:
+        expected = set(
+            KINDS[payload["kind"]](clip=payload.get("clip"), **payload["hyperparameters"]).state_dict()
+        )
+    except (TypeError, ValueError):
+        return  # controller_from_artifact gives the architecture's own refusal
+    got = set(payload["state_dict"])
+    if got - expected:
+        unknown = ", ".join(sorted(got - expected)[:4])
+        raise SpillHlsError(
+            f"model holds layers a {payload['kind']} controller does not have ({unknown}); "
+            "refusing to guess how to convert them"
+        )
+    if expected - got:
+        raise SpillHlsError(
+            f"model lacks tensors of a {payload['kind']} controller ({', '.join(sorted(expected - got)[:4])})"
+        )
+
+
 def load_for_convert(spec: str | Path) -> tuple[TorchController, dict[str, Any], str]:
     """(controller, source description, project name) of a model file or `builtin:NAME`."""
     path = resolve_model_path(spec)
     payload = read_artifact(spec)
+    _check_layers_known(payload)
     controller = controller_from_artifact(payload)
     source = {
         "model": str(spec),

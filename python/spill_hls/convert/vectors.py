@@ -52,9 +52,14 @@ def float_actions(controller: TorchController, intensity: np.ndarray) -> np.ndar
     """The float model's actions (float64), spill-start reset, one step per sample."""
     c = copy.deepcopy(controller).double().eval()
     s = torch.as_tensor(intensity, dtype=torch.float64)
-    c.reset_state(s.shape[0], torch.device("cpu"), torch.float64)
-    with torch.no_grad():
-        return torch.stack([c.step(s[:, t]) for t in range(s.shape[1])], 1).numpy()
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # tiny per-step ops: extra threads only contend (10x slower on 2 cores)
+    try:
+        c.reset_state(s.shape[0], torch.device("cpu"), torch.float64)
+        with torch.no_grad():
+            return torch.stack([c.step(s[:, t]) for t in range(s.shape[1])], 1).numpy()
+    finally:
+        torch.set_num_threads(threads)
 
 
 def _cast_err(precision: str) -> float:
