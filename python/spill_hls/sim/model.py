@@ -103,15 +103,16 @@ def cycle_matrices(cfg: SpillConfig) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass
 class SpillState:
-    """Everything that evolves during a spill, for a batch of B spills (tensors on one device)."""
+    """Everything that evolves during a spill, for B spills, stored feature-major ((n, B) tensors,
+    so every slice the step takes is contiguous and the cycle maps are wide matrix products)."""
 
     cycle: int
-    drive: torch.Tensor          #: (T, B, M+1) 1 - I_n / I_span per sub-step, last column 0
+    drive: torch.Tensor          #: (T, M+1, B) 1 - I_n / I_span per sub-step, last row 0
     meas: torch.Tensor           #: (T, B) monitor gain
-    i_f: torch.Tensor            #: (B, 1) screened current / I_span at the end of the last cycle
-    x: torch.Tensor              #: (B, 1) running minimum of delta / delta0
-    e: torch.Tensor              #: (B, 1) E = exp(-c0 x^2) at the end of the last cycle
-    comp: torch.Tensor           #: (B, nc) contents of the transit compartments
+    i_f: torch.Tensor            #: (1, B) screened current / I_span at the end of the last cycle
+    x: torch.Tensor              #: (1, B) running minimum of delta / delta0
+    e: torch.Tensor              #: (1, B) E = exp(-c0 x^2) at the end of the last cycle
+    comp: torch.Tensor           #: (nc, B) contents of the transit compartments
     pending: list[torch.Tensor] = field(default_factory=list)   #: actions still in the latency
     current: torch.Tensor | None = None   #: (B,) commanded current at the end of the last cycle
 
@@ -128,10 +129,11 @@ class SpillModel:
         def t(a: np.ndarray) -> torch.Tensor:
             return torch.as_tensor(a, dtype=dtype, device=self.device).contiguous()
 
-        self.wf, self.wt = t(wf), t(wt)
-        ramp = programmed_ramp(cfg)
-        self.ramp = t(ramp.reshape(cfg.cycles, cfg.substeps))          # (T, M) commanded
-        self.ramp_cycle = t(ramp.reshape(cfg.cycles, cfg.substeps)[:, -1])
+        self.wf_t, self.wt_t = t(wf.T), t(wt.T)                          # act on (n, B) columns
+        ramp = programmed_ramp(cfg).reshape(cfg.cycles, cfg.substeps)
+        self.ramp = t(ramp)                                               # (T, M) commanded
+        self._ramp_col = t(ramp[:, :, None])                              # (T, M, 1)
+        self.ramp_cycle = t(ramp[:, -1])
         self.nominal = t(nominal_current(cfg).reshape(cfg.cycles, cfg.substeps)[:, -1])
         self.n_comp = wt.shape[1] - 1
 
@@ -145,18 +147,19 @@ class SpillModel:
         if spills.config != cfg:
             raise ValueError("the spills were drawn with another SpillConfig than this model's")
         cur = spills.current.to(device=self.device, dtype=self.dtype)
-        b = cur.shape[0]
-        drive = torch.zeros(cfg.cycles, b, cfg.substeps + 1, device=self.device, dtype=self.dtype)
-        drive[:, :, : cfg.substeps] = 1.0 - cur.transpose(0, 1) / cfg.i_span
+        b, m = cur.shape[0], cfg.substeps
+        drive = torch.zeros(cfg.cycles, m + 1, b, device=self.device, dtype=self.dtype)
+        drive[:, :m, :] = cur.permute(1, 2, 0)
+        drive[:, :m, :].mul_(-1.0 / cfg.i_span).add_(1.0)
         meas = spills.meas.to(device=self.device, dtype=self.dtype).transpose(0, 1).contiguous()
         first_if = float(nominal_current(cfg)[0]) / cfg.i_span
-        x0 = torch.clamp(drive[0, :, :1] - first_if, 0.0, 1.0)
+        x0 = torch.clamp(drive[0, :1, :] - first_if, 0.0, 1.0)
         zeros = torch.zeros(b, device=self.device, dtype=self.dtype)
         return SpillState(
             cycle=0, drive=drive, meas=meas,
-            i_f=torch.zeros(b, 1, device=self.device, dtype=self.dtype),
+            i_f=torch.zeros(1, b, device=self.device, dtype=self.dtype),
             x=x0, e=torch.exp(x0.square() * -cfg.c0),
-            comp=torch.zeros(b, self.n_comp, device=self.device, dtype=self.dtype),
+            comp=torch.zeros(self.n_comp, b, device=self.device, dtype=self.dtype),
             pending=[zeros] * (cfg.latency - 1), current=zeros,
         )
 
@@ -179,14 +182,13 @@ class SpillModel:
             target = self.ramp_cycle[k] + a
             cmd_end = state.current + torch.clamp(target - state.current, -cfg.slew, cfg.slew)
             a = cmd_end - self.ramp_cycle[k]
-        cmd = torch.clamp(self.ramp[k] + a[:, None], 0.0, cfg.current_max)          # (B, M)
-        z = torch.addmm(state.drive[k], torch.cat([state.i_f, cmd], 1), self.wf)     # (B, M+1)
         m = cfg.substeps
-        x = torch.clamp(torch.minimum(torch.cummin(z[:, :m], 1).values, state.x), min=0.0)
+        cmd = torch.clamp(self._ramp_col[k] + a, 0.0, cfg.current_max)                  # (M, B)
+        z = torch.addmm(state.drive[k], self.wf_t, torch.cat([state.i_f, cmd]))         # (M+1, B)
+        x = torch.clamp(torch.minimum(torch.cummin(z[:m], 0).values, state.x), min=0.0)
         e = torch.exp(x.square() * -cfg.c0)
-        v = torch.cat([state.e, e, state.comp], 1) @ self.wt                       # (B, 1+nc)
-        state.i_f, state.x, state.e = z[:, m:], x[:, m - 1:], e[:, m - 1:]
-        state.comp = v[:, 1:]
-        state.current = cmd[:, m - 1]
+        v = self.wt_t @ torch.cat([state.e, e, state.comp])                             # (1+nc, B)
+        state.i_f, state.x, state.e, state.comp = z[m:], x[m - 1:], e[m - 1:], v[1:]
+        state.current = cmd[m - 1]
         state.cycle = k + 1
-        return v[:, 0] * state.meas[k]
+        return v[0] * state.meas[k]
