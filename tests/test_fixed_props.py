@@ -80,6 +80,7 @@ def test_laws(f, xs):
     if f.o in ("AP_SAT", "AP_SAT_SYM"):  # saturating quantisers are monotone
         order = np.argsort(x, kind="stable")
         assert np.all(np.diff(q[order]) >= 0)
-    if f.signed and f.o == "AP_SAT_SYM" and f.q in ("AP_RND_ZERO", "AP_RND_INF", "AP_RND_CONV",
+    # odd symmetry; for W = 1 AP_SAT_SYM's lower rail is -1 (= min | 1), as the vendor's
+    if f.signed and f.W > 1 and f.o == "AP_SAT_SYM" and f.q in ("AP_RND_ZERO", "AP_RND_INF", "AP_RND_CONV",
                                                      "AP_TRN_ZERO"):
         np.testing.assert_array_equal(quantize(-x, f), -q)  # symmetric modes are odd

@@ -207,7 +207,17 @@ inline double bits_to_double(u128 bits, int W, int F, bool S) {
     } else {
         m = double(uint64_t(x.mag));
     }
-    const double v = __builtin_ldexp(m, x.exp);
+    double v;
+    if (x.exp >= -1022 && x.exp <= 1023) {
+        // times an exact power of two built from its bits: one IEEE rounding, as ldexp, but
+        // much cheaper
+        const uint64_t p = uint64_t(x.exp + 1023) << 52;
+        double scale;
+        __builtin_memcpy(&scale, &p, sizeof scale);
+        v = m * scale;
+    } else {
+        v = __builtin_ldexp(m, x.exp);
+    }
     return x.neg ? -v : v;
 }
 
