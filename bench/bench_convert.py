@@ -30,7 +30,9 @@ def spill_hls_time(h: int, root: Path) -> float:
     model = save_model(root / f"gru{h}.pt", GRUController(h))
     t = time.perf_counter()
     project = convert(model, root / f"spill_gru{h}") and root / f"spill_gru{h}"
-    subprocess.run(["cmake", "-S", str(project), "-B", str(project / "build")], check=True, capture_output=True)
+    subprocess.run(
+        ["cmake", "-S", str(project), "-B", str(project / "build")], check=True, capture_output=True
+    )
     subprocess.run(["cmake", "--build", str(project / "build"), "-j2"], check=True, capture_output=True)
     return time.perf_counter() - t
 
@@ -50,10 +52,16 @@ def hls4ml_time(h: int, root: Path) -> float:
 
     model = TorchGRU(h).eval()
     t = time.perf_counter()
-    cfg = hls4ml.utils.config_from_pytorch_model(model, (1, 2 * h), default_precision=PRECISION,
-                                                 granularity="name", backend="Vivado")
-    hm = hls4ml.converters.convert_from_pytorch_model(model, hls_config=cfg, output_dir=str(root / f"hls4ml_gru{h}"),
-                                                      backend="Vivado", io_type="io_parallel")
+    cfg = hls4ml.utils.config_from_pytorch_model(
+        model, (1, 2 * h), default_precision=PRECISION, granularity="name", backend="Vivado"
+    )
+    hm = hls4ml.converters.convert_from_pytorch_model(
+        model,
+        hls_config=cfg,
+        output_dir=str(root / f"hls4ml_gru{h}"),
+        backend="Vivado",
+        io_type="io_parallel",
+    )
     hm.compile()
     return time.perf_counter() - t
 
@@ -71,20 +79,31 @@ def main() -> None:
             ours = spill_hls_time(h, root)
             theirs = hls4ml_time(h, root)
             rows.append((h, ours, theirs))
-            print(f"GRU H={h}: spill-hls {ours:.2f} s, hls4ml {theirs:.2f} s, {theirs / ours:.1f}x", flush=True)
-    cpu = subprocess.run(["sh", "-c", "grep -m1 'model name' /proc/cpuinfo | cut -d: -f2"], capture_output=True,
-                         text=True).stdout.strip()
+            print(
+                f"GRU H={h}: spill-hls {ours:.2f} s, hls4ml {theirs:.2f} s, {theirs / ours:.1f}x", flush=True
+            )
+    cpu = subprocess.run(
+        ["sh", "-c", "grep -m1 'model name' /proc/cpuinfo | cut -d: -f2"], capture_output=True, text=True
+    ).stdout.strip()
     lines = [
-        "# Convert + csim build time: spill-hls vs hls4ml 1.3.0", "",
+        "# Convert + csim build time: spill-hls vs hls4ml 1.3.0",
+        "",
         f"Date: {datetime.date.today()}; machine: {cpu}, {platform.machine()}, 2 cores (shared); "
-        f"Python {platform.python_version()}, torch {torch.__version__}, hls4ml {hls4ml.__version__}.", "",
-        "Command: `python bench/bench_convert.py`", "",
-        "spill-hls: `convert()` of a GRUController(H) model.pt + `cmake -S P -B P/build` + `cmake --build P/build -j2`"
+        f"Python {platform.python_version()}, torch {torch.__version__}, hls4ml {hls4ml.__version__}.",
+        "",
+        "Command: `python bench/bench_convert.py`",
+        "",
+        "spill-hls: `convert()` of a GRUController(H) model.pt + `cmake -S P -B P/build` + "
+        "`cmake --build P/build -j2`"
         " (its own ap_types headers). hls4ml: `config_from_pytorch_model` + `convert_from_pytorch_model` + "
-        f"`compile()` of torch `nn.GRU(2H, H)` (the same cell), {PRECISION}, io_parallel, Vivado backend.", "",
-        "| H | spill-hls (s) | hls4ml (s) | speed-up |", "|---|---|---|---|",
-        *[f"| {h} | {a:.2f} | {b:.2f} | {b / a:.1f}x |" for h, a, b in rows], "",
-        "Target: at least 3x faster.", "",
+        f"`compile()` of torch `nn.GRU(2H, H)` (the same cell), {PRECISION}, io_parallel, Vivado backend.",
+        "",
+        "| H | spill-hls (s) | hls4ml (s) | speed-up |",
+        "|---|---|---|---|",
+        *[f"| {h} | {a:.2f} | {b:.2f} | {b / a:.1f}x |" for h, a, b in rows],
+        "",
+        "Target: at least 3x faster.",
+        "",
     ]
     Path(args.out).write_text("\n".join(lines))
     print(f"wrote {args.out}")
