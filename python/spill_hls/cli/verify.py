@@ -1,0 +1,45 @@
+"""`spill-hls verify PROJECT_DIR`: the fixed-point emulator against the float model in the closed
+loop, bit accuracy against the csim, latency and resources; a report in the project folder."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from spill_hls.errors import SpillHlsError
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("verify", help="verify a converted project (SDF fixed vs float, bit accuracy, budget)",
+                       description=__doc__)
+    p.add_argument("project", metavar="PROJECT_DIR", help="a folder written by spill-hls convert")
+    p.add_argument("--spills", type=int, default=1000,
+                   help="evaluation spills in the closed loop (default 1000)")
+    p.add_argument("--tolerance", type=float, default=0.005,
+                   help="largest acceptable mean SDF loss, float minus fixed (default 0.005)")
+    p.add_argument("--csim-spills", type=int, default=20,
+                   help="spills whose raw action words are compared with the csim (default 20; 0 skips)")
+    p.add_argument("--threads", type=int, default=1, help="emulator threads (default 1)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from spill_hls.verify.check import verify_project
+    from spill_hls.verify.report import summary_lines, write_report
+
+    if not 1 <= args.spills <= 1000:
+        raise SpillHlsError(f"--spills must be in [1, 1000] (the evaluation set), got {args.spills}")
+    if args.csim_spills < 0:
+        raise SpillHlsError(f"--csim-spills must be >= 0, got {args.csim_spills}")
+    if not args.tolerance >= 0:
+        raise SpillHlsError(f"--tolerance must be >= 0, got {args.tolerance}")
+    result = verify_project(args.project, args.spills, args.tolerance, args.csim_spills, max(1, args.threads))
+    files = write_report(result)
+    if args.json:
+        sys.stdout.write(json.dumps(result.summary(), indent=1) + "\n")
+    else:
+        sys.stdout.write("\n".join(summary_lines(result)) + "\n")
+        sys.stdout.write(f"  report: {files[0]}\n")
+    return 0 if not result.failures else 1

@@ -1,0 +1,150 @@
+"""`verify` of a project folder: the float model and the fixed-point emulator in the same closed loop
+on the evaluation set, the emulator against the csim raw word for raw word, and the estimator's
+latency and resources; one result object that the report and the CLI print.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from spill_hls.artifact import load_model, resolve_model_path
+from spill_hls.controllers import TorchController
+from spill_hls.convert.ir import IR, load_ir
+from spill_hls.errors import SpillHlsError
+from spill_hls.loop import run_loop
+from spill_hls.sim import SpillBatch, summarize
+from spill_hls.sim.sets import evaluation_seeds
+from spill_hls.verify.csim import BitAccuracy, check_bit_accuracy
+from spill_hls.verify.emulator import EmulatedController
+
+
+@dataclass
+class VerifyResult:
+    project: str
+    name: str
+    spills: int
+    tolerance: float
+    sdf_float: np.ndarray       # (spills,)
+    sdf_fixed: np.ndarray
+    action_float: np.ndarray    # (spills, T)
+    action_fixed: np.ndarray
+    intensity_float: np.ndarray
+    intensity_fixed: np.ndarray
+    overflows: dict[str, tuple[int, int]]
+    bit: BitAccuracy | None
+    estimate: dict[str, Any] | None = None
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def sdf_loss(self) -> np.ndarray:
+        """SDF lost by the fixed-point controller, per spill (positive: the hardware regulates worse)."""
+        return self.sdf_float - self.sdf_fixed
+
+    @property
+    def worst_spill(self) -> int:
+        return int(np.argmax(self.sdf_loss))
+
+    @property
+    def overflow_total(self) -> int:
+        return int(sum(s + w for s, w in self.overflows.values()))
+
+    @property
+    def failures(self) -> list[str]:
+        out = []
+        if self.bit is not None and not self.bit.bit_exact:
+            out.append(self.bit.summary())
+        if float(self.sdf_loss.mean()) > self.tolerance:
+            out.append(f"mean SDF loss {self.sdf_loss.mean():.5f} exceeds the tolerance {self.tolerance:g}")
+        if self.estimate is not None:
+            e = self.estimate
+            if e["latency_us"] > e["budget_us"]:
+                out.append(f"latency {e['latency_us']:.2f} us exceeds the {e['budget_us']:g} us budget")
+            if not e.get("fits_resources", True):
+                out.append(f"resources exceed the part {e['part']}")
+        return out
+
+    def summary(self) -> dict[str, Any]:
+        """The --json object (and report.json's top level)."""
+        f, x = summarize(torch.as_tensor(self.sdf_float)), summarize(torch.as_tensor(self.sdf_fixed))
+        d: dict[str, Any] = {
+            "project": self.project, "name": self.name, "spills": self.spills,
+            "bit_exact": None if self.bit is None else self.bit.bit_exact,
+            "csim_spills": None if self.bit is None else self.bit.spills,
+            "csim_mismatches": None if self.bit is None else self.bit.mismatches,
+            "first_mismatch": (None if self.bit is None or self.bit.bit_exact else vars(self.bit.first[0])),
+            "sdf_float_mean": f[0], "sdf_float_std": f[1], "sdf_fixed_mean": x[0], "sdf_fixed_std": x[1],
+            "sdf_loss_mean": float(self.sdf_loss.mean()), "sdf_loss_max": float(self.sdf_loss.max()),
+            "sdf_loss_worst_spill": self.worst_spill, "tolerance": self.tolerance,
+            "overflows": self.overflow_total,
+            "overflows_by_tensor": {k: {"saturations": s, "wraps": w} for k, (s, w) in self.overflows.items()
+                                    if s or w},
+        }
+        if self.estimate is not None:
+            for k in ("latency_cycles", "latency_us", "budget_us", "dsp", "lut", "ff", "bram", "lutram",
+                      "part", "clock_period_ns", "share", "units"):
+                if k in self.estimate:
+                    d[k] = self.estimate[k]
+            d["layers"] = self.estimate.get("layers")
+        d["notes"] = self.notes
+        d["passed"] = not self.failures
+        d["failures"] = self.failures
+        return d
+
+
+def float_model(ir: IR, project: Path) -> tuple[TorchController, list[str]]:
+    """The float controller the project was converted from (its source in ir.json), checked by hash."""
+    src = ir.source.get("model")
+    if not src:
+        raise SpillHlsError(f"{project}/ir.json names no source model; cannot run the float reference")
+    notes = []
+    candidates = [str(src)]
+    if not str(src).startswith("builtin:"):
+        candidates.append(str(project / Path(src).name))
+    for c in candidates:
+        try:
+            path = resolve_model_path(c)
+        except SpillHlsError:
+            continue
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        if ir.source.get("sha256") and digest != ir.source["sha256"]:
+            raise SpillHlsError(f"{path} has changed since the project was converted (sha256 differs); "
+                                "convert it again")
+        notes.append(f"float model: {c}")
+        return load_model(c), notes
+    raise SpillHlsError(f"the source model {src} of {project} is not found (the project keeps only ir.json)")
+
+
+def verify_project(project: str | Path, spills: int = 1000, tolerance: float = 0.005, csim_spills: int = 20,
+                   threads: int = 1, estimate: bool = True) -> VerifyResult:
+    """Run every check of `spill-hls verify` on a project folder."""
+    project = Path(project)
+    ir = load_ir(project)
+    controller, notes = float_model(ir, project)
+    controller.eval()
+    batch = SpillBatch.draw(evaluation_seeds(spills))
+    with torch.no_grad():
+        ref = run_loop(controller, batch)
+        emu = EmulatedController(ir, threads=threads)
+        fix = run_loop(emu, batch)
+    bit = None
+    if csim_spills > 0:
+        n = min(csim_spills, spills)
+        bit = check_bit_accuracy(project, emu.inputs[:n], emu.raw[:n])
+    est = None
+    if estimate:
+        from spill_hls.convert.estimate import estimate as _estimate
+        from spill_hls.convert.estimate import estimate_to_dict
+
+        est = estimate_to_dict(_estimate(ir))
+    return VerifyResult(
+        project=str(project), name=ir.name, spills=spills, tolerance=tolerance,
+        sdf_float=ref.sdf.double().numpy(), sdf_fixed=fix.sdf.double().numpy(),
+        action_float=ref.action.double().numpy(), action_fixed=fix.action.double().numpy(),
+        intensity_float=ref.intensity.double().numpy(), intensity_fixed=fix.intensity.double().numpy(),
+        overflows=emu.overflows(), bit=bit, estimate=est, notes=notes + list(ir.warnings))

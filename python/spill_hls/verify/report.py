@@ -1,0 +1,113 @@
+"""The verify report in the project folder: verify_report.md, verify_report.json and two PNGs
+(SDF fixed vs float per spill; the error trace of the worst spill)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from spill_hls.verify.check import VerifyResult
+
+FILES = ("verify_report.md", "verify_report.json", "verify_sdf.png", "verify_worst_spill.png")
+
+
+def summary_lines(r: VerifyResult) -> list[str]:
+    """The short text the CLI prints (and the report's first section)."""
+    s = r.summary()
+    lines = [
+        f"spill-hls verify {r.project} ({r.name}): {r.spills} evaluation spills x "
+        f"{r.action_float.shape[1]} ticks",
+        f"  SDF float  {s['sdf_float_mean']:.4f} +- {s['sdf_float_std']:.4f}",
+        f"  SDF fixed  {s['sdf_fixed_mean']:.4f} +- {s['sdf_fixed_std']:.4f}",
+        f"  SDF loss   mean {s['sdf_loss_mean']:+.5f}, worst {s['sdf_loss_max']:+.5f} "
+        f"(spill {s['sdf_loss_worst_spill']}); tolerance {r.tolerance:g}",
+        f"  overflows  {s['overflows']}" + (
+            " (" + ", ".join(f"{k}: {v['saturations']} sat / {v['wraps']} wrap"
+                             for k, v in s["overflows_by_tensor"].items()) + ")" if s["overflows"] else ""),
+        "  bit accuracy vs csim: " + ("not checked" if r.bit is None else r.bit.summary()),
+    ]
+    if r.estimate is not None:
+        e = r.estimate
+        u = e["units"]
+        lines.append(f"  latency    {e['latency_cycles']} cycles at {e['clock_period_ns']:g} ns = "
+                     f"{e['latency_us']:.3f} us of {e['budget_us']:g} us")
+        lines.append(f"  resources  {e['dsp']} {u['dsp']} ({100 * e['share']['dsp']:.1f} %), "
+                     f"{e['lut']} {u['lut']} ({100 * e['share']['lut']:.1f} %), "
+                     f"{e['ff']} FF ({100 * e['share']['ff']:.1f} %), "
+                     f"{e['bram']} {u['bram']} ({100 * e['share']['bram']:.1f} %) on {e['part']} (estimate)")
+    lines.append("  PASS" if not r.failures else "  FAIL: " + "; ".join(r.failures))
+    return lines
+
+
+def _markdown(r: VerifyResult) -> str:
+    out = ["# spill-hls verify", "", "```", *summary_lines(r), "```", ""]
+    if r.estimate is not None:
+        from spill_hls.convert.estimate import Estimate, LayerEstimate, format_estimate
+
+        e = dict(r.estimate)
+        e.pop("fits", None)
+        e.pop("bram18k", None)
+        e["layers"] = [LayerEstimate(**ly) for ly in e["layers"]]
+        out += ["## Latency and resources", "", format_estimate(Estimate(**e)), ""]
+    if r.bit is not None and not r.bit.bit_exact:
+        out += ["## Bit mismatches (first 10)", "", "| spill | step | emulator | csim |", "|---|---|---|---|"]
+        out += [f"| {m.spill} | {m.step} | {m.emulator} | {m.csim} |" for m in r.bit.first]
+        out.append("")
+    if r.overflow_total:
+        out += ["## Overflows", "", "| variable | saturations | wraps |", "|---|---|---|"]
+        out += [f"| {k} | {s} | {w} |" for k, (s, w) in r.overflows.items() if s or w]
+        out.append("")
+    out += ["## Figures", "", "![SDF per spill](verify_sdf.png)", "",
+            "![worst spill](verify_worst_spill.png)", ""]
+    if r.notes:
+        out += ["## Notes", "", *[f"- {n}" for n in r.notes], ""]
+    return "\n".join(out)
+
+
+def _plots(r: VerifyResult, root: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 5))
+    ax.scatter(r.sdf_float, r.sdf_fixed, s=6, alpha=0.6)
+    lo = float(min(r.sdf_float.min(), r.sdf_fixed.min()))
+    hi = float(max(r.sdf_float.max(), r.sdf_fixed.max()))
+    ax.plot([lo, hi], [lo, hi], "k--", lw=0.8)
+    ax.set_xlabel("SDF, float model")
+    ax.set_ylabel("SDF, fixed point (emulator)")
+    ax.set_title(f"{r.name}: {r.spills} evaluation spills")
+    fig.tight_layout()
+    fig.savefig(root / "verify_sdf.png", dpi=110)
+    plt.close(fig)
+
+    k = r.worst_spill
+    t = np.arange(r.action_float.shape[1]) * 0.1  # ms
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    a1.plot(t, r.intensity_float[k], lw=0.8, label="float")
+    a1.plot(t, r.intensity_fixed[k], lw=0.8, label="fixed")
+    a1.set_ylabel("intensity s")
+    a1.legend(loc="best")
+    a2.plot(t, r.action_fixed[k] - r.action_float[k], lw=0.8, color="C3")
+    a2.set_ylabel("action fixed - float (A)")
+    a2.set_xlabel("time (ms)")
+    a1.set_title(f"worst spill {k}: SDF float {r.sdf_float[k]:.4f}, fixed {r.sdf_fixed[k]:.4f}")
+    fig.tight_layout()
+    fig.savefig(root / "verify_worst_spill.png", dpi=110)
+    plt.close(fig)
+
+
+def write_report(r: VerifyResult, root: str | Path | None = None) -> list[Path]:
+    """Write the report files into the project folder (or `root`); returns their paths."""
+    root = Path(root or r.project)
+    summary: dict[str, Any] = r.summary()
+    summary["sdf_float_per_spill"] = r.sdf_float.tolist()
+    summary["sdf_fixed_per_spill"] = r.sdf_fixed.tolist()
+    (root / "verify_report.json").write_text(json.dumps(summary, indent=1) + "\n")
+    (root / "verify_report.md").write_text(_markdown(r))
+    _plots(r, root)
+    return [root / f for f in FILES]
