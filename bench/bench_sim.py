@@ -83,7 +83,8 @@ def train_step(controller: torch.nn.Module, batch: int = 32, repeat: int = 3) ->
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--threads", type=int, default=0, help="torch threads (0: leave as is)")
+    ap.add_argument("--threads", type=int, default=1,
+                    help="torch threads (default 1: on the shared 2-core machine, 2 threads thrash)")
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
     args = ap.parse_args()
     if args.threads:

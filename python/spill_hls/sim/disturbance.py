@@ -44,30 +44,53 @@ def _ripple_one(rng: np.random.Generator, cfg: SpillConfig, na: int, nb: int) ->
     return (left.T @ right).reshape(-1)
 
 
+class _OUMaps:
+    """Exact AR(1) discretisation of the OU process as two per-spill matrix products.
+
+    With the sub-steps in blocks of nb: x = local response of each block (zero start) plus the
+    carry from the previous block's end; the carries themselves are one triangular product.
+    """
+
+    def __init__(self, cfg: SpillConfig, na: int, nb: int) -> None:
+        rho = math.exp(-cfg.dt_sub / cfg.ou_tau)
+        lag = np.arange(nb)[:, None] - np.arange(nb)[None, :]
+        self.local = np.where(lag >= 0, rho ** np.maximum(lag, 0), 0.0).T       # w @ local
+        self.decay = rho ** np.arange(1, nb + 1)                                 # (nb,)
+        blk = np.arange(na)[:, None] - np.arange(na)[None, :]
+        self.carry = np.where(blk >= 0, rho ** (nb * np.maximum(blk, 0)), 0.0)  # (na, na)
+        self.gain = cfg.ou_sigma * math.sqrt(1.0 - rho * rho)
+        self.sigma = cfg.ou_sigma
+
+    def __call__(self, x0: float, white: np.ndarray) -> np.ndarray:
+        """(na, nb) OU path from the stationary start x0 (unit normal) and unit white noise."""
+        y = (white * self.gain) @ self.local                 # (na, nb), each block from zero
+        ends = y[:, -1].copy()
+        ends[0] += self.decay[-1] * x0 * self.sigma
+        c = self.carry @ ends                                # x at the end of each block
+        prev = np.concatenate([[x0 * self.sigma], c[:-1]])
+        return y + prev[:, None] * self.decay[None, :]
+
+
 def draw_disturbance(seeds: Sequence[int], cfg: SpillConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Disturbance current (B, T*M), A, at the sub-step centres and monitor gain (B, T); float64."""
+    """Disturbance current (B, T*M), A, at the sub-step centres and monitor gain (B, T); float64.
+
+    Every spill is computed alone from its own generator, with arrays of the same shapes for
+    every seed, so the result of a seed does not depend on the batch.
+    """
     n, b_count = cfg.steps, len(seeds)
     na, nb = _block_shape(n)
-    ripple = np.empty((b_count, n))
-    white = np.empty((n, b_count))        # time-major, so the OU recursion reads rows
-    x0 = np.empty(b_count)
+    ou = _OUMaps(cfg, na, nb)
+    current = np.empty((b_count, n))
     meas = np.empty((b_count, cfg.cycles))
     for i, seed in enumerate(seeds):
         rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(int(seed))))
-        ripple[i] = _ripple_one(rng, cfg, na, nb)[:n]
-        x0[i] = rng.standard_normal()
-        white[:, i] = rng.standard_normal(n)
-        meas[i] = rng.standard_normal(cfg.cycles)
-    # Exact AR(1) discretisation of the OU process, stationary start; element-wise only.
-    rho = math.exp(-cfg.dt_sub / cfg.ou_tau)
-    np.multiply(white, cfg.ou_sigma * math.sqrt(1.0 - rho * rho), out=white)
-    x = x0 * cfg.ou_sigma
-    for j in range(n):
-        x = x * rho
-        x = x + white[j]
-        white[j] = x
-    current = ripple + white.T
-    meas = 1.0 + cfg.meas_noise * meas
+        ripple = _ripple_one(rng, cfg, na, nb)
+        x0 = float(rng.standard_normal())
+        white = rng.standard_normal(na * nb, dtype=np.float32).astype(np.float64)
+        current[i] = (ripple + ou(x0, white.reshape(na, nb)).reshape(-1))[:n]
+        meas[i] = rng.standard_normal(cfg.cycles, dtype=np.float32)
+    meas *= cfg.meas_noise
+    meas += 1.0
     return current, meas
 
 
