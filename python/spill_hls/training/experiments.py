@@ -51,8 +51,8 @@ class Budget:
 
     @classmethod
     def quick(cls) -> Budget:
-        return cls(sl_steps=2, sl_batch=4, sl_val_spills=4, sl_val_every=2, gd_steps=2,
-                   grid="small", pid_val_spills=4, eval_spills=16)
+        return cls(sl_steps=1, sl_batch=2, sl_val_spills=2, sl_val_every=1, gd_steps=1,
+                   grid="small", pid_val_spills=2, eval_spills=8)
 
 
 @dataclass(frozen=True)
@@ -185,29 +185,30 @@ def _write(out: Path, name: str, title: str, md_parts: list[str], cells: list[di
 
 
 def _sizes(quick: bool) -> list[int]:
-    return [2, 4] if quick else [10, 100, 1000]
+    return [2, 3] if quick else [10, 100, 1000]
 
 
 def table1(out: Path, cache: CellCache, quick: bool) -> list[Path]:
-    sizes, hidden = _sizes(quick), 8 if quick else 64
+    sizes, hidden, channels = _sizes(quick), (8 if quick else 64), (4 if quick else 16)
     rows, cells = [], []
     for method in ("pid-grid", "pid-gd", "gru", "tcn"):
-        recs = [cache.get(Cell(method, n, hidden=hidden if method == "gru" else 16))
+        recs = [cache.get(Cell(method, n, hidden=hidden if method == "gru" else channels))
                 for n in sizes]
         cells += recs
         rows.append((METHOD_LABEL[method], recs))
     rows.append(("Oracle (limit)", _reference(sizes, cache)))
     md = _table("Table 1: sample efficiency", "Method", [f"{n} spills" for n in sizes], rows,
                 f"Mean SDF ± std on {cache.budget.eval_spills} evaluation spills; GRU hidden "
-                f"{hidden}, TCN 16 channels, no action clip.")
+                f"{hidden}, TCN {channels} channels, no action clip.")
     return _write(out, "table1", "Table 1", [md], cells, {"budget": asdict(cache.budget)})
 
 
 def table2(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     clips, n, hidden = [3.0, 5.0, 10.0], (4 if quick else 100), (8 if quick else 64)
+    channels = 4 if quick else 16
     rows, cells = [], []
     for method in ("pid-grid", "pid-gd", "gru", "tcn"):
-        recs = [cache.get(Cell(method, n, hidden=hidden if method == "gru" else 16, clip=c))
+        recs = [cache.get(Cell(method, n, hidden=hidden if method == "gru" else channels, clip=c))
                 for c in clips]
         cells += recs
         rows.append((METHOD_LABEL[method], recs))
@@ -235,8 +236,8 @@ def figure2(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     from spill_hls.controllers.baselines import OpenLoop
     from spill_hls.training.plots import sdf_scatter
 
-    n, hidden = (4 if quick else 500), (8 if quick else 64)
-    cells = [cache.get(Cell(m, n, hidden=hidden if m == "gru" else 16))
+    n, hidden, channels = (4 if quick else 500), (8 if quick else 64), (4 if quick else 16)
+    cells = [cache.get(Cell(m, n, hidden=hidden if m == "gru" else channels))
              for m in ("pid-grid", "pid-gd", "gru", "tcn")]
     seeds = evaluation_seeds(cache.budget.eval_spills)
     before = per_spill_sdf(OpenLoop(), seeds)
