@@ -37,10 +37,10 @@ def compare(spills: int, reference_dir: str | Path | None = None) -> dict:
     from spill_hls.controllers.baselines import OpenLoop
     from spill_hls.loop import run_loop
     from spill_hls.sim import SpillBatch, SpillConfig
-    from spill_hls.sim.reference import DEFAULT_DIR, reference_stats, spill_stats
+    from spill_hls.sim.reference import reference_stats, spill_stats
     from spill_hls.sim.sets import evaluation_seeds
 
-    ref = reference_stats(reference_dir or DEFAULT_DIR)
+    ref = reference_stats(reference_dir)
     batch = SpillBatch.draw(evaluation_seeds(spills), SpillConfig(), dtype=torch.float64)
     with torch.no_grad():
         trace = run_loop(OpenLoop(), batch).intensity.numpy()

@@ -7,12 +7,13 @@ the fluctuation power (DC removed) between 60 Hz and 1 kHz.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
 
-#: Where the reference files live by default (the shared folder next to the repository).
-DEFAULT_DIR = Path(__file__).resolve().parents[4] / "shared" / "reference-spills"
+#: Environment variable naming the folder of the reference files.
+REFERENCE_ENV = "SPILL_HLS_REFERENCE_DIR"
 REFERENCE_FILES = ("Normal.txt", "Pathological.txt")
 STAT_NAMES = ("sdf", "below_0.1", "above_2", "max_over_mean", "power_60_1000Hz")
 
@@ -47,8 +48,22 @@ def spill_stats(trace: np.ndarray, *, bin_s: float = 1e-4) -> dict[str, np.ndarr
     }
 
 
-def reference_stats(directory: str | Path = DEFAULT_DIR) -> dict[str, dict[str, float]]:
+def default_reference_dir() -> Path:
+    """$SPILL_HLS_REFERENCE_DIR, else the project's shared/reference-spills beside the checkout.
+
+    The files are third-party data and are not shipped with the package; a source checkout (or
+    CI's clone, run from its root) finds them in ../shared next to the repository.
+    """
+    if os.environ.get(REFERENCE_ENV):
+        return Path(os.environ[REFERENCE_ENV])
+    tail = Path("shared") / "reference-spills"
+    candidates = [Path(__file__).resolve().parents[4] / tail, Path.cwd().parent / tail, Path.cwd() / tail]
+    return next((c for c in candidates if c.is_dir()), candidates[0])
+
+
+def reference_stats(directory: str | Path | None = None) -> dict[str, dict[str, float]]:
     """{file name: {statistic: value}} for the reference spills found in `directory`."""
+    directory = default_reference_dir() if directory is None else directory
     out = {}
     for name in REFERENCE_FILES:
         path = Path(directory) / name
