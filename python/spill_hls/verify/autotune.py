@@ -1,0 +1,148 @@
+"""Precision autotune: the cheapest design, by the resource estimate, whose emulated closed-loop SDF
+loss (float minus fixed, mean over spills) stays within a tolerance.
+
+Greedy coordinate descent from the converter's defaults: for each tensor class in turn, drop
+fraction bits while the loss holds, then halve the activation tables while it holds. Integer
+bits and modes stay at the defaults (AP_RND, AP_SAT); accumulators stay exact (derived from
+their operands, so they shrink with them). Each trial is one IR and one emulated closed loop,
+seconds rather than a compile. Tuning runs on validation spills, never on the evaluation set.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+import yaml
+
+from spill_hls.artifact import load_model
+from spill_hls.controllers import TorchController
+from spill_hls.convert.estimate import estimate
+from spill_hls.convert.frontend import build_ir
+from spill_hls.convert.precision import config_from_dict
+from spill_hls.loop import run_loop
+from spill_hls.sim import SpillBatch
+from spill_hls.sim.sets import validation_seeds
+from spill_hls.verify.emulator import EmulatedController
+
+#: (integer bits, starting fraction bits) per class: the converter's defaults.
+START = {"input": (6, 10), "weight": (6, 10), "bias": (6, 10), "activation": (6, 10), "state": (6, 10),
+         "table": (2, 14), "output": (8, 10)}
+CLASSES = {"gru": ("weight", "bias", "activation", "state", "table", "input", "output"),
+           "tcn": ("weight", "bias", "activation", "input", "output"),
+           "pid": ("weight", "state", "input", "output")}
+TABLE_MIN = {"sigmoid": 16, "tanh": 8}  # size >= 2 * range (ranges 8 and 4)
+
+
+@dataclass
+class Design:
+    frac: dict[str, int]
+    tables: dict[str, int]
+
+    def config(self) -> dict[str, Any]:
+        """The converter's hls4ml-shaped config of this design."""
+        prec = {c: f"ap_fixed<{START[c][0] + f},{START[c][0]},AP_RND,AP_SAT>" for c, f in self.frac.items()}
+        model: dict[str, Any] = {"Precision": prec}
+        if self.tables:
+            model["Tables"] = {fn: {"Size": n} for fn, n in self.tables.items()}
+        return {"Model": model}
+
+
+@dataclass
+class Trial:
+    change: str
+    design: Design
+    cost: float
+    resources: dict[str, int]
+    loss_mean: float
+    loss_max: float
+    accepted: bool
+
+
+@dataclass
+class TuneResult:
+    best: Design
+    trials: list[Trial] = field(default_factory=list)
+    tolerance: float = 0.0
+    spills: int = 0
+
+    def table(self) -> str:
+        rows = ["| # | change | DSP | LUT | FF | BRAM | cost (sum of shares) | SDF loss mean | worst "
+                "| kept |",
+                "|---|---|---|---|---|---|---|---|---|---|"]
+        for i, t in enumerate(self.trials):
+            r = t.resources
+            rows.append(f"| {i} | {t.change} | {r['dsp']} | {r['lut']} | {r['ff']} | {r['bram']} | "
+                        f"{t.cost:.4f} | {t.loss_mean:+.5f} | {t.loss_max:+.5f} | "
+                        f"{'yes' if t.accepted else 'no'} |")
+        return "\n".join(rows)
+
+    def yaml(self) -> str:
+        head = (f"# spill-hls autotune: the cheapest design tried whose mean SDF loss over {self.spills} "
+                f"validation spills is <= {self.tolerance:g}\n")
+        return head + yaml.safe_dump(self.best.config(), sort_keys=False)
+
+
+class _Evaluator:
+    def __init__(self, controller: TorchController, name: str, spills: int, threads: int) -> None:
+        self.controller, self.name, self.threads = controller, name, threads
+        self.batch = SpillBatch.draw(validation_seeds(spills))
+        with torch.no_grad():
+            self.sdf_float = run_loop(controller, self.batch).sdf.double().numpy()
+
+    def __call__(self, change: str, d: Design, tolerance: float, best_cost: float | None) -> Trial:
+        ir = build_ir(self.controller, config_from_dict(d.config()), self.name, {})
+        est = estimate(ir)
+        cost = float(sum(est.share.values()))
+        res = {"dsp": est.dsp, "lut": est.lut, "ff": est.ff, "bram": est.bram}
+        with torch.no_grad():
+            emu = EmulatedController(ir, threads=self.threads)
+            sdf_fixed = run_loop(emu, self.batch).sdf.double().numpy()
+        loss = self.sdf_float - sdf_fixed
+        ok = float(loss.mean()) <= tolerance and (best_cost is None or cost <= best_cost)
+        return Trial(change, copy.deepcopy(d), cost, res, float(loss.mean()), float(np.max(loss)), ok)
+
+
+def autotune(model: str, tolerance: float = 0.002, spills: int = 200, step: int = 2, min_frac: int = 2,
+             threads: int = 1, progress: bool = False) -> TuneResult:
+    """Search per-class fraction bits and table sizes of `model` (a model.pt or builtin:NAME)."""
+    controller = load_model(model).eval()
+    kind = controller.kind
+    design = Design({c: START[c][1] for c in CLASSES[kind]},
+                    {"sigmoid": 1024, "tanh": 1024} if kind == "gru" else {})
+    ev = _Evaluator(controller, "autotune", spills, threads)
+    result = TuneResult(design, tolerance=tolerance, spills=spills)
+
+    def log(t: Trial) -> None:
+        result.trials.append(t)
+        if progress:
+            print(f"  {len(result.trials) - 1:3d} {t.change:28s} cost {t.cost:.4f} loss {t.loss_mean:+.5f} "
+                  f"{'kept' if t.accepted else '-'}", flush=True)
+
+    first = ev("start (converter defaults)", design, float("inf"), None)
+    first.accepted = True
+    log(first)
+    best_cost = first.cost
+    for cls in CLASSES[kind]:
+        while design.frac[cls] - step >= min_frac:
+            trial = copy.deepcopy(design)
+            trial.frac[cls] -= step
+            t = ev(f"{cls} frac {design.frac[cls]} -> {trial.frac[cls]}", trial, tolerance, best_cost)
+            log(t)
+            if not t.accepted:
+                break
+            design, best_cost = trial, t.cost
+    for fn in list(design.tables):
+        while design.tables[fn] // 2 >= TABLE_MIN[fn]:
+            trial = copy.deepcopy(design)
+            trial.tables[fn] //= 2
+            t = ev(f"{fn} table {design.tables[fn]} -> {trial.tables[fn]}", trial, tolerance, best_cost)
+            log(t)
+            if not t.accepted:
+                break
+            design, best_cost = trial, t.cost
+    result.best = design
+    return result
