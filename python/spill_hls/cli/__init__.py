@@ -12,7 +12,7 @@ from spill_hls.errors import SpillHlsError
 # Each command is a module in this package with `add_parser(subparsers)` and `run(args) -> int`.
 # Listed explicitly (no folder scanning); a module is imported only when its command runs,
 # so `spill-hls --help` stays fast.
-COMMANDS: dict[str, str] = {"convert": "convert", "simulate": "simulate", "compare-reference": "compare_reference", "train": "train", "evaluate": "evaluate", "experiment": "experiment", "models": "models", "verify": "verify"}
+COMMANDS: dict[str, str] = {"convert": "convert", "simulate": "simulate", "compare-reference": "compare_reference", "train": "train", "evaluate": "evaluate", "experiment": "experiment", "models": "models", "verify": "verify", "autotune": "autotune"}
 
 
 class _Parser(argparse.ArgumentParser):
