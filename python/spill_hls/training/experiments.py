@@ -10,6 +10,7 @@ two tables (GRU+SL H=64 is both table 1's GRU row and table 3's 37.44K row) is t
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 import hashlib
 import json
 import platform
@@ -72,10 +73,28 @@ class Cell:
         return f"{self.method}{h}-n{self.train_spills}{c}"
 
 
+@functools.lru_cache(maxsize=1)
+def physics_fingerprint() -> str:
+    """Digest of one open-loop training spill and one evaluation spill (rounded to 1e-4).
+
+    Catches a change of the spill model's code (disturbance draw, physics) that keeps its
+    configuration, so cached cells computed on another model are not reused.
+    """
+    from spill_hls.controllers.baselines import OpenLoop
+    from spill_hls.loop import run_loop
+    from spill_hls.training.spills import draw
+
+    with torch.no_grad():
+        trace = run_loop(OpenLoop(), draw([0, evaluation_seeds(1)[0]])).intensity
+    rounded = torch.round(trace.double() * 1e4).to(torch.int64).numpy().tobytes()
+    return hashlib.sha256(rounded).hexdigest()[:12]
+
+
 def cell_key(cell: Cell, budget: Budget) -> str:
     """Digest of everything that determines a cell's result."""
     blob = json.dumps({"cell": asdict(cell), "budget": asdict(budget),
-                       "spill_config": SpillConfig().to_dict(), "version": __version__},
+                       "spill_config": SpillConfig().to_dict(), "version": __version__,
+                       "physics": physics_fingerprint()},
                       sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:12]
 
