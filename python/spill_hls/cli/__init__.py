@@ -9,10 +9,20 @@ import sys
 from spill_hls import __version__
 from spill_hls.errors import SpillHlsError
 
-# Each command is a module in this package with `add_parser(subparsers)` and `run(args) -> int`.
-# Listed explicitly (no folder scanning); a module is imported only when its command runs,
-# so `spill-hls --help` stays fast.
-COMMANDS: dict[str, str] = {"convert": "convert", "simulate": "simulate", "compare-reference": "compare_reference", "train": "train", "evaluate": "evaluate", "experiment": "experiment", "models": "models", "verify": "verify", "autotune": "autotune"}
+# Each command is a module of this package with `add_parser(subparsers)` and `run(args) -> int`,
+# listed here explicitly (no folder scanning), in pipeline order. The modules import their heavy
+# dependencies (torch, the C++ core) inside `run`, so `spill-hls --help` stays fast.
+COMMANDS: tuple[str, ...] = (
+    "simulate",
+    "compare_reference",
+    "train",
+    "evaluate",
+    "experiment",
+    "models",
+    "convert",
+    "verify",
+    "autotune",
+)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -24,10 +34,14 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="spill-hls", description=__doc__)
+    parser = _Parser(
+        prog="spill-hls",
+        description="Train Mu2e spill-regulation controllers on the spill model, convert them to "
+        "HLS C++ with ap_fixed types, and verify the fixed-point design in the 10 kHz loop.",
+    )
     parser.add_argument("--version", action="version", version=f"spill-hls {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for name, module in COMMANDS.items():
+    for module in COMMANDS:
         importlib.import_module(f"spill_hls.cli.{module}").add_parser(sub)
     return parser
 
