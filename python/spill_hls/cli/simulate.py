@@ -7,8 +7,6 @@ import json
 import time
 from pathlib import Path
 
-import torch
-
 from spill_hls.errors import SpillHlsError
 
 CONTROLLERS = ("none", "oracle")
@@ -40,6 +38,8 @@ def _check(args: argparse.Namespace) -> None:
                             f"got {args.controller!r}")
     if args.device not in ("cpu", "cuda"):
         raise SpillHlsError(f"--device must be cpu or cuda, got {args.device!r}")
+    import torch
+
     if args.device == "cuda" and not torch.cuda.is_available():
         raise SpillHlsError("--device cuda: no CUDA device is available here")
     if args.dtype not in ("float32", "float64"):
@@ -56,6 +56,8 @@ def _check(args: argparse.Namespace) -> None:
 
 def run(args: argparse.Namespace) -> int:
     _check(args)
+    import torch
+
     from spill_hls.controllers.baselines import OpenLoop, Oracle
     from spill_hls.loop import run_loop
     from spill_hls.sim import SpillBatch, SpillConfig, SpillModel, summarize
