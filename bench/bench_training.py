@@ -55,6 +55,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("-o", "--output", default="bench/results/training_speed.md")
+    ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     args = ap.parse_args()
     makers = {"GRU H=16": lambda: GRUController(16), "GRU H=64": lambda: GRUController(64),
               "GRU H=128": lambda: GRUController(128), "TCN 16ch": lambda: TCNController(),
@@ -66,7 +67,7 @@ def main() -> None:
              f"{args.repeats}; shared machine, so treat as indicative.", "",
              "| controller | threads | batch 32 | batch 128 | no-grad eval, 1000 spills |",
              "|---|---|---|---|---|"]
-    for threads in (1, 2):
+    for threads in args.threads:
         torch.set_num_threads(threads)
         for name, make in makers.items():
             b32 = adam_step_seconds(make, 32, args.repeats)
@@ -74,6 +75,7 @@ def main() -> None:
             ev = eval_seconds(make, 1000)
             lines.append(f"| {name} | {threads} | {b32:.3f} | {b128:.3f} | {ev:.2f} |")
             print(lines[-1], flush=True)
+            Path(args.output).write_text("\n".join(lines + ["", "(partial: run in progress)", ""]))
     torch.set_num_threads(1)
     lines += ["", f"Open loop, 1000 spills, no grad, 1 thread: {eval_seconds(OpenLoop, 1000):.2f} s", ""]
     Path(args.output).write_text("\n".join(lines))

@@ -36,3 +36,10 @@ def test_experiment_bad_arguments(tmp_path, capsys):
     (tmp_path / "file").write_text("x")
     assert main(["experiment", "table1", "--quick", "-o", str(tmp_path / "file")]) == 2
     assert main(["experiment", "table1", "--quick", "--eval-spills", "0"]) == 2
+
+
+def test_figure1_draws_one_spill(tmp_path, capsys):
+    assert main(["experiment", "figure1", "--quick", "--quiet", "-o", str(tmp_path)]) == 0
+    assert (tmp_path / "figure1.png").read_bytes()[:4] == b"\x89PNG"
+    info = json.loads((tmp_path / "figure1.json").read_text())
+    assert info["corrected_sdf"] > 0 and info["model"] == "builtin:gru16"

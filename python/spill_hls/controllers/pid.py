@@ -53,6 +53,13 @@ class PIDController(TorchController):
     def hyperparameters(self) -> dict[str, Any]:
         return {"integral_limit": self.integral_limit}
 
+    def summary(self) -> str:
+        if self.gp.numel() != 1:
+            return f"PID(batch of {self.gp.numel()} gain triplets)"
+        gp, gi, gd = self.gains()
+        clip = "none" if self.clip is None else f"{self.clip:g} A"
+        return f"PID(Gp={gp:.4g}, Gi={gi:.4g}, Gd={gd:.4g}, clip={clip}): 3 parameters"
+
     def gains(self) -> tuple[float, float, float]:
         """The gains of a single (non-batched) PID as plain floats."""
         return tuple(float(g.detach()[0]) for g in (self.gp, self.gi, self.gd))  # type: ignore[return-value]

@@ -43,6 +43,7 @@ class SLConfig:
     val_spills: int = 64
     val_every: int = 10            #: Adam steps between validations
     patience: int = 10             #: validations without improvement before stopping
+    schedule: str = "constant"     #: learning rate: constant, or cosine (decay to lr/10)
 
     def total_steps(self) -> int:
         per_epoch = math.ceil(self.train_spills / min(self.batch, self.train_spills))
@@ -70,6 +71,10 @@ def train_supervised(cfg: SLConfig, spill_config: SpillConfig | None = None, *,
     opt = torch.optim.Adam(ctrl.parameters(), lr=cfg.lr)
     batch = min(cfg.batch, cfg.train_spills)
     total = cfg.total_steps()
+    if cfg.schedule not in ("constant", "cosine"):
+        raise ValueError(f"schedule must be constant or cosine, got {cfg.schedule!r}")
+    sched = (torch.optim.lr_scheduler.CosineAnnealingLR(opt, total, eta_min=cfg.lr / 10)
+             if cfg.schedule == "cosine" else None)
     history: list[dict[str, float]] = []
     best_sdf, best_state, best_step, stale = -math.inf, None, 0, 0
     order: list[int] = []
@@ -88,6 +93,8 @@ def train_supervised(cfg: SLConfig, spill_config: SpillConfig | None = None, *,
         loss.backward()
         torch.nn.utils.clip_grad_norm_(ctrl.parameters(), cfg.grad_clip)
         opt.step()
+        if sched is not None:
+            sched.step()
         record = {"step": step, "loss": float(loss.detach())}
         if step % cfg.val_every == 0 or step == total:
             val = float(per_spill_sdf(ctrl, val_seeds, spill_config, device=device).mean())
