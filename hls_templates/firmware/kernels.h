@@ -1,7 +1,14 @@
 // spill-hls kernels: the arithmetic of each IR layer op, as C++ templates over config structs
 // (parameters.h). Every expression is evaluated in full precision, as ap_fixed does, and rounds
-// only where it is assigned to a typed variable; the IR documents the same sequence, so the
-// emulator computes the same bits. C++14, no dynamic memory, loops with constant bounds.
+// only where it is assigned to a typed variable; the IR documents the same sequence
+// (python/spill_hls/convert/IR.md), so the emulator computes the same bits. C++14, no dynamic
+// memory, loops with constant bounds.
+//
+// Constants (weights, biases, tables, PID gains) are arrays of raw words (weights.h): a C integer
+// per value in the C simulation, ap_int<W> in synthesis (parameters.h), reinterpreted as their
+// fixed type where they are read (word<T>). Plain integer arrays are static data, so a big
+// weights.h compiles in a fraction of a second with any ap_types headers; an array of ap_fixed
+// initialised from doubles costs one dynamic constructor per value (minutes with the vendor's).
 #ifndef SPILL_KERNELS_H
 #define SPILL_KERNELS_H
 
@@ -10,24 +17,37 @@
 
 namespace spill {
 
+// The fixed-point value of type T whose raw bits are `raw` (its low T::width bits): a pure
+// reinterpretation, no rounding and no hardware.
+template <class T, class R>
+T word(const R& raw) {
+    SPILL_PRAGMA(HLS INLINE)
+    T t = 0;
+    t.range(T::width - 1, 0) = raw;
+    return t;
+}
+
 // Table lookup: index = raw bits of index_t(x + range), an unsigned saturating type whose LSB is
 // the table step: it rounds (or truncates) and clamps to [0, size - 1] by itself.
 template <class TCFG, class in_t>
-typename TCFG::value_t lookup(const in_t& x, const typename TCFG::value_t table[TCFG::size]) {
+typename TCFG::value_t lookup(const in_t& x, const typename TCFG::raw_t table[TCFG::size]) {
     SPILL_PRAGMA(HLS INLINE)
     typename TCFG::index_t i = x + typename TCFG::range_t(TCFG::range);
-    return table[i.range(TCFG::index_bits - 1, 0).to_uint()];
+    return word<typename TCFG::value_t>(table[i.range(TCFG::index_bits - 1, 0).to_uint()]);
 }
 
 // Dense: y[o] = act(acc), acc = bias[o] + sum_j w[o][j] * x[j], accumulated in order j = 0, 1, ...
 template <class CFG, class x_t, class y_t>
-void dense(const x_t x[CFG::n_in], y_t y[CFG::n_out], const typename CFG::weight_t w[CFG::n_out * CFG::n_in],
-           const typename CFG::bias_t b[CFG::n_out]) {
+void dense(const x_t x[CFG::n_in], y_t y[CFG::n_out],
+           const typename CFG::weight_raw_t w[CFG::n_out * CFG::n_in],
+           const typename CFG::bias_raw_t b[CFG::n_out]) {
+    typedef typename CFG::weight_t weight_t;
+    typedef typename CFG::bias_t bias_t;
     SPILL_PRAGMA(HLS PIPELINE II = CFG::reuse_factor)
     SPILL_PRAGMA(HLS ARRAY_PARTITION variable = w cyclic factor = CFG::multipliers)
     for (int o = 0; o < CFG::n_out; o++) {
-        typename CFG::accum_t acc = b[o];
-        for (int j = 0; j < CFG::n_in; j++) acc = acc + w[o * CFG::n_in + j] * x[j];
+        typename CFG::accum_t acc = word<bias_t>(b[o]);
+        for (int j = 0; j < CFG::n_in; j++) acc = acc + word<weight_t>(w[o * CFG::n_in + j]) * x[j];
         if (CFG::relu && acc < 0) acc = 0;
         y[o] = acc;
     }
@@ -38,21 +58,23 @@ void dense(const x_t x[CFG::n_in], y_t y[CFG::n_out], const typename CFG::weight
 //   n = tanh(W_in x + b_in + r * (W_hn h + b_hn)), h' = n + z * (h - n)  (= (1 - z) n + z h).
 template <class CFG, class x_t>
 void gru(const x_t x[CFG::n_in], typename CFG::state_t h[CFG::n_hid],
-         const typename CFG::weight_t w_ih[3 * CFG::n_hid * CFG::n_in],
-         const typename CFG::weight_t w_hh[3 * CFG::n_hid * CFG::n_hid],
-         const typename CFG::bias_t b_ih[3 * CFG::n_hid], const typename CFG::bias_t b_hh[3 * CFG::n_hid],
-         const typename CFG::table_t sigmoid_table[CFG::sigmoid_cfg::size],
-         const typename CFG::table_t tanh_table[CFG::tanh_cfg::size]) {
+         const typename CFG::weight_raw_t w_ih[3 * CFG::n_hid * CFG::n_in],
+         const typename CFG::weight_raw_t w_hh[3 * CFG::n_hid * CFG::n_hid],
+         const typename CFG::bias_raw_t b_ih[3 * CFG::n_hid], const typename CFG::bias_raw_t b_hh[3 * CFG::n_hid],
+         const typename CFG::sigmoid_cfg::raw_t sigmoid_table[CFG::sigmoid_cfg::size],
+         const typename CFG::tanh_cfg::raw_t tanh_table[CFG::tanh_cfg::size]) {
     SPILL_PRAGMA(HLS PIPELINE II = CFG::reuse_factor)
     SPILL_PRAGMA(HLS ARRAY_PARTITION variable = w_ih cyclic factor = CFG::multipliers_ih)
     SPILL_PRAGMA(HLS ARRAY_PARTITION variable = w_hh cyclic factor = CFG::multipliers_hh)
     typedef typename CFG::accum_t accum_t;
+    typedef typename CFG::weight_t weight_t;
+    typedef typename CFG::bias_t bias_t;
     accum_t ax[3 * CFG::n_hid], ah[3 * CFG::n_hid];
     for (int g = 0; g < 3 * CFG::n_hid; g++) {
-        accum_t a = b_ih[g];
-        for (int j = 0; j < CFG::n_in; j++) a = a + w_ih[g * CFG::n_in + j] * x[j];
-        accum_t c = b_hh[g];
-        for (int j = 0; j < CFG::n_hid; j++) c = c + w_hh[g * CFG::n_hid + j] * h[j];
+        accum_t a = word<bias_t>(b_ih[g]);
+        for (int j = 0; j < CFG::n_in; j++) a = a + word<weight_t>(w_ih[g * CFG::n_in + j]) * x[j];
+        accum_t c = word<bias_t>(b_hh[g]);
+        for (int j = 0; j < CFG::n_hid; j++) c = c + word<weight_t>(w_hh[g * CFG::n_hid + j]) * h[j];
         ax[g] = a;
         ah[g] = c;
     }
@@ -73,8 +95,10 @@ void gru(const x_t x[CFG::n_in], typename CFG::state_t h[CFG::n_hid],
 // y[o] = act(b[o] + sum_i sum_j w[o][i][j] * buf[i][j * dilation]), in order i, then j.
 template <class CFG, class x_t, class y_t>
 void conv1d_stream(const x_t x[CFG::c_in], x_t buf[CFG::c_in * CFG::buf_len], y_t y[CFG::c_out],
-                   const typename CFG::weight_t w[CFG::c_out * CFG::c_in * CFG::kernel],
-                   const typename CFG::bias_t b[CFG::c_out]) {
+                   const typename CFG::weight_raw_t w[CFG::c_out * CFG::c_in * CFG::kernel],
+                   const typename CFG::bias_raw_t b[CFG::c_out]) {
+    typedef typename CFG::weight_t weight_t;
+    typedef typename CFG::bias_t bias_t;
     SPILL_PRAGMA(HLS PIPELINE II = CFG::reuse_factor)
     SPILL_PRAGMA(HLS ARRAY_PARTITION variable = w cyclic factor = CFG::multipliers)
     SPILL_PRAGMA(HLS ARRAY_PARTITION variable = buf complete)
@@ -83,10 +107,11 @@ void conv1d_stream(const x_t x[CFG::c_in], x_t buf[CFG::c_in * CFG::buf_len], y_
         buf[i * CFG::buf_len + CFG::buf_len - 1] = x[i];
     }
     for (int o = 0; o < CFG::c_out; o++) {
-        typename CFG::accum_t acc = b[o];
+        typename CFG::accum_t acc = word<bias_t>(b[o]);
         for (int i = 0; i < CFG::c_in; i++)
             for (int j = 0; j < CFG::kernel; j++)
-                acc = acc + w[(o * CFG::c_in + i) * CFG::kernel + j] * buf[i * CFG::buf_len + j * CFG::dilation];
+                acc = acc + word<weight_t>(w[(o * CFG::c_in + i) * CFG::kernel + j]) *
+                                buf[i * CFG::buf_len + j * CFG::dilation];
         if (CFG::relu && acc < 0) acc = 0;
         y[o] = acc;
     }
@@ -98,15 +123,21 @@ void conv1d_stream(const x_t x[CFG::c_in], x_t buf[CFG::c_in * CFG::buf_len], y_
 //   the integrator takes the candidate only while u lies within [-bound, bound].
 template <class CFG, class e_t, class y_t>
 void pid(const e_t e[1], y_t y[1], typename CFG::state_t integral[1], e_t prev_e[1],
-         const typename CFG::weight_t gains[3], const typename CFG::state_t limit[1], const y_t& bound) {
+         const typename CFG::weight_raw_t gains_raw[3], const typename CFG::state_raw_t limit_raw[1],
+         const y_t& bound) {
     SPILL_PRAGMA(HLS PIPELINE II = CFG::reuse_factor)
-    typename CFG::state_t candidate;
-    if (integral[0] + e[0] > limit[0]) candidate = limit[0];
-    else if (integral[0] + e[0] < -limit[0]) candidate = -limit[0];
+    typedef typename CFG::weight_t weight_t;
+    typedef typename CFG::state_t state_t;
+    const weight_t gp = word<weight_t>(gains_raw[0]), gi = word<weight_t>(gains_raw[1]),
+                   gd = word<weight_t>(gains_raw[2]);
+    const state_t limit = word<state_t>(limit_raw[0]);
+    state_t candidate;
+    if (integral[0] + e[0] > limit) candidate = limit;
+    else if (integral[0] + e[0] < -limit) candidate = -limit;
     else candidate = integral[0] + e[0];
-    typename CFG::accum_t acc = gains[0] * e[0];
-    acc = acc + gains[1] * candidate;
-    acc = acc + gains[2] * (e[0] - prev_e[0]);
+    typename CFG::accum_t acc = gp * e[0];
+    acc = acc + gi * candidate;
+    acc = acc + gd * (e[0] - prev_e[0]);
     y_t u = -acc;
     if (!(u > bound || u < -bound)) integral[0] = candidate;
     prev_e[0] = e[0];

@@ -39,6 +39,27 @@ def literals(c: Const) -> list[str]:
     return [literal(v) for v in raw_to_float(c.raw, c.precision)]
 
 
+#: The C integer that holds a raw word of up to this many bits (signed, unsigned), narrowest first.
+_C_INTS = [
+    (8, "signed char", "unsigned char"),
+    (16, "short", "unsigned short"),
+    (32, "int", "unsigned"),
+    (64, "long long", "unsigned long long"),
+]
+
+
+def raw_type(precision: str) -> str:
+    """The raw-word type of constants of `precision`: SPILL_RAW_T(C integer, ap_int<W>) (parameters.h)."""
+    f = format_info(precision)
+    ctype = next(s if f.signed else u for bits, s, u in _C_INTS if f.width <= bits)
+    return f"SPILL_RAW_T({ctype}, {'ap_int' if f.signed else 'ap_uint'}<{f.width}>)"
+
+
+def raw_literals(c: Const) -> list[str]:
+    """The raw integers of `c` as C++ integer literals (the type of the array converts them exactly)."""
+    return [str(r) if -(1 << 31) < r < (1 << 31) else f"{r}LL" for r in c.raw]
+
+
 def multipliers(products: int, reuse_factor: int) -> int:
     return max(1, math.ceil(products / reuse_factor))
 
@@ -69,6 +90,8 @@ def render_project(ir: IR, extra: dict[str, object] | None = None) -> dict[str, 
         "ir": ir,
         "version": __version__,
         "literals": literals,
+        "raw_literals": raw_literals,
+        "raw_type": raw_type,
         "multipliers": multipliers,
         "weight_precision": weight_precision,
         "out_frac": out.frac,
