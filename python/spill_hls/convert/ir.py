@@ -9,8 +9,10 @@ re-quantises.
 
 from __future__ import annotations
 
+import copy
 import json
-from dataclasses import asdict, dataclass, field
+import re
+from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any, Literal
 
@@ -198,11 +200,25 @@ class IR:
 
     # ----- serialisation
     def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
+        d = _plain(self)
         return {"format": d.pop("format"), "version": d.pop("version"), **d}
 
     def to_json(self) -> str:
-        return json.dumps(self.to_dict(), indent=1)
+        """Indented JSON, each array of numbers on one line (a 64-unit GRU: 0.05 s, not 0.5 s)."""
+        blobs: list[str] = []
+
+        def pack(o: Any) -> Any:
+            if isinstance(o, dict):
+                return {k: pack(v) for k, v in o.items()}
+            if isinstance(o, list):
+                if len(o) > 1 and _numbers(o):
+                    blobs.append(json.dumps(o))
+                    return f"\x00{len(blobs) - 1}\x00"
+                return [pack(x) for x in o]
+            return o
+
+        text = json.dumps(pack(self.to_dict()), indent=1)
+        return re.sub(r'"\\u0000(\d+)\\u0000"', lambda m: blobs[int(m.group(1))], text)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> IR:
@@ -238,6 +254,21 @@ class IR:
             raise SpillHlsError(f"IR is malformed: {type(exc).__name__}: {exc}") from None
         validate(ir)
         return ir
+
+
+def _numbers(o: list[Any]) -> bool:
+    return all(type(x) is int or type(x) is float for x in o)
+
+
+def _plain(o: Any) -> Any:
+    """dataclasses.asdict without its per-element deep copy (arrays of numbers are copied whole)."""
+    if is_dataclass(o) and not isinstance(o, type):
+        return {f.name: _plain(getattr(o, f.name)) for f in fields(o)}
+    if isinstance(o, list):
+        return list(o) if _numbers(o) else [_plain(x) for x in o]
+    if isinstance(o, dict):
+        return {k: _plain(v) for k, v in o.items()}
+    return copy.deepcopy(o)
 
 
 def load_ir(path: str | Path) -> IR:
