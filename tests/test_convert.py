@@ -34,7 +34,7 @@ def _tcn() -> TCNController:
     with torch.no_grad():
         for i, conv in enumerate(c.convs):
             conv.weight.normal_()
-            conv.weight.mul_((16.0 if i == 0 else 1.0) / conv.weight.abs().sum((1, 2)).max())
+            conv.weight.mul_((3.0 if i == 0 else 1.0) / conv.weight.abs().sum((1, 2)).max())
             conv.bias.uniform_(0.0, 0.5)
         c.head.weight.normal_()
         c.head.weight.div_(c.head.weight.abs().sum())
@@ -70,7 +70,7 @@ def projects(tmp_path_factory):
     for name, c in _models().items():
         model = save_model(root / f"{name}.pt", c)
         project = root / name
-        precision = "ap_fixed<20,6,AP_RND,AP_SAT>" if name == "tcn" else None
+        precision = "ap_fixed<24,6,AP_RND,AP_SAT>" if name == "tcn" else None
         ir = convert(model, project, apply_overrides(HLSConfig(), precision=precision))
         out[name] = (c, ir, project, _build(project, project / "build"))
     return out

@@ -35,6 +35,7 @@ def _write_vectors(v: Vectors, root: Path) -> None:
         f.write(
             f"# spill-hls testbench input: {v.intensity.shape[0]} spills x {v.intensity.shape[1]} ticks, "
             "one spill per line, normalised intensity samples s\n"
+            f"# open-loop spills (spill_hls.sim, zero action), evaluation seeds {v.seeds[0]}..{v.seeds[-1]}\n"
         )
         for row in v.intensity:
             f.write(" ".join(repr(float(x)) for x in row) + "\n")
@@ -58,6 +59,7 @@ def write_project(ir: IR, controller: TorchController, out: str | Path, force: b
             "steps": vectors.intensity.shape[1],
             "tolerance": vectors.tolerance,
             "bound_kind": vectors.bound_kind,
+            "seeds": f"{vectors.seeds[0]}..{vectors.seeds[-1]}",
         },
     )
     prepare_dir(root, force)

@@ -1,12 +1,14 @@
 """Test vectors of a generated project: intensity sequences, the float model's actions on them, and
 the bound within which the fixed-point csim must follow the float model.
 
-The sequences are synthetic (a start-of-spill transient, 60 Hz and 720 Hz ripple, noise), so the
-converter needs no spill model. The bound follows from the precision: for the TCN (a finite
-window, no feedback) and for the PID (while it neither saturates nor clamps) it is a worst-case
-error propagation through every cast and quantised constant; for the GRU, whose recurrence
-admits no useful worst case, it is a loose sanity bound (5 % of the largest action plus 16 LSB),
-and bit accuracy is `spill-hls verify`'s job.
+The sequences are the observed intensity of the first evaluation spills run open loop (spill_hls.sim
+through spill_hls.loop with the zero-action OpenLoop controller): the ripple, transients and
+spikes the controller meets in the real loop, unregulated, so every controller sees the same
+inputs and no controller is needed to make them (0.1 s for 20 spills). The bound follows from the
+precision: for the TCN (a finite window, no feedback) and for the PID (while it neither saturates
+nor clamps) it is a worst-case error propagation through every cast and quantised constant; for
+the GRU, whose recurrence admits no useful worst case, it is a loose sanity bound (5 % of the
+largest action plus 16 LSB), and bit accuracy is `spill-hls verify`'s job.
 """
 
 from __future__ import annotations
@@ -18,12 +20,14 @@ import numpy as np
 import torch
 
 from spill_hls.controllers import PIDController, TCNController, TorchController
+from spill_hls.controllers.baselines import OpenLoop
 from spill_hls.convert.formats import format_info, quantize_raw, raw_to_float
 from spill_hls.convert.ir import IR, Const, Conv1DStream, Dense
+from spill_hls.loop import run_loop
+from spill_hls.sim import SpillBatch, SpillConfig
+from spill_hls.sim.sets import evaluation_seeds
 
-STEPS = 430
 SPILLS = 20
-TICK_S = 1e-4
 
 
 @dataclass
@@ -32,20 +36,17 @@ class Vectors:
     expected: np.ndarray  # (spills, steps), float model's actions
     tolerance: float
     bound_kind: str  # "worst-case" | "sanity"
+    seeds: list[int]  # the spill-model seeds of the rows
 
 
-def synthetic_intensity(spills: int = SPILLS, steps: int = STEPS, seed: int = 0) -> np.ndarray:
-    """Deterministic intensity-like sequences around s = 1."""
-    rng = np.random.default_rng(seed)
-    t = np.arange(steps) * TICK_S
-    out = np.empty((spills, steps))
-    for k in range(spills):
-        transient = -rng.uniform(0.0, 0.4) * np.exp(-t / rng.uniform(2e-3, 8e-3))
-        ripple = rng.uniform(0, 0.08) * np.sin(2 * np.pi * 60 * t + rng.uniform(0, 6.3))
-        ripple += rng.uniform(0, 0.03) * np.sin(2 * np.pi * 720 * t + rng.uniform(0, 6.3))
-        noise = np.convolve(rng.normal(0, 0.02, steps), np.ones(4) / 4, mode="same")
-        out[k] = 1.0 + transient + ripple + noise
-    return out
+def open_loop_intensity(
+    spills: int = SPILLS, config: SpillConfig | None = None
+) -> tuple[np.ndarray, list[int]]:
+    """(spills, cycles) observed intensity of the first evaluation spills, unregulated; their seeds."""
+    seeds = evaluation_seeds(spills)
+    batch = SpillBatch.draw(seeds, config or SpillConfig(), device="cpu", dtype=torch.float64)
+    with torch.no_grad():
+        return run_loop(OpenLoop(), batch).intensity.numpy().copy(), seeds
 
 
 def float_actions(controller: TorchController, intensity: np.ndarray) -> np.ndarray:
@@ -150,11 +151,9 @@ def _pid_bound(c: PIDController, ir: IR, intensity: np.ndarray, expected: np.nda
     return err + _cast_err(ir.tensor(ly.output).precision) + format_info(ir.output.precision).lsb
 
 
-def make_vectors(
-    controller: TorchController, ir: IR, spills: int = SPILLS, steps: int = STEPS, seed: int = 0
-) -> Vectors:
+def make_vectors(controller: TorchController, ir: IR, spills: int = SPILLS) -> Vectors:
     """Inputs, float expectations and the csim tolerance for a project."""
-    intensity = synthetic_intensity(spills, steps, seed)
+    intensity, seeds = open_loop_intensity(spills)
     expected = float_actions(controller, intensity)
     tol, kind = float("inf"), "worst-case"
     if isinstance(controller, TCNController):
@@ -164,4 +163,4 @@ def make_vectors(
     if not np.isfinite(tol):
         tol = 0.05 * float(np.abs(expected).max()) + 16 * format_info(ir.output.precision).lsb
         kind = "sanity"
-    return Vectors(intensity, expected, tol, kind)
+    return Vectors(intensity, expected, tol, kind, seeds)
