@@ -71,7 +71,8 @@ def train_pid_gd(cfg: PIDGDConfig, spill_config: SpillConfig | None = None, *,
         prev = gains.detach().clone()
         opt.zero_grad(set_to_none=True)
         loss.backward()
-        opt.step()
+        if all(p.grad is not None and torch.isfinite(p.grad).all() for p in params):
+            opt.step()              # a non-finite gradient is skipped, not applied
         with torch.no_grad():                       # gains stay negative feedback
             for p in params:
                 p.clamp_(min=0.0)

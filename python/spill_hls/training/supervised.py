@@ -81,7 +81,7 @@ def train_supervised(cfg: SLConfig, spill_config: SpillConfig | None = None, *,
     start = time.perf_counter()
     bar = tqdm(total=total, desc=f"{cfg.kind}{cfg.hidden} n={cfg.train_spills}",
                disable=not progress, leave=False)
-    step = 0
+    step = skipped = 0
     for step in range(1, total + 1):
         if len(order) < batch:
             order += torch.randperm(cfg.train_spills, generator=gen).tolist()
@@ -91,8 +91,11 @@ def train_supervised(cfg: SLConfig, spill_config: SpillConfig | None = None, *,
         loss = sl_loss(res.intensity)
         opt.zero_grad(set_to_none=True)
         loss.backward()
-        torch.nn.utils.clip_grad_norm_(ctrl.parameters(), cfg.grad_clip)
-        opt.step()
+        norm = torch.nn.utils.clip_grad_norm_(ctrl.parameters(), cfg.grad_clip)
+        if torch.isfinite(norm) and torch.isfinite(loss):
+            opt.step()
+        else:                       # a non-finite gradient would poison the weights: skip it
+            skipped += 1
         if sched is not None:
             sched.step()
         record = {"step": step, "loss": float(loss.detach())}
@@ -121,6 +124,6 @@ def train_supervised(cfg: SLConfig, spill_config: SpillConfig | None = None, *,
         "loss": "L_SL = mean |I_corr - 1|", "validation_seeds": [val_seeds[0], val_seeds[-1] + 1],
         "validation_sdf": best_sdf, "best_step": best_step, "steps_run": step,
         "wall_s": round(wall, 2), "device": str(device),
-        "s_per_step": round(wall / max(step, 1), 3),
+        "s_per_step": round(wall / max(step, 1), 3), "skipped_nonfinite_steps": skipped,
     }
     return TrainResult(ctrl.cpu().eval(), prov, wall, history)
