@@ -14,6 +14,8 @@ largest action plus 16 LSB), and bit accuracy is `spill-hls verify`'s job.
 from __future__ import annotations
 
 import copy
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,23 +46,29 @@ def open_loop_intensity(
 ) -> tuple[np.ndarray, list[int]]:
     """(spills, cycles) observed intensity of the first evaluation spills, unregulated; their seeds."""
     seeds = evaluation_seeds(spills)
-    batch = SpillBatch.draw(seeds, config or SpillConfig(), device="cpu", dtype=torch.float64)
-    with torch.no_grad():
+    with _one_thread(), torch.no_grad():
+        batch = SpillBatch.draw(seeds, config or SpillConfig(), device="cpu", dtype=torch.float64)
         return run_loop(OpenLoop(), batch).intensity.numpy().copy(), seeds
+
+
+@contextmanager
+def _one_thread() -> Iterator[None]:
+    """Small per-step tensors: extra torch threads only contend (0.1 s becomes 1 to 10 s on 2 busy cores)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)
 
 
 def float_actions(controller: TorchController, intensity: np.ndarray) -> np.ndarray:
     """The float model's actions (float64), spill-start reset, one step per sample."""
     c = copy.deepcopy(controller).double().eval()
     s = torch.as_tensor(intensity, dtype=torch.float64)
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # tiny per-step ops: extra threads only contend (10x slower on 2 cores)
-    try:
+    with _one_thread(), torch.no_grad():
         c.reset_state(s.shape[0], torch.device("cpu"), torch.float64)
-        with torch.no_grad():
-            return torch.stack([c.step(s[:, t]) for t in range(s.shape[1])], 1).numpy()
-    finally:
-        torch.set_num_threads(threads)
+        return torch.stack([c.step(s[:, t]) for t in range(s.shape[1])], 1).numpy()
 
 
 def _cast_err(precision: str) -> float:
