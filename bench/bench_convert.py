@@ -15,6 +15,7 @@ import argparse
 import datetime
 import os
 import platform
+import resource
 import statistics
 import subprocess
 import tempfile
@@ -31,6 +32,12 @@ from spill_hls.vendor import vendor_ap_types_dir
 PRECISION = "ap_fixed<16,6,AP_RND,AP_SAT>"
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and its waited-for children (compilers), user + system."""
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def _cmake(project: Path, build: Path, *args: str) -> tuple[float, float]:
     """(configure, build) seconds of the project's csim."""
     t0 = time.perf_counter()
@@ -43,10 +50,11 @@ def _cmake(project: Path, build: Path, *args: str) -> tuple[float, float]:
 def spill_hls_time(h: int, root: Path, run: int, vendor: Path | None) -> dict[str, float]:
     model = save_model(root / f"gru{h}_{run}.pt", GRUController(h))
     project = root / f"spill_gru{h}_{run}"
-    t = time.perf_counter()
+    c0, t = _cpu(), time.perf_counter()
     convert(model, project)
     out = {"convert": time.perf_counter() - t}
     out["configure"], out["build"] = _cmake(project, project / "build")
+    out["cpu"] = _cpu() - c0
     out["total"] = out["convert"] + out["configure"] + out["build"]
     if vendor is not None:
         c, b = _cmake(project, project / "build_vendor", f"-DAP_TYPES_DIR={vendor}")
@@ -64,11 +72,12 @@ class TorchGRU(torch.nn.Module):
         return y
 
 
-def hls4ml_time(h: int, root: Path, run: int) -> float:
+def hls4ml_time(h: int, root: Path, run: int) -> tuple[float, float]:
+    """(wall, CPU) seconds."""
     import hls4ml
 
     model = TorchGRU(h).eval()
-    t = time.perf_counter()
+    c0, t = _cpu(), time.perf_counter()
     cfg = hls4ml.utils.config_from_pytorch_model(
         model, (1, 2 * h), default_precision=PRECISION, granularity="name", backend="Vivado"
     )
@@ -80,7 +89,7 @@ def hls4ml_time(h: int, root: Path, run: int) -> float:
         io_type="io_parallel",
     )
     hm.compile()
-    return time.perf_counter() - t
+    return time.perf_counter() - t, _cpu() - c0
 
 
 def _med(xs: list[float]) -> float:
@@ -102,10 +111,14 @@ def main() -> None:
         for h in (8, 64):
             ours: list[dict[str, float]] = []
             theirs: list[float] = []
+            theirs_cpu: list[float] = []
             for run in range(args.repeats):
                 ours.append(spill_hls_time(h, root, run, vendor))
-                theirs.append(hls4ml_time(h, root, run))
+                wall, cpu = hls4ml_time(h, root, run)
+                theirs.append(wall)
+                theirs_cpu.append(cpu)
             med = {k: _med([o[k] for o in ours]) for k in ours[0]}
+            med["hls4ml_cpu"] = _med(theirs_cpu)
             rows.append((h, med, _med(theirs), min(o["total"] for o in ours), min(theirs)))
             print(
                 f"GRU H={h}: spill-hls {med['total']:.2f} s (convert {med['convert']:.2f}, configure "
@@ -132,14 +145,17 @@ def main() -> None:
         "`cmake --build P/build -j2` (its own ap_types headers, default build: -O1). hls4ml: "
         "`config_from_pytorch_model` + `convert_from_pytorch_model` + `compile()` of torch "
         f"`nn.GRU(2H, H)` (the same cell), {PRECISION}, io_parallel, Vivado backend. Medians of "
-        f"{args.repeats} interleaved runs (best run in brackets).",
+        f"{args.repeats} interleaved runs (best run in brackets); CPU = user + system seconds of the "
+        "process and its compilers, which the other jobs on a shared machine disturb less than wall time.",
         "",
-        "| H | convert (s) | configure (s) | build (s) | spill-hls total (s) | hls4ml (s) | speed-up |"
+        "| H | convert (s) | configure (s) | build (s) | spill-hls total (s) | hls4ml (s) | speed-up "
+        "| CPU spill-hls / hls4ml (s) | CPU speed-up |"
         + (" spill-hls, vendor headers (s) |" if has_vendor else ""),
-        "|---|---|---|---|---|---|---|" + ("---|" if has_vendor else ""),
+        "|---|---|---|---|---|---|---|---|---|" + ("---|" if has_vendor else ""),
         *[
             f"| {h} | {m['convert']:.2f} | {m['configure']:.2f} | {m['build']:.2f} | {m['total']:.2f} "
-            f"({bo:.2f}) | {t:.2f} ({bt:.2f}) | {t / m['total']:.1f}x |"
+            f"({bo:.2f}) | {t:.2f} ({bt:.2f}) | {t / m['total']:.1f}x | {m['cpu']:.2f} / "
+            f"{m['hls4ml_cpu']:.2f} | {m['hls4ml_cpu'] / m['cpu']:.1f}x |"
             + (f" {m['vendor_total']:.2f} |" if has_vendor else "")
             for h, m, t, bo, bt in rows
         ],
