@@ -3,13 +3,16 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
+#include <cstdint>
 #include <stdexcept>
 #include <tuple>
 
 #include "bindings/registry.hpp"
+#include "fixed/fast.hpp"
 #include "fixed/quantise.hpp"
 
 namespace py = pybind11;
+namespace fx = spill_hls::fx;
 using spill_hls::fx::Format;
 using spill_hls::fx::u128;
 
@@ -34,19 +37,34 @@ py::array_t<Out> like(const py::array& a) {
     return py::array_t<Out>(shape);
 }
 
-/// Low and high 64-bit halves of the raw bits (sign-extended for signed formats).
-py::tuple quantize_raw(InD x, const FormatTuple& ft) {
+/// Raw bits of each double: one int64 array (sign-extended; a 64-bit unsigned raw as its two's
+/// complement) for W <= 64, else (low 64 bits as uint64, high 64 bits as int64). general=True
+/// forces the general path (test-only: the fast path must agree with it bit for bit).
+py::object quantize_raw(InD x, const FormatTuple& ft, bool general) {
     const Format f = to_format(ft);
+    const double* in = x.data();
+    const py::ssize_t n = x.size();
+    if (f.W <= 64) {
+        auto out = like<int64_t>(x);
+        int64_t* po = out.mutable_data();
+        {
+            py::gil_scoped_release release;
+            if (!general && fx::fast_format(f)) {
+                fx::fast_quantise<int64_t>(f, in, po, long(n));
+            } else {
+                for (py::ssize_t i = 0; i < n; ++i) po[i] = fx::general_raw(f, in[i]);
+            }
+        }
+        return std::move(out);
+    }
     auto lo = like<unsigned long long>(x);
     auto hi = like<long long>(x);
-    const double* in = x.data();
     unsigned long long* plo = lo.mutable_data();
     long long* phi = hi.mutable_data();
-    const py::ssize_t n = x.size();
     {
         py::gil_scoped_release release;
         for (py::ssize_t i = 0; i < n; ++i) {
-            const auto v = spill_hls::fx::extend(spill_hls::fx::quantise_double(f, in[i]), f.W, f.S);
+            const auto v = fx::extend(fx::quantise_double(f, in[i]), f.W, f.S);
             plo[i] = (unsigned long long)(u128(v));
             phi[i] = (long long)(v >> 64);
         }
@@ -54,7 +72,8 @@ py::tuple quantize_raw(InD x, const FormatTuple& ft) {
     return py::make_tuple(lo, hi);
 }
 
-py::array_t<double> quantize(InD x, const FormatTuple& ft) {
+/// The represented value of each double (nearest double); general=True as in quantize_raw.
+py::array_t<double> quantize(InD x, const FormatTuple& ft, bool general) {
     const Format f = to_format(ft);
     auto out = like<double>(x);
     const double* in = x.data();
@@ -62,9 +81,12 @@ py::array_t<double> quantize(InD x, const FormatTuple& ft) {
     const py::ssize_t n = x.size();
     {
         py::gil_scoped_release release;
-        for (py::ssize_t i = 0; i < n; ++i)
-            po[i] = spill_hls::fx::bits_to_double(spill_hls::fx::quantise_double(f, in[i]), f.W,
-                                                  f.F(), f.S);
+        if (!general && fx::fast_format(f)) {
+            fx::fast_quantise<double>(f, in, po, long(n));
+        } else {
+            for (py::ssize_t i = 0; i < n; ++i)
+                po[i] = fx::bits_to_double(fx::quantise_double(f, in[i]), f.W, f.F(), f.S);
+        }
     }
     return out;
 }
@@ -111,9 +133,14 @@ void bind_fixed(pybind11::module_& m) {
     auto f = m.def_submodule("fixed", "fixed-point core (run-time quantiser)");
     f.doc() = "Formats are tuples (W, I, signed, q, o, N) with the vendor's mode numbers.";
     f.def("quantize_raw", &quantize_raw, py::arg("x"), py::arg("format"),
-          "Quantise doubles; returns (low 64 bits as uint64, high 64 bits as int64) of the raw.");
-    f.def("quantize", &quantize, py::arg("x"), py::arg("format"),
-          "Quantise doubles; returns the represented values (nearest double).");
+          py::arg("general") = false,
+          "Quantise doubles to raw integers: int64 for W <= 64, else (low 64 bits as uint64, "
+          "high 64 bits as int64). general=True forces the general path (tests).");
+    f.def("quantize", &quantize, py::arg("x"), py::arg("format"), py::arg("general") = false,
+          "Quantise doubles; returns the represented values (nearest double). general=True "
+          "forces the general path (tests).");
+    f.def("fast_format", [](const FormatTuple& ft) { return fx::fast_format(to_format(ft)); },
+          py::arg("format"), "Does quantize take the fast path for this format?");
     f.def("convert_raw", &convert_raw, py::arg("raw"), py::arg("src"), py::arg("dst"),
           "Fixed-to-fixed assignment of raw integers; returns (lo, hi) halves.");
     f.def("raw_to_double", &raw_to_double, py::arg("raw"), py::arg("format"));

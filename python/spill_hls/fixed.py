@@ -134,7 +134,11 @@ def _make(text: str, w: int, i: int, signed: bool, q: str, o: str, n: int) -> Fo
     return Format(w, i, signed, q, o, n)
 
 
-def _raw_array(lo: np.ndarray, hi: np.ndarray, fmt: Format) -> np.ndarray:
+def _raw_array(raw: np.ndarray | tuple[np.ndarray, np.ndarray], fmt: Format) -> np.ndarray:
+    """The core's raw result (int64 for W <= 64, else (lo, hi) halves) as the API's dtype."""
+    if not isinstance(raw, tuple):
+        return raw.view(np.uint64) if fmt.W == 64 and not fmt.signed else raw
+    lo, hi = raw
     if fmt.W <= 63 or (fmt.W == 64 and fmt.signed):
         return lo.view(np.int64)
     if fmt.W == 64:
@@ -146,11 +150,13 @@ def _raw_array(lo: np.ndarray, hi: np.ndarray, fmt: Format) -> np.ndarray:
 
 
 def quantize(x: np.typing.ArrayLike, fmt: str | Format) -> np.ndarray:
-    """The values that ``fmt`` represents for each double of x (float64, same shape).
+    """The values that ``fmt`` represents for each double of x (a new float64 array, same shape;
+    a C-contiguous float64 input is read in place, without a copy).
 
     Exact: the double's own value is quantised (no intermediate rounding); the result is the
     nearest double to the fixed value (exact for W <= 53). NaN gives 0; +-inf saturates in the
     AP_SAT* modes and wraps as +-2**1024 (raw 0 for most formats) in the AP_WRAP* modes.
+    Formats with W <= 53 and |F| <= 1022 take a fast path (bit-identical; tests/test_fixed_fast.py).
     """
     f = parse_format(fmt)
     return _fx.quantize(np.asarray(x, dtype=np.float64), f.spec)
@@ -160,15 +166,13 @@ def quantize_raw(x: np.typing.ArrayLike, fmt: str | Format) -> np.ndarray:
     """The raw integers of ``fmt`` for each double of x: int64 (uint64 for a 64-bit unsigned
     format; an object array of Python ints for W > 64)."""
     f = parse_format(fmt)
-    lo, hi = _fx.quantize_raw(np.asarray(x, dtype=np.float64), f.spec)
-    return _raw_array(lo, hi, f)
+    return _raw_array(_fx.quantize_raw(np.asarray(x, dtype=np.float64), f.spec), f)
 
 
 def convert_raw(raw: np.typing.ArrayLike, src: str | Format, dst: str | Format) -> np.ndarray:
     """Fixed-to-fixed assignment (``dst y = x``) of raw integers of ``src`` (W <= 64)."""
     s, d = parse_format(src), parse_format(dst)
-    lo, hi = _fx.convert_raw(np.asarray(raw).astype(np.int64), s.spec, d.spec)
-    return _raw_array(lo, hi, d)
+    return _raw_array(_fx.convert_raw(np.asarray(raw).astype(np.int64), s.spec, d.spec), d)
 
 
 def raw_to_float(raw: np.typing.ArrayLike, fmt: str | Format) -> np.ndarray:
