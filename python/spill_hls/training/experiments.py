@@ -32,6 +32,25 @@ from spill_hls.training.grid import PIDGrid, train_pid_grid
 from spill_hls.training.pid_gd import PIDGDConfig, train_pid_gd
 from spill_hls.training.supervised import SLConfig, train_supervised
 
+#: The paper's tables (PAPER.md), shown beside ours for comparison.
+PAPER = {
+    "table1": (["10", "100", "1000"], {
+        "PID+GS": ["0.680 ± 0.136", "0.683 ± 0.137", "0.683 ± 0.137"],
+        "PID+GD": ["0.636 ± 0.150", "0.634 ± 0.150", "0.635 ± 0.150"],
+        "GRU+SL": ["0.719 ± 0.296", "0.908 ± 0.112", "0.919 ± 0.092"],
+        "TCN+SL": ["0.646 ± 0.155", "0.751 ± 0.165", "0.793 ± 0.145"]}),
+    "table2": (["3 A", "5 A", "10 A"], {
+        "PID+GS": ["0.601 ± 0.152", "0.631 ± 0.151", "0.649 ± 0.152"],
+        "PID+GD": ["0.570 ± 0.151", "0.577 ± 0.150", "0.574 ± 0.150"],
+        "GRU+SL": ["0.768 ± 0.173", "0.801 ± 0.163", "0.860 ± 0.143"],
+        "TCN+SL": ["0.763 ± 0.165", "0.787 ± 0.154", "0.800 ± 0.136"]}),
+    "table3": (["10", "100", "1000"], {
+        "2.45K": ["0.812 ± 0.141", "0.823 ± 0.133", "0.869 ± 0.113"],
+        "9.51K": ["0.774 ± 0.165", "0.897 ± 0.116", "0.902 ± 0.102"],
+        "37.44K": ["0.719 ± 0.296", "0.908 ± 0.112", "0.919 ± 0.092"],
+        "148.61K": ["0.809 ± 0.139", "0.912 ± 0.110", "0.931 ± 0.091"]}),
+}
+
 METHOD_LABEL = {"pid-grid": "PID+GS", "pid-gd": "PID+GD", "gru": "GRU+SL", "tcn": "TCN+SL"}
 
 
@@ -184,6 +203,13 @@ def _reference(sizes: list[int], cache: CellCache, clip: float | None = None) ->
     return [f"{mean:.3f} ± {std:.3f}"] * len(sizes)
 
 
+def _open_loop(sizes: list[int], cache: CellCache) -> list[str]:
+    from spill_hls.controllers.baselines import OpenLoop
+
+    mean, std = summarize(per_spill_sdf(OpenLoop(), evaluation_seeds(cache.budget.eval_spills)))
+    return [f"{mean:.3f} ± {std:.3f}"] * len(sizes)
+
+
 def _write(out: Path, name: str, title: str, md_parts: list[str], cells: list[dict | None],
            extra: dict[str, Any]) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
@@ -193,7 +219,14 @@ def _write(out: Path, name: str, title: str, md_parts: list[str], cells: list[di
         walls.append(f"| {c['label']} {Path(c['model']).stem.rsplit('-', 1)[0]} | {_fmt(c)} | "
                      f"{c['train_wall_s']} | {c.get('steps_run') or '-'} | {c['device']} | "
                      f"{c['date']} |")
-    md = "\n".join([f"# {title}", "", *md_parts, "### Training wall time per cell", "", *walls,
+    paper = []
+    if name in PAPER:
+        cols, rows = PAPER[name]
+        paper = ["### The paper's values", "", "| | " + " | ".join(cols) + " |",
+                 "|---" * (len(cols) + 1) + "|", *[f"| {k} | " + " | ".join(v) + " |"
+                                                  for k, v in rows.items()], ""]
+    md = "\n".join([f"# {title}", "", *md_parts, *paper, "### Training wall time per cell", "",
+                     *walls,
                     "", f"{len(done)} of {len(cells)} cells done.", ""])
     md_path, json_path = out / f"{name}.md", out / f"{name}.json"
     md_path.write_text(md)
@@ -216,6 +249,7 @@ def table1(out: Path, cache: CellCache, quick: bool) -> list[Path]:
         cells += recs
         rows.append((METHOD_LABEL[method], recs))
     rows.append(("Oracle (limit)", _reference(sizes, cache)))
+    rows.append(("Open loop", _open_loop(sizes, cache)))
     md = _table("Table 1: sample efficiency", "Method", [f"{n} spills" for n in sizes], rows,
                 f"Mean SDF ± std on {cache.budget.eval_spills} evaluation spills; GRU hidden "
                 f"{hidden}, TCN {channels} channels, no action clip.")
@@ -232,6 +266,7 @@ def table2(out: Path, cache: CellCache, quick: bool) -> list[Path]:
         cells += recs
         rows.append((METHOD_LABEL[method], recs))
     rows.append(("Oracle (limit)", [_reference([0], cache, c)[0] for c in clips]))
+    rows.append(("Open loop", _open_loop(clips, cache)))
     md = _table("Table 2: action clipping", "Method", [f"{c:g} A" for c in clips], rows,
                 f"Trained on {n} spills; mean SDF ± std on {cache.budget.eval_spills} "
                 "evaluation spills.")
@@ -246,6 +281,8 @@ def table3(out: Path, cache: CellCache, quick: bool) -> list[Path]:
         recs = [cache.get(Cell("gru", n, hidden=h)) for n in sizes]
         cells += recs
         rows.append((f"{(9 * h * h + 9 * h + 1) / 1000:.2f}K (H={h})", recs))
+    rows.append(("PID+GS", [cache.get(Cell("pid-grid", n)) or "not run" for n in sizes]))
+    rows.append(("Oracle (limit)", _reference(sizes, cache)))
     md = _table("Table 3: GRU+SL size", "Params", [f"{n} spills" for n in sizes], rows,
                 f"Mean SDF ± std on {cache.budget.eval_spills} evaluation spills.")
     return _write(out, "table3", "Table 3", [md], cells, {"budget": asdict(cache.budget)})
