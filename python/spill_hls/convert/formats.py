@@ -15,7 +15,8 @@ import numpy as np
 
 from spill_hls.errors import SpillHlsError
 
-#: Weights, tables and output words are written as exact double literals, so they fit 53 bits.
+#: Constants and the output word fit 53 bits (IR version 1): the testbench and the emulator pass the
+#: action through a double exactly, and every constant's value is an exact double too.
 MAX_LITERAL_WIDTH = 53
 
 

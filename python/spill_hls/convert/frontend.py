@@ -57,7 +57,7 @@ class _Builder:
         f = format_info(precision)
         if f.width > 53:
             raise SpillHlsError(
-                f"{where}: {f.text} is wider than 53 bits (constants are exact double literals)"
+                f"{where}: {f.text} is wider than 53 bits (the most IR version 1 allows for a constant)"
             )
         over = int(np.sum((arr > f.max_value) | (arr < f.min_value)))
         if over:
