@@ -68,5 +68,10 @@ def test_verify_refuses_user_errors(project: Path, tmp_path: Path, capsys: pytes
     ir = json.loads((orphan / "ir.json").read_text())
     ir["source"]["model"] = str(tmp_path / "gone.pt")
     (orphan / "ir.json").write_text(json.dumps(ir))
+    # The project's own copy of the model stands in for a source that moved away ...
+    assert main(["verify", str(orphan), "--spills", "2", "--csim-spills", "0", "--json"]) == 0
+    capsys.readouterr()
+    # ... and without it the float reference is missing: one clear line.
+    (orphan / "model.pt").unlink()
     assert main(["verify", str(orphan), "--spills", "2", "--csim-spills", "0"]) == 2
     assert "not found" in capsys.readouterr().err

@@ -1,16 +1,21 @@
-"""Write a project folder: rendered sources, the self-contained ap_types headers, test vectors, ir.json."""
+"""Write a project folder: rendered sources, the self-contained ap_types headers, test vectors, ir.json,
+and a copy of the source model."""
 
 from __future__ import annotations
 
 import shutil
 from pathlib import Path
 
+from spill_hls.artifact import resolve_model_path
 from spill_hls.controllers import TorchController
 from spill_hls.convert.ir import IR
 from spill_hls.convert.paths import include_dir
 from spill_hls.convert.render import render_project, write_rendered
 from spill_hls.convert.vectors import Vectors, make_vectors
 from spill_hls.errors import SpillHlsError
+
+#: The copy of the source model kept in every project (verified against ir.json's sha256).
+MODEL_FILE = "model.pt"
 
 
 def prepare_dir(out: Path, force: bool) -> None:
@@ -68,5 +73,8 @@ def write_project(ir: IR, controller: TorchController, out: str | Path, force: b
     for sub in ("fixed", "ap_types"):
         shutil.copytree(inc / sub, root / "include" / sub)
     _write_vectors(vectors, root)
+    if ir.source.get("model"):
+        # The float reference travels with the project, so `verify` needs only the folder.
+        shutil.copyfile(resolve_model_path(ir.source["model"]), root / MODEL_FILE)
     (root / "ir.json").write_text(ir.to_json() + "\n")
     return root

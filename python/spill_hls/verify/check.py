@@ -16,6 +16,7 @@ import torch
 from spill_hls.artifact import load_model, resolve_model_path
 from spill_hls.controllers import TorchController
 from spill_hls.convert.ir import IR, load_ir
+from spill_hls.convert.project import MODEL_FILE
 from spill_hls.errors import SpillHlsError
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillBatch, summarize
@@ -103,7 +104,7 @@ def float_model(ir: IR, project: Path) -> tuple[TorchController, list[str]]:
     if not src:
         raise SpillHlsError(f"{project}/ir.json names no source model; cannot run the float reference")
     notes = []
-    candidates = [str(src)]
+    candidates = [str(project / MODEL_FILE), str(src)]
     if not str(src).startswith("builtin:"):
         candidates.append(str(project / Path(src).name))
     for c in candidates:
@@ -115,9 +116,9 @@ def float_model(ir: IR, project: Path) -> tuple[TorchController, list[str]]:
         if ir.source.get("sha256") and digest != ir.source["sha256"]:
             raise SpillHlsError(f"{path} has changed since the project was converted (sha256 differs); "
                                 "convert it again")
-        notes.append(f"float model: {c}")
+        notes.append(f"float model: {c}" + (f" (copy of {src})" if c == candidates[0] else ""))
         return load_model(c), notes
-    raise SpillHlsError(f"the source model {src} of {project} is not found (the project keeps only ir.json)")
+    raise SpillHlsError(f"the source model {src} of {project} is not found, nor its {MODEL_FILE}")
 
 
 def verify_project(project: str | Path, spills: int = 1000, tolerance: float = 0.005, csim_spills: int = 20,
