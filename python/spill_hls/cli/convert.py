@@ -5,18 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from spill_hls.convert.api import DEFAULT_MODEL, convert
-from spill_hls.convert.formats import format_info
-from spill_hls.convert.precision import apply_overrides, load_config
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("convert", help="convert a model.pt into an HLS project", description=__doc__)
     p.add_argument(
-        "model",
-        nargs="?",
-        default=DEFAULT_MODEL,
-        help=f"model file or builtin:NAME (default {DEFAULT_MODEL})",
+        "model", nargs="?", default=None, help="model file or builtin:NAME (default: the shipped builtin:gru16)"
     )
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="project folder to write")
     p.add_argument("--config", metavar="YAML", help="hls4ml-shaped precision/reuse configuration")
@@ -32,6 +26,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from spill_hls.convert.api import DEFAULT_MODEL, convert
+    from spill_hls.convert.formats import format_info
+    from spill_hls.convert.precision import apply_overrides, load_config
+
     cfg = apply_overrides(
         load_config(args.config),
         args.precision,
@@ -40,6 +38,7 @@ def run(args: argparse.Namespace) -> int:
         args.part,
         args.clock_period,
     )
+    args.model = args.model or DEFAULT_MODEL
     ir = convert(args.model, args.output, cfg, force=args.force)
     for w in ir.warnings:
         sys.stderr.write(f"warning: {w}\n")

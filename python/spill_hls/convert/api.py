@@ -9,6 +9,7 @@ from spill_hls.convert.ir import IR
 from spill_hls.convert.precision import HLSConfig
 from spill_hls.convert.project import write_project
 
+#: Converted when no model is named: the shipped Tiny GRU.
 DEFAULT_MODEL = "builtin:gru16"
 
 
