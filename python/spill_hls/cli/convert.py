@@ -6,11 +6,10 @@ import argparse
 import sys
 
 
-
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("convert", help="convert a model.pt into an HLS project", description=__doc__)
     p.add_argument(
-        "model", nargs="?", default=None, help="model file or builtin:NAME (default: the shipped builtin:gru16)"
+        "model", nargs="?", default=None, help="model file or builtin:NAME (default builtin:gru16)"
     )
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="project folder to write")
     p.add_argument("--config", metavar="YAML", help="hls4ml-shaped precision/reuse configuration")
