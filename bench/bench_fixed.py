@@ -3,6 +3,7 @@ scalar loop, the `quantizers` package), the compile time of a TU including our a
 vendor's, and a differential sweep of >= 1e6 cases against the vendor headers.
 
     python bench/bench_fixed.py [--out bench/results/fixed.md] [--sweep-per-format 1300]
+    python bench/bench_fixed.py --timing-only      # the quantisation table alone (~10 s)
 
 Needs g++, the vendor headers (scripts/fetch_ap_types.py) and, for its column only,
 `pip install quantizers==1.2.2` (not a project dependency).
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import os
 import platform
 import statistics
 import subprocess
@@ -26,6 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 import _fixed_harness as H  # noqa: E402
+from spill_hls._core import fixed as _fx  # noqa: E402
 
 from spill_hls.fixed import O_MODES, Q_MODES, Format, quantize, quantize_raw  # noqa: E402
 from spill_hls.vendor import vendor_ap_types_dir  # noqa: E402
@@ -82,14 +85,33 @@ def g_compile(src: str, include: Path, tmp: Path, name: str, flags=("-O2",), lin
     return time.perf_counter() - t0
 
 
-def bench_quantise(vendor: Path, tmp: Path) -> list[str]:
+def bench_quantise(vendor: Path, tmp: Path, reps: int) -> list[str]:
     rng = np.random.default_rng(0)
     x = rng.uniform(-40, 40, N)
     x.tofile(tmp / "x.bin")
-    rows = []
-    ours = best_of(lambda: quantize(x, FMT))
     ours_raw = quantize_raw(x, FMT)
-    rows.append(("spill_hls.fixed.quantize (numpy, C++ core)", ours, "reference"))
+    fns = {"spill_hls.fixed.quantize (numpy, C++ core; fast path)": lambda: quantize(x, FMT),
+           "spill_hls.fixed.quantize_raw (raw int64; fast path)": lambda: quantize_raw(x, FMT),
+           "general exact path (`_core.fixed.quantize(..., general=True)`)":
+               lambda: _fx.quantize(x, FMT.spec, general=True)}
+    notes = {k: "reference" for k in fns}
+    try:
+        from quantizers import get_fixed_quantizer_np
+
+        q = get_fixed_quantizer_np("RND", "SAT")
+        name = "quantizers 1.2.2 get_fixed_quantizer_np('RND','SAT')"
+        fns[name] = lambda: q(x, 1.0, 5.0, 10.0)
+        agree = float(np.mean(q(x, 1.0, 5.0, 10.0) == quantize(x, FMT)))
+        notes[name] = f"{100 * agree:.4f}% values equal"
+    except ImportError:
+        fns["quantizers 1.2.2 (not installed)"] = None
+        notes["quantizers 1.2.2 (not installed)"] = "-"
+    best = {k: float("inf") if f else float("nan") for k, f in fns.items()}
+    for _ in range(reps):  # interleaved, so that a busy spell of the machine hits all alike
+        for k, f in fns.items():
+            if f is not None:
+                best[k] = min(best[k], best_of(f, 1))
+    rows = [(k, best[k], notes[k]) for k in fns]
     for name, inc in (("vendor ap_fixed.h scalar loop (g++ -O2)", vendor),
                       ("our ap_fixed.h scalar loop (g++ -O2)", H.OURS)):
         g_compile(LOOP, inc, tmp, "loop")
@@ -98,17 +120,8 @@ def bench_quantise(vendor: Path, tmp: Path) -> list[str]:
         raw_sum = int(out[1])
         wrapped = int(((ours_raw & 0xFFFF).astype(np.int64)).sum())
         rows.append((name, float(out[0]), "raw sum equal" if raw_sum == wrapped else "DIFFERS"))
-    try:
-        from quantizers import get_fixed_quantizer_np
-
-        q = get_fixed_quantizer_np("RND", "SAT")
-        t = best_of(lambda: q(x, 1.0, 5.0, 10.0))
-        agree = float(np.mean(q(x, 1.0, 5.0, 10.0) == quantize(x, FMT)))
-        rows.append(("quantizers 1.2.2 get_fixed_quantizer_np('RND','SAT')", t,
-                     f"{100 * agree:.4f}% values equal"))
-    except ImportError:
-        rows.append(("quantizers 1.2.2 (not installed)", float("nan"), "-"))
-    lines = [f"Quantising {N:,} doubles uniform in [-40, 40) to `{FMT}` (best of several runs):",
+    lines = [f"Quantising {N:,} doubles uniform in [-40, 40) to `{FMT}` (best of {reps} "
+             "interleaved runs; the C++ loops best of 3):",
              "", "| implementation | time (ms) | ns/value | agreement |", "|---|---:|---:|---|"]
     for name, t, note in rows:
         lines.append(f"| {name} | {1e3 * t:.1f} | {1e9 * t / N:.1f} | {note} |")
@@ -203,6 +216,9 @@ def main() -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "fixed.md")
     ap.add_argument("--sweep-per-format", type=int, default=1300)
     ap.add_argument("--triples", type=int, default=40)
+    ap.add_argument("--reps", type=int, default=15, help="timing repeats of the numpy rows")
+    ap.add_argument("--timing-only", action="store_true",
+                    help="print the quantisation timing table only (no sweep, no file written)")
     args = ap.parse_args()
     vendor = vendor_ap_types_dir(fetch=True)
     if vendor is None:
@@ -210,8 +226,10 @@ def main() -> int:
         return 2
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
-        q = bench_quantise(vendor, tmp)
+        q = bench_quantise(vendor, tmp, args.reps)
         print("\n".join(q))
+        if args.timing_only:
+            return 0
         c = bench_compile(vendor, tmp)
         print("\n".join(c))
         s, ncases = bench_sweep(vendor, args.sweep_per_format, args.triples)
@@ -223,7 +241,9 @@ def main() -> int:
             f"- date: {datetime.date.today()}", f"- machine: {cpu}, {platform.machine()}, "
             f"{platform.system()}", f"- compiler: {gxx}; Python {platform.python_version()}",
             f"- command: `python bench/bench_fixed.py --sweep-per-format "
-            f"{args.sweep_per_format} --triples {args.triples}`",
+            f"{args.sweep_per_format} --triples {args.triples} --reps {args.reps}`",
+            f"- load average at the end (1, 5, 15 min; the machine is shared): "
+            f"{', '.join(f'{v:.2f}' for v in os.getloadavg())}",
             f"- total differential cases: {ncases:,}", ""]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(head + q + [""] + c + [""] + s) + "\n")
