@@ -1,10 +1,15 @@
-// Fast path of the run-time quantiser for the common formats (W <= 53, |F| <= 1022): the scaled
-// double y2 = x * 2^(F+1) is exact, so floor(|y2|) holds the kept magnitude and the first dropped
-// bit, and y2 != floor(y2) says whether any lower bit is set: the same round-up decision as
-// quantise() takes; the overflow step is quantise()'s own apply_overflow on an int64. Values it
-// cannot take exactly (NaN, infinity, |y2| >= 2^63, and for F < 0 a y2 that underflowed to zero)
-// fall back to quantise_double().
-// Bit-identical with quantise_double() by construction (tests/test_fixed_fast.py checks it).
+// Fast path of the run-time quantiser for the common formats (W <= 53, |F| <= 1022), used by the
+// numpy API; selected once per call (fast_quantise dispatches on Q, the sign of F and O).
+// - Vector loop (SSE2, two values at a time, double arithmetic only): y = x 2^F is exact; for
+//   |y| < 2^51 rint, floor and the fraction of |y| are exact too, and give the round-up decision;
+//   AP_SAT / AP_SAT_SYM / AP_SAT_ZERO rails are applied in-vector (values from apply_overflow).
+// - Scalar path (fast_raw) for a pair with a lane the vector loop cannot finish (wrap-mode
+//   overflow, |y| >= 2^51, NaN, inf, an underflowed y): y2 = x 2^(F+1) exact, floor(|y2|) holds
+//   the kept magnitude and the first dropped bit, y2 != floor(y2) any lower bit; the overflow step
+//   is quantise()'s own apply_overflow on an int64.
+// - What that cannot take exactly (NaN, infinity, |y2| >= 2^63, an underflowed y2) goes to
+//   quantise_double(), the general path.
+// Bit-identical with quantise_double() (tests/test_fixed_fast.py runs both on every Q x O).
 #pragma once
 
 #include <cstdint>
