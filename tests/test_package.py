@@ -24,3 +24,17 @@ def test_unknown_command_exits_2_with_one_line(capsys):
 def test_console_script_runs():
     out = subprocess.run([sys.executable, "-m", "spill_hls", "--version"], capture_output=True, text=True)
     assert out.returncode == 0 and spill_hls.__version__ in out.stdout
+
+
+def test_unwritable_path_is_one_error_line(capsys, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["experiment", "table1", "--quick", "-o", str(blocker / "sub")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and "Traceback" not in err[0]
+
+
+def test_convert_refuses_a_part_it_cannot_estimate(capsys, tmp_path):
+    assert main(["convert", "builtin:pid", "-o", str(tmp_path / "p"), "--part", "xc_nonesuch"]) == 2
+    assert "unknown part 'xc_nonesuch'" in capsys.readouterr().err
+    assert not (tmp_path / "p").exists()
