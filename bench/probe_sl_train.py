@@ -9,6 +9,7 @@ Variants (comma-separated, run one after another in this process):
   zb=B      update-gate (z) bias B: the hidden state holds (integrates) by default
   hlr=M     Adam learning rate of the head multiplied by M
   emb=K     embeddings multiplied by K
+  loss=sdf  SLConfig.loss: train on 1 - mean SDF of the batch instead of L_SL
 Terms combine with '+', e.g. head=8+zb=2. Usage:
   python bench/probe_sl_train.py --variants base,head=8 --steps 300 --batch 64 --lr 1.5e-3
 """
@@ -47,7 +48,7 @@ def apply(variant: str, ctrl: torch.nn.Module) -> None:
             elif name == "emb":
                 ctrl.embed_error.weight.mul_(float(val))
                 ctrl.embed_action.weight.mul_(float(val))
-            elif name in ("base", "hlr"):
+            elif name in ("base", "hlr", "loss"):
                 pass
             else:
                 raise SystemExit(f"unknown variant term {term!r}")
@@ -58,6 +59,13 @@ def head_lr(variant: str) -> float:
         if term.startswith("hlr="):
             return float(term[4:])
     return 1.0
+
+
+def loss_name(variant: str) -> str:
+    for term in variant.split("+"):
+        if term.startswith("loss="):
+            return term[5:]
+    return "sl"
 
 
 def run(variant: str, args: argparse.Namespace, seed: int) -> tuple[float, float, list]:
@@ -88,7 +96,8 @@ def run(variant: str, args: argparse.Namespace, seed: int) -> tuple[float, float
         cfg = SLConfig(kind="gru", hidden=args.hidden, train_spills=args.train_spills,
                        steps=args.steps, batch=args.batch, lr=args.lr, seed=seed,
                        grad_clip=args.grad_clip, patience=10**6, val_every=args.val_every,
-                       val_spills=64, schedule=args.schedule)
+                       val_spills=64, schedule=args.schedule,
+                       loss=loss_name(variant))
         t0 = time.perf_counter()
         res = train_supervised(cfg, progress=False)
         wall = time.perf_counter() - t0

@@ -10,7 +10,7 @@ from spill_hls.controllers import PIDController
 from spill_hls.loop import run_loop
 from spill_hls.sim.sets import training_seeds
 from spill_hls.training.grid import PIDGrid, grid_scores, train_pid_grid
-from spill_hls.training.losses import reg_loss, sl_loss, spill_loss, surrogate_loss
+from spill_hls.training.losses import reg_loss, sdf_loss, sl_loss, spill_loss, surrogate_loss
 from spill_hls.training.pid_gd import PIDGDConfig, train_pid_gd
 from spill_hls.training.spills import draw
 from spill_hls.training.supervised import SLConfig, train_supervised
@@ -21,6 +21,8 @@ TINY_GRID = PIDGrid((0.0, 0.2), (0.1, 0.4), (0.0, 0.2))
 def test_losses_on_a_flat_spill_are_zero():
     flat = torch.ones(3, 10)
     assert sl_loss(flat) == 0 and spill_loss(flat, 0.5) == 0 and surrogate_loss(flat) == 0
+    assert sdf_loss(flat) == pytest.approx(0.0, abs=1e-6)
+    assert sdf_loss(torch.tensor([[2.0, 0.0]])) == pytest.approx(0.5)    # SDF = 1 / 2
     assert reg_loss(torch.tensor([1.0, 2.0]), torch.tensor([0.5, 2.5])) == pytest.approx(1.0)
 
 
@@ -65,6 +67,14 @@ def test_supervised_is_deterministic_for_a_seed(kind):
     if gru:
         c = train_supervised(SLConfig(**{**cfg.__dict__, "seed": 1}), progress=False)
         assert not torch.equal(c.controller.head.weight, a.controller.head.weight)
+
+
+def test_supervised_loss_choice():
+    cfg = SLConfig(hidden=2, train_spills=2, steps=1, val_spills=2, loss="sdf")
+    result = train_supervised(cfg, progress=False)
+    assert result.provenance["loss"] == "1 - mean SDF" and 0 < result.history[0]["loss"] < 1
+    with pytest.raises(ValueError, match="loss must be"):
+        train_supervised(SLConfig(loss="l3"), progress=False)
 
 
 def test_cli_train_then_evaluate(tmp_path, capsys):

@@ -4,10 +4,17 @@ from __future__ import annotations
 
 import torch
 
+from spill_hls.sim.sdf import sdf
+
 
 def sl_loss(intensity: torch.Tensor) -> torch.Tensor:
     """L_SL = mean |I_corr - 1| over spills and cycles (GRU+SL, TCN+SL)."""
     return (intensity - 1.0).abs().mean()
+
+
+def sdf_loss(intensity: torch.Tensor) -> torch.Tensor:
+    """1 - mean SDF of the batch: the evaluation metric itself (variance-based, unlike L_SL's L1)."""
+    return 1.0 - sdf(intensity).mean()
 
 
 def spill_loss(intensity: torch.Tensor, scale: float) -> torch.Tensor:

@@ -1,5 +1,7 @@
 """GRU+SL and TCN+SL: backpropagation through the closed loop with L_SL = mean |I_corr - 1|.
 
+(SLConfig.loss="sdf" trains on 1 - mean SDF instead; the paper's L_SL stays the default.)
+
 Adam on mini-batches of the training spills (drawn once), full backpropagation through all T
 cycles of spill_hls.loop.run_loop, gradient-norm clipping, validation SDF on a separate seed
 range every few steps, and the best validated weights kept (early stopping with patience).
@@ -22,7 +24,7 @@ from spill_hls.sim import SpillConfig
 from spill_hls.sim.sets import training_seeds, validation_seeds
 from spill_hls.training.common import TrainResult, seed_everything, tune_threads
 from spill_hls.training.evaluate import per_spill_sdf
-from spill_hls.training.losses import sl_loss
+from spill_hls.training.losses import sdf_loss, sl_loss
 from spill_hls.training.spills import draw, subset
 
 
@@ -44,10 +46,16 @@ class SLConfig:
     val_every: int = 10            #: Adam steps between validations
     patience: int = 10             #: validations without improvement before stopping
     schedule: str = "constant"     #: learning rate: constant, or cosine (decay to lr/10)
+    loss: str = "sl"               #: sl: the paper's L_SL; sdf: 1 - mean SDF (see LOSSES)
 
     def total_steps(self) -> int:
         per_epoch = math.ceil(self.train_spills / min(self.batch, self.train_spills))
         return self.epochs * per_epoch if self.epochs is not None else self.steps
+
+
+#: Training losses on the closed-loop trace, by SLConfig.loss, with their provenance label.
+#: bench/results/tables/README.md ("Training probe") measured sdf ahead of sl at equal budget.
+LOSSES = {"sl": (sl_loss, "L_SL = mean |I_corr - 1|"), "sdf": (sdf_loss, "1 - mean SDF")}
 
 
 def make_controller(kind: str, hidden: int, clip: float | None) -> TorchController:
@@ -61,6 +69,9 @@ def make_controller(kind: str, hidden: int, clip: float | None) -> TorchControll
 def train_supervised(cfg: SLConfig, spill_config: SpillConfig | None = None, *,
                      device: str | torch.device = "cpu", progress: bool = True) -> TrainResult:
     """Train a GRU or TCN controller through the closed loop; returns the best validated one."""
+    if cfg.loss not in LOSSES:
+        raise ValueError(f"loss must be one of {sorted(LOSSES)}, got {cfg.loss!r}")
+    loss_fn, loss_label = LOSSES[cfg.loss]
     tune_threads()
     device = torch.device(device)
     gen = seed_everything(cfg.seed)
@@ -88,7 +99,7 @@ def train_supervised(cfg: SLConfig, spill_config: SpillConfig | None = None, *,
         idx, order = order[:batch], order[batch:]
         ctrl.train()
         res = run_loop(ctrl, subset(train, idx))
-        loss = sl_loss(res.intensity)
+        loss = loss_fn(res.intensity)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         norm = torch.nn.utils.clip_grad_norm_(ctrl.parameters(), cfg.grad_clip)
@@ -121,7 +132,7 @@ def train_supervised(cfg: SLConfig, spill_config: SpillConfig | None = None, *,
     prov = {
         "method": f"{cfg.kind}-sl", "training": asdict(cfg),
         "training_seeds": [seeds[0], seeds[-1] + 1], "train_spills": cfg.train_spills,
-        "loss": "L_SL = mean |I_corr - 1|", "validation_seeds": [val_seeds[0], val_seeds[-1] + 1],
+        "loss": loss_label, "validation_seeds": [val_seeds[0], val_seeds[-1] + 1],
         "validation_spills": cfg.val_spills, "validation_sdf": best_sdf, "best_step": best_step,
         "steps_run": step,
         "wall_s": round(wall, 2), "device": str(device),
