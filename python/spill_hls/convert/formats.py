@@ -69,25 +69,6 @@ class FormatInfo:
 
 
 _SHAPE = re.compile(r"^(ap_u?fixed)<([^<>]*)>$")
-_Q_NAMES = ["AP_RND", "AP_RND_ZERO", "AP_RND_MIN_INF", "AP_RND_INF", "AP_RND_CONV", "AP_TRN", "AP_TRN_ZERO"]
-_O_NAMES = ["AP_SAT", "AP_SAT_ZERO", "AP_SAT_SYM", "AP_WRAP", "AP_WRAP_SM"]
-
-
-def _attr(obj: object, *names: str) -> object:
-    for n in names:
-        if hasattr(obj, n):
-            return getattr(obj, n)
-    raise AttributeError(names[0])
-
-
-def _mode_name(value: object, names: list[str]) -> str:
-    if isinstance(value, str):
-        return value if value.startswith("AP_") else f"AP_{value}"
-    if hasattr(value, "name"):
-        n = str(value.name)
-        return n if n.startswith("AP_") else f"AP_{n}"
-    return names[int(value)]  # numbered as in the vendor's enums
-
 
 @lru_cache(maxsize=512)
 def format_info(text: str) -> FormatInfo:
@@ -101,19 +82,8 @@ def format_info(text: str) -> FormatInfo:
         )
     from spill_hls import fixed  # the C++ core's parser: one source of truth for format strings
 
-    try:
-        f = fixed.parse_format(compact)
-    except SpillHlsError:
-        raise
-    except (ValueError, TypeError, RuntimeError) as exc:
-        raise SpillHlsError(f"bad precision {text!r}: {str(exc).splitlines()[0]}") from None
-    width = int(_attr(f, "W", "width", "w"))
-    integer = int(_attr(f, "I", "integer", "i", "int_bits"))
-    signed = bool(_attr(f, "signed", "S", "is_signed"))
-    quant = _mode_name(_attr(f, "q", "quant", "Q", "q_mode"), _Q_NAMES)
-    overflow = _mode_name(_attr(f, "o", "overflow", "O", "o_mode"), _O_NAMES)
-    sat_bits = int(_attr(f, "N", "n", "sat_bits"))
-    return FormatInfo(compact, width, integer, signed, quant, overflow, sat_bits)
+    f = fixed.parse_format(compact)  # FixedFormatError is a SpillHlsError: one line
+    return FormatInfo(compact, f.W, f.I, f.signed, f.q, f.o, f.n)
 
 
 def quantize_raw(values: np.ndarray | list[float], text: str) -> list[int]:
@@ -126,5 +96,6 @@ def quantize_raw(values: np.ndarray | list[float], text: str) -> list[int]:
 
 def raw_to_float(raw: list[int], text: str) -> list[float]:
     """The values raw integers stand for (exact: the widths are at most 53 bits)."""
-    f = format_info(text).frac
-    return [float(np.ldexp(float(r), -f)) for r in raw]
+    from spill_hls import fixed
+
+    return [float(v) for v in fixed.raw_to_float(np.asarray(raw, dtype=np.int64), format_info(text).text)]
