@@ -13,6 +13,7 @@ import datetime as _dt
 import functools
 import hashlib
 import json
+import os
 import platform
 import time
 from collections.abc import Callable
@@ -56,15 +57,23 @@ METHOD_LABEL = {"pid-grid": "PID+GS", "pid-gd": "PID+GD", "gru": "GRU+SL", "tcn"
 
 @dataclass(frozen=True)
 class Budget:
-    """Training budget of every cell of a run (part of each cell's hash)."""
+    """Training budget of every cell of a run (the fields a cell's method uses are in its hash).
 
-    sl_steps: int = 300
-    sl_batch: int = 32
-    sl_lr: float = 1e-2
+    GRU/TCN+SL: 1 - mean SDF at lr 3e-3 with cosine decay, batch 128 (bench/results/tables
+    README, "Training probe": it beat the paper's L_SL at equal budget, and a batch of 128
+    costs about the same per step as 32 on this loop).
+    """
+
+    sl_steps: int = 600
+    sl_batch: int = 128
+    sl_lr: float = 3e-3
+    sl_loss: str = "sdf"           #: sl (the paper's L_SL) or sdf (1 - mean SDF)
+    sl_schedule: str = "cosine"
     sl_val_spills: int = 64
-    sl_val_every: int = 10
-    sl_patience: int = 10
+    sl_val_every: int = 25
+    sl_patience: int = 12
     gd_steps: int = 60
+    gd_batch: int = 32
     grid: str = "default"          #: default or small
     pid_val_spills: int = 200
     eval_spills: int = 1000
@@ -72,7 +81,14 @@ class Budget:
     @classmethod
     def quick(cls) -> Budget:
         return cls(sl_steps=1, sl_batch=2, sl_val_spills=2, sl_val_every=1, gd_steps=1,
-                   grid="small", pid_val_spills=2, eval_spills=8)
+                   gd_batch=2, grid="small", pid_val_spills=2, eval_spills=8)
+
+    def fields_for(self, method: str) -> dict[str, Any]:
+        """The budget fields that determine a cell of `method` (its hash covers only these)."""
+        prefix = {"pid-grid": ("grid",), "pid-gd": ("gd_",)}.get(method, ("sl_",))
+        shared = ("pid_val_spills",) if method.startswith("pid") else ()
+        return {k: v for k, v in asdict(self).items()
+                if k.startswith(prefix) or k in shared or k == "eval_spills"}
 
 
 @dataclass(frozen=True)
@@ -111,7 +127,7 @@ def physics_fingerprint() -> str:
 
 def cell_key(cell: Cell, budget: Budget) -> str:
     """Digest of everything that determines a cell's result."""
-    blob = json.dumps({"cell": asdict(cell), "budget": asdict(budget),
+    blob = json.dumps({"cell": asdict(cell), "budget": budget.fields_for(cell.method),
                        "spill_config": SpillConfig().to_dict(), "version": __version__,
                        "physics": physics_fingerprint()},
                       sort_keys=True, default=str)
@@ -126,14 +142,56 @@ def train_cell(cell: Cell, budget: Budget, device: torch.device, progress: bool)
                               n_val=budget.pid_val_spills, device=device)
     if cell.method == "pid-gd":
         cfg = PIDGDConfig(train_spills=cell.train_spills, clip=cell.clip, steps=budget.gd_steps,
-                          batch=budget.sl_batch, seed=cell.seed, val_spills=budget.pid_val_spills,
+                          batch=budget.gd_batch, seed=cell.seed, val_spills=budget.pid_val_spills,
                           val_every=max(1, min(10, budget.gd_steps)))
         return train_pid_gd(cfg, device=device, progress=progress)
     cfg = SLConfig(kind=cell.method, hidden=cell.hidden, train_spills=cell.train_spills,
                    clip=cell.clip, steps=budget.sl_steps, batch=budget.sl_batch, lr=budget.sl_lr,
                    seed=cell.seed, val_spills=budget.sl_val_spills, val_every=budget.sl_val_every,
-                   patience=budget.sl_patience)
+                   patience=budget.sl_patience, loss=budget.sl_loss, schedule=budget.sl_schedule)
     return train_supervised(cfg, device=device, progress=progress)
+
+
+class CellLock:
+    """NAME-HASH.lock while a run trains that cell, so parallel runs on one folder share the work.
+
+    Holds "host pid"; a lock left by a process that no longer runs on this host is taken over.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.path, self.held = path, False
+
+    def acquire(self) -> bool:
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                if not self._stale():
+                    return False
+                self.path.unlink(missing_ok=True)
+                continue
+            with os.fdopen(fd, "w") as f:
+                f.write(f"{platform.node()} {os.getpid()}\n")
+            self.held = True
+            return True
+        return False
+
+    def _stale(self) -> bool:
+        try:
+            host, pid = self.path.read_text().split()
+            if host != platform.node():
+                return False                # cannot tell for another machine: respect it
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            return True
+        except (OSError, ValueError):
+            return False
+        return False
+
+    def release(self) -> None:
+        if self.held:
+            self.path.unlink(missing_ok=True)
+            self.held = False
 
 
 class CellCache:
@@ -155,18 +213,27 @@ class CellCache:
             return json.loads(path.read_text())
         if self.max_new is not None and self.new >= self.max_new:
             return None
-        self.new += 1
+        self.dir.mkdir(parents=True, exist_ok=True)
+        lock = CellLock(path.with_suffix(".lock"))
+        if not lock.acquire():
+            return None                     # another run is training this cell right now
+        try:
+            self.new += 1
+            return self._train(cell, path)
+        finally:
+            lock.release()
+
+    def _train(self, cell: Cell, path: Path) -> dict[str, Any]:
         result = train_cell(cell, self.budget, self.device, self.progress)
         start = time.perf_counter()
         seeds = evaluation_seeds(self.budget.eval_spills)
         sdf = per_spill_sdf(result.controller, seeds, device=self.device)
         mean, std = summarize(sdf)
-        self.dir.mkdir(parents=True, exist_ok=True)
         model = save_model(path.with_suffix(".pt"), result.controller,
                            dict(result.provenance, cell=asdict(cell)), force=True)
         record = {
             "cell": asdict(cell), "label": METHOD_LABEL[cell.method], "key": cell_key(cell, self.budget),
-            "budget": asdict(self.budget), "sdf_mean": mean, "sdf_std": std,
+            "budget": self.budget.fields_for(cell.method), "sdf_mean": mean, "sdf_std": std,
             "eval_spills": len(seeds), "train_wall_s": round(result.wall_s, 2),
             "eval_wall_s": round(time.perf_counter() - start, 2),
             "validation_sdf": result.provenance.get("validation_sdf"),
@@ -236,6 +303,13 @@ def _write(out: Path, name: str, title: str, md_parts: list[str], cells: list[di
     return [md_path, json_path]
 
 
+def _recipe(budget: Budget) -> str:
+    """One line on how the learned rows were trained, for every table's caption."""
+    loss = {"sl": "L_SL = mean |I - 1| (the paper's)", "sdf": "1 - mean SDF"}[budget.sl_loss]
+    return (f"GRU/TCN+SL: backpropagation through the loop on {loss}, Adam lr {budget.sl_lr:g} "
+            f"({budget.sl_schedule}), {budget.sl_steps} steps of {budget.sl_batch} spills at most.")
+
+
 def _sizes(quick: bool) -> list[int]:
     return [2, 3] if quick else [10, 100, 1000]
 
@@ -252,7 +326,7 @@ def table1(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     rows.append(("Open loop", _open_loop(sizes, cache)))
     md = _table("Table 1: sample efficiency", "Method", [f"{n} spills" for n in sizes], rows,
                 f"Mean SDF ± std on {cache.budget.eval_spills} evaluation spills; GRU hidden "
-                f"{hidden}, TCN {channels} channels, no action clip.")
+                f"{hidden}, TCN {channels} channels, no action clip. {_recipe(cache.budget)}")
     return _write(out, "table1", "Table 1", [md], cells, {"budget": asdict(cache.budget)})
 
 
@@ -269,7 +343,7 @@ def table2(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     rows.append(("Open loop", _open_loop(clips, cache)))
     md = _table("Table 2: action clipping", "Method", [f"{c:g} A" for c in clips], rows,
                 f"Trained on {n} spills; mean SDF ± std on {cache.budget.eval_spills} "
-                "evaluation spills.")
+                f"evaluation spills. {_recipe(cache.budget)}")
     return _write(out, "table2", "Table 2", [md], cells, {"budget": asdict(cache.budget)})
 
 
@@ -284,7 +358,8 @@ def table3(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     rows.append(("PID+GS", [cache.get(Cell("pid-grid", n)) or "not run" for n in sizes]))
     rows.append(("Oracle (limit)", _reference(sizes, cache)))
     md = _table("Table 3: GRU+SL size", "Params", [f"{n} spills" for n in sizes], rows,
-                f"Mean SDF ± std on {cache.budget.eval_spills} evaluation spills.")
+                f"Mean SDF ± std on {cache.budget.eval_spills} evaluation spills. "
+                f"{_recipe(cache.budget)}")
     return _write(out, "table3", "Table 3", [md], cells, {"budget": asdict(cache.budget)})
 
 
