@@ -1,9 +1,14 @@
 """`spill-hls experiment --quick`: tables as Markdown + JSON, cells cached and resumed by hash."""
 
 import json
+import os
+import platform
+import subprocess
+import sys
+from dataclasses import replace
 
 from spill_hls.cli import main
-from spill_hls.training.experiments import Budget, Cell, cell_key
+from spill_hls.training.experiments import Budget, Cell, CellLock, cell_key
 
 
 def test_cell_key_changes_with_configuration():
@@ -12,6 +17,47 @@ def test_cell_key_changes_with_configuration():
     assert cell_key(Cell("gru", 4, hidden=8), b) != cell_key(Cell("gru", 4, hidden=16), b)
     assert cell_key(Cell("gru", 4), b) != cell_key(Cell("gru", 4, clip=3.0), b)
     assert cell_key(Cell("gru", 4), b) != cell_key(Cell("gru", 4), Budget())
+    assert cell_key(Cell("gru", 4), b) != cell_key(Cell("gru", 4), replace(b, sl_loss="sl"))
+
+
+def test_cell_key_covers_only_the_methods_budget():
+    b = Budget.quick()
+    other_sl = replace(b, sl_steps=7, sl_lr=0.5, sl_loss="sl", sl_batch=9)
+    for method in ("pid-grid", "pid-gd"):
+        assert cell_key(Cell(method, 4), b) == cell_key(Cell(method, 4), other_sl)
+    assert cell_key(Cell("pid-grid", 4), b) == cell_key(Cell("pid-grid", 4), replace(b, gd_steps=9))
+    assert cell_key(Cell("pid-gd", 4), b) != cell_key(Cell("pid-gd", 4), replace(b, gd_steps=9))
+    assert cell_key(Cell("tcn", 4), b) == cell_key(Cell("tcn", 4), replace(b, gd_batch=9))
+    assert cell_key(Cell("tcn", 4), b) != cell_key(Cell("tcn", 4), other_sl)
+    for method in ("pid-grid", "pid-gd", "gru"):     # every method is evaluated on eval_spills
+        assert cell_key(Cell(method, 4), b) != cell_key(Cell(method, 4), replace(b, eval_spills=9))
+
+
+def test_cell_lock_is_exclusive_and_taken_over_from_a_dead_process(tmp_path):
+    path = tmp_path / "cell.lock"
+    first, second = CellLock(path), CellLock(path)
+    assert first.acquire() and not second.acquire()      # held by this (live) process
+    first.release()
+    assert not path.exists() and second.acquire()
+    second.release()
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    path.write_text(f"{platform.node()} {dead}\n")       # left behind by a finished process
+    assert CellLock(path).acquire()
+    assert path.read_text().split() == [platform.node(), str(os.getpid())]
+    path.write_text("another-host 1\n")                 # another machine's: cannot tell, respect it
+    assert not CellLock(path).acquire()
+
+
+def test_a_locked_cell_is_left_to_the_run_that_holds_it(tmp_path, capsys):
+    out = tmp_path / "exp"
+    (out / "cells").mkdir(parents=True)
+    busy = Cell("gru", 2, hidden=8)
+    lock = out / "cells" / f"{busy.name}-{cell_key(busy, Budget.quick())}.lock"
+    lock.write_text("another-host 1\n")
+    assert main(["experiment", "table1", "--quick", "--quiet", "-o", str(out)]) == 0
+    data = json.loads((out / "table1.json").read_text())
+    assert sum(c is None for c in data["cells"]) == 1 and lock.exists()
 
 
 def test_table1_quick_then_resume(tmp_path, capsys):

@@ -85,6 +85,13 @@ def test_cli_train_then_evaluate(tmp_path, capsys):
     assert "181 parameters" in capsys.readouterr().out          # 9*16 + 9*4 + 1
     payload = torch.load(out, weights_only=True)
     assert payload["provenance"]["command"].startswith("spill-hls train gru --hidden 4")
+    assert payload["provenance"]["loss"].startswith("L_SL")          # the paper's loss by default
+    sdf_out = tmp_path / "s.pt"
+    assert main(argv[:-1] + [str(sdf_out), "--loss", "sdf", "--schedule", "cosine"]) == 0
+    prov = torch.load(sdf_out, weights_only=True)["provenance"]
+    assert prov["loss"] == "1 - mean SDF" and prov["training"]["schedule"] == "cosine"
+    assert "--loss sdf --schedule cosine" in prov["command"]
+    capsys.readouterr()
     assert main(["evaluate", str(out), "--spills", "3", "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["spills"] == 3
@@ -105,6 +112,14 @@ def test_cli_bad_input_is_one_error_line(argv, capsys, tmp_path, monkeypatch):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ")
+
+
+def test_cli_unknown_loss_is_one_usage_error(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", "gru", "--loss", "l2", "-o", "x.pt"])
+    assert exit_info.value.code == 2
+    assert capsys.readouterr().err.strip() == (
+        "error: argument --loss: invalid choice: 'l2' (choose from 'sl', 'sdf')")
 
 
 def test_evaluate_plot_draws_figure2(tmp_path, capsys):

@@ -23,6 +23,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--steps", type=int, default=None, help="Adam steps (gru/tcn 300, pid-gd 60)")
     p.add_argument("--batch", type=int, default=32, help="spills per Adam step (32)")
     p.add_argument("--lr", type=float, default=None, help="Adam learning rate")
+    p.add_argument("--loss", choices=("sl", "sdf"), default="sl",
+                   help="gru/tcn training loss: sl, the paper's mean |I - 1| (default); "
+                        "sdf, 1 - mean SDF (what the experiment tables use)")
+    p.add_argument("--schedule", choices=("constant", "cosine"), default="constant",
+                   help="gru/tcn learning rate: constant (default) or cosine decay to lr/10")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
     p.add_argument("-o", "--output", required=True, help="model file to write (model.pt)")
@@ -41,6 +46,8 @@ def command_line(args: argparse.Namespace) -> str:
                         ("--lr", args.lr)):
         if value is not None:
             parts += [flag, f"{value:g}" if isinstance(value, float) else str(value)]
+    if args.method in ("gru", "tcn"):
+        parts += ["--loss", args.loss, "--schedule", args.schedule]
     if args.method != "pid-grid":
         parts += ["--batch", str(args.batch), "--seed", str(args.seed)]
     parts += ["-o", str(args.output)]
@@ -87,7 +94,8 @@ def run(args: argparse.Namespace) -> int:
         from spill_hls.training.supervised import SLConfig, train_supervised
         cfg = SLConfig(kind=args.method, hidden=args.hidden, train_spills=args.train_spills,
                        clip=args.clip, epochs=args.epochs, steps=args.steps or SLConfig.steps,
-                       batch=args.batch, lr=args.lr or SLConfig.lr, seed=args.seed)
+                       batch=args.batch, lr=args.lr or SLConfig.lr, seed=args.seed,
+                       loss=args.loss, schedule=args.schedule)
         result = train_supervised(cfg, device=device, progress=progress)
     prov = dict(result.provenance, command=command_line(args))
     path = save_model(args.output, result.controller, prov, force=args.force)
