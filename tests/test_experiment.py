@@ -29,6 +29,9 @@ def test_cell_key_covers_only_the_methods_budget():
     assert cell_key(Cell("pid-gd", 4), b) != cell_key(Cell("pid-gd", 4), replace(b, gd_steps=9))
     assert cell_key(Cell("tcn", 4), b) == cell_key(Cell("tcn", 4), replace(b, gd_batch=9))
     assert cell_key(Cell("tcn", 4), b) != cell_key(Cell("tcn", 4), other_sl)
+    small, large = Cell("gru", 3), Cell("gru", 300)   # a batch beyond the set is the whole set
+    assert cell_key(small, replace(b, sl_batch=8)) == cell_key(small, replace(b, sl_batch=16))
+    assert cell_key(large, replace(b, sl_batch=8)) != cell_key(large, replace(b, sl_batch=16))
     for method in ("pid-grid", "pid-gd", "gru"):     # every method is evaluated on eval_spills
         assert cell_key(Cell(method, 4), b) != cell_key(Cell(method, 4), replace(b, eval_spills=9))
 

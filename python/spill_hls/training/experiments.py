@@ -59,13 +59,13 @@ METHOD_LABEL = {"pid-grid": "PID+GS", "pid-gd": "PID+GD", "gru": "GRU+SL", "tcn"
 class Budget:
     """Training budget of every cell of a run (the fields a cell's method uses are in its hash).
 
-    GRU/TCN+SL: 1 - mean SDF at lr 3e-3 with cosine decay, batch 128 (bench/results/tables
-    README, "Training probe": it beat the paper's L_SL at equal budget, and a batch of 128
-    costs about the same per step as 32 on this loop).
+    GRU/TCN+SL: 1 - mean SDF at lr 3e-3 with cosine decay (bench/results/tables README,
+    "Training probe": it beat the paper's L_SL at equal budget), batch 256: at 128 the
+    1000-spill cells diverged after 25 steps, and a step of 256 costs ~1.3x one of 32.
     """
 
-    sl_steps: int = 600
-    sl_batch: int = 128
+    sl_steps: int = 500
+    sl_batch: int = 256
     sl_lr: float = 3e-3
     sl_loss: str = "sdf"           #: sl (the paper's L_SL) or sdf (1 - mean SDF)
     sl_schedule: str = "cosine"
@@ -126,8 +126,16 @@ def physics_fingerprint() -> str:
 
 
 def cell_key(cell: Cell, budget: Budget) -> str:
-    """Digest of everything that determines a cell's result."""
-    blob = json.dumps({"cell": asdict(cell), "budget": budget.fields_for(cell.method),
+    """Digest of everything that determines a cell's result.
+
+    A batch larger than the training set is the whole set, so the key holds the batch in
+    effect: raising the batch size does not invalidate the cells of small training sets.
+    """
+    fields = budget.fields_for(cell.method)
+    for name in ("sl_batch", "gd_batch"):
+        if name in fields:
+            fields[name] = min(fields[name], cell.train_spills)
+    blob = json.dumps({"cell": asdict(cell), "budget": fields,
                        "spill_config": SpillConfig().to_dict(), "version": __version__,
                        "physics": physics_fingerprint()},
                       sort_keys=True, default=str)

@@ -43,8 +43,8 @@ class SLConfig:
     grad_clip: float = 1.0
     seed: int = 0
     val_spills: int = 64
-    val_every: int = 10            #: Adam steps between validations
-    patience: int = 10             #: validations without improvement before stopping
+    val_every: int = 25            #: Adam steps between validations
+    patience: int = 12             #: validations without improvement before stopping
     schedule: str = "constant"     #: learning rate: constant, or cosine (decay to lr/10)
     loss: str = "sl"               #: sl: the paper's L_SL; sdf: 1 - mean SDF (see LOSSES)
 
