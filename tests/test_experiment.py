@@ -7,6 +7,8 @@ import subprocess
 import sys
 from dataclasses import replace
 
+import pytest
+
 from spill_hls.cli import main
 from spill_hls.training.experiments import Budget, Cell, CellLock, cell_key
 
@@ -34,6 +36,15 @@ def test_cell_key_covers_only_the_methods_budget():
     assert cell_key(large, replace(b, sl_batch=8)) != cell_key(large, replace(b, sl_batch=16))
     for method in ("pid-grid", "pid-gd", "gru"):     # every method is evaluated on eval_spills
         assert cell_key(Cell(method, 4), b) != cell_key(Cell(method, 4), replace(b, eval_spills=9))
+
+
+def test_wide_grus_get_a_lower_rate_and_keys_follow_the_rate_in_effect():
+    b = Budget.quick()
+    assert b.lr_for(Cell("gru", 4, hidden=16)) == b.sl_lr == b.lr_for(Cell("tcn", 4, hidden=64))
+    assert b.lr_for(Cell("gru", 4, hidden=64)) == pytest.approx(b.sl_lr / 2)
+    narrow, wide = Cell("gru", 4, hidden=16), Cell("gru", 4, hidden=64)
+    assert cell_key(narrow, b) == cell_key(narrow, replace(b, sl_lr_width=32))
+    assert cell_key(wide, b) != cell_key(wide, replace(b, sl_lr_width=32))
 
 
 def test_cell_lock_is_exclusive_and_taken_over_from_a_dead_process(tmp_path):

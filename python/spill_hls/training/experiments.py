@@ -13,6 +13,7 @@ import datetime as _dt
 import functools
 import hashlib
 import json
+import math
 import os
 import platform
 import time
@@ -62,11 +63,14 @@ class Budget:
     GRU/TCN+SL: 1 - mean SDF at lr 3e-3 with cosine decay (bench/results/tables README,
     "Training probe": it beat the paper's L_SL at equal budget), batch 256: at 128 the
     1000-spill cells diverged after 25 steps, and a step of 256 costs ~1.3x one of 32.
+    Wider GRUs get lr x sqrt(sl_lr_width / H): at 3e-3 a GRU-64 diverged after 25 steps even
+    at batch 256, at 1.5e-3 it trains (bench/results/tables/README.md).
     """
 
     sl_steps: int = 500
     sl_batch: int = 256
     sl_lr: float = 3e-3
+    sl_lr_width: int = 16          #: GRUs wider than this get lr x sqrt(sl_lr_width / H)
     sl_loss: str = "sdf"           #: sl (the paper's L_SL) or sdf (1 - mean SDF)
     sl_schedule: str = "cosine"
     sl_val_spills: int = 64
@@ -82,6 +86,12 @@ class Budget:
     def quick(cls) -> Budget:
         return cls(sl_steps=1, sl_batch=2, sl_val_spills=2, sl_val_every=1, gd_steps=1,
                    gd_batch=2, grid="small", pid_val_spills=2, eval_spills=8)
+
+    def lr_for(self, cell: Cell) -> float:
+        """The learning rate of a GRU/TCN+SL cell: sl_lr, scaled down for wide GRUs."""
+        if cell.method == "gru" and cell.hidden > self.sl_lr_width:
+            return self.sl_lr * math.sqrt(self.sl_lr_width / cell.hidden)
+        return self.sl_lr
 
     def fields_for(self, method: str) -> dict[str, Any]:
         """The budget fields that determine a cell of `method` (its hash covers only these)."""
@@ -135,6 +145,9 @@ def cell_key(cell: Cell, budget: Budget) -> str:
     for name in ("sl_batch", "gd_batch"):
         if name in fields:
             fields[name] = min(fields[name], cell.train_spills)
+    if "sl_lr" in fields:                      # likewise the rate in effect, not the rule
+        fields["sl_lr"] = budget.lr_for(cell)
+        del fields["sl_lr_width"]
     blob = json.dumps({"cell": asdict(cell), "budget": fields,
                        "spill_config": SpillConfig().to_dict(), "version": __version__,
                        "physics": physics_fingerprint()},
@@ -154,7 +167,7 @@ def train_cell(cell: Cell, budget: Budget, device: torch.device, progress: bool)
                           val_every=max(1, min(10, budget.gd_steps)))
         return train_pid_gd(cfg, device=device, progress=progress)
     cfg = SLConfig(kind=cell.method, hidden=cell.hidden, train_spills=cell.train_spills,
-                   clip=cell.clip, steps=budget.sl_steps, batch=budget.sl_batch, lr=budget.sl_lr,
+                   clip=cell.clip, steps=budget.sl_steps, batch=budget.sl_batch, lr=budget.lr_for(cell),
                    seed=cell.seed, val_spills=budget.sl_val_spills, val_every=budget.sl_val_every,
                    patience=budget.sl_patience, loss=budget.sl_loss, schedule=budget.sl_schedule)
     return train_supervised(cfg, device=device, progress=progress)
