@@ -62,7 +62,8 @@ class Budget:
 
     GRU/TCN+SL: 1 - mean SDF at lr 3e-3 with cosine decay (bench/results/tables README,
     "Training probe": it beat the paper's L_SL at equal budget), batch 256: at 128 the
-    1000-spill cells diverged after 25 steps, and a step of 256 costs ~1.3x one of 32.
+    1000-spill cells diverged after 25 steps, and the loop is bound by per-op overhead, so a
+    bigger batch costs little (GRU-16 step: 0.36 s at 64 spills, 0.41 s at 128, 1 thread).
     Wider GRUs get lr x sqrt(sl_lr_width / H): at 3e-3 a GRU-64 diverged after 25 steps even
     at batch 256, at 1.5e-3 it trains (bench/results/tables/README.md).
     """
