@@ -56,6 +56,15 @@ def best_lag(actions: torch.Tensor, target: torch.Tensor, lags=range(-2, 6)) -> 
     return best
 
 
+def linear_prediction_rms(actions: torch.Tensor, taps: int = 8) -> float:
+    """Rms residual of the best linear predictor of a_k from a_{k-1..k-taps}, all spills pooled."""
+    a = actions.double()[:, :-2]                       # the last latency actions are zero
+    x = torch.stack([a[:, taps - 1 - j: a.shape[1] - 1 - j] for j in range(taps)], -1)
+    x, y = x.reshape(-1, taps), a[:, taps:].reshape(-1, 1)
+    w = torch.linalg.lstsq(x, y).solution
+    return float((y - x @ w).pow(2).mean().sqrt())
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--spills", type=int, default=1000)
@@ -71,20 +80,25 @@ def main() -> None:
             ("ripple-only oracle (no OU noise knowledge)", ripple),
             ("ripple-only oracle, 1 tick late", late(ripple, 1)),
             ("ripple-only oracle, 2 ticks late", late(ripple, 2))]
-    print(f"{args.spills} evaluation spills; ripple-oracle action rms {float(ripple.std()):.3f} A\n")
-    print("| controller | SDF | rms action error vs ripple oracle (A) | best lag (ticks late) |")
-    print("|---|---|---|---|")
+    full = rows[0][1]
+    print(f"{args.spills} evaluation spills; ripple-oracle action rms {float(ripple.std()):.3f} A; "
+          f"an 8-tap linear predictor of the oracle's next action from its past ones leaves "
+          f"{linear_prediction_rms(full):.3f} A rms\n")
+    target_rms = float(ripple.pow(2).mean().sqrt())
+    print("| controller | SDF | rms action error vs ripple oracle (A) | best lag (ticks late) | "
+          "ripple-oracle variance explained at that lag |")
+    print("|---|---|---|---|---|")
     with torch.no_grad():
         for name, acts in rows:
             mean, std = summarize(run_loop(Replay(acts), spills).sdf)
-            print(f"| {name} | {mean:.3f} ± {std:.3f} | | |")
+            print(f"| {name} | {mean:.3f} ± {std:.3f} | | | |")
         for path in args.model:
             res = run_loop(load_model(path), spills)
             mean, std = summarize(res.sdf)
             lag0 = float((res.action - ripple).pow(2).mean().sqrt())
             lag, rms = best_lag(res.action, ripple)
             print(f"| {path} | {mean:.3f} ± {std:.3f} | {lag0:.3f} (at lag {lag}: {rms:.3f}) | "
-                  f"{lag} |")
+                  f"{lag} | {1 - (rms / target_rms) ** 2:.0%} |")
     print(f"\n{time.perf_counter() - t0:.0f} s")
 
 
