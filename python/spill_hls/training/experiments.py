@@ -329,7 +329,8 @@ def _recipe(budget: Budget) -> str:
     """One line on how the learned rows were trained, for every table's caption."""
     loss = {"sl": "L_SL = mean |I - 1| (the paper's)", "sdf": "1 - mean SDF"}[budget.sl_loss]
     return (f"GRU/TCN+SL: backpropagation through the loop on {loss}, Adam lr {budget.sl_lr:g} "
-            f"({budget.sl_schedule}), {budget.sl_steps} steps of {budget.sl_batch} spills at most.")
+            f"(x sqrt({budget.sl_lr_width} / H) for wider GRUs; {budget.sl_schedule}), "
+            f"{budget.sl_steps} steps of {budget.sl_batch} spills at most.")
 
 
 def _sizes(quick: bool) -> list[int]:
