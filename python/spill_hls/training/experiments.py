@@ -16,6 +16,7 @@ import json
 import math
 import os
 import platform
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
@@ -237,8 +238,10 @@ class CellCache:
             return None
         self.dir.mkdir(parents=True, exist_ok=True)
         lock = CellLock(path.with_suffix(".lock"))
-        if not lock.acquire():
-            return None                     # another run is training this cell right now
+        if not lock.acquire():              # another run is training this cell right now
+            print(f"{cell.name}: left to the run that holds {lock.path} (not run here)",
+                  file=sys.stderr)
+            return None
         try:
             self.new += 1
             return self._train(cell, path)
