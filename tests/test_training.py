@@ -73,8 +73,25 @@ def test_supervised_loss_choice():
     cfg = SLConfig(hidden=2, train_spills=2, steps=1, val_spills=2, loss="sdf")
     result = train_supervised(cfg, progress=False)
     assert result.provenance["loss"] == "1 - mean SDF" and 0 < result.history[0]["loss"] < 1
-    with pytest.raises(ValueError, match="loss must be"):
-        train_supervised(SLConfig(loss="l3"), progress=False)
+    with pytest.raises(ValueError, match="loss must be"):            # refused before any work
+        SLConfig(loss="l3")
+    with pytest.raises(ValueError, match="schedule must be"):
+        SLConfig(schedule="step")
+
+
+def test_experiment_cells_train_with_the_budgets_loss_and_rate():
+    from dataclasses import replace
+
+    from spill_hls.training.experiments import Budget, Cell, train_cell
+
+    budget = replace(Budget.quick(), sl_loss="sl", sl_schedule="cosine")
+    wide = Cell("gru", 2, hidden=32)
+    prov = train_cell(wide, budget, torch.device("cpu"), progress=False).provenance
+    assert prov["loss"].startswith("L_SL") and prov["training"]["schedule"] == "cosine"
+    assert prov["training"]["lr"] == pytest.approx(budget.sl_lr / 2 ** 0.5)   # sqrt(16 / 32)
+    prov = train_cell(Cell("tcn", 2, hidden=4), replace(budget, sl_loss="sdf"),
+                      torch.device("cpu"), progress=False).provenance
+    assert prov["loss"] == "1 - mean SDF" and prov["training"]["lr"] == budget.sl_lr
 
 
 def test_cli_train_then_evaluate(tmp_path, capsys):

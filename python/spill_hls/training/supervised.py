@@ -48,6 +48,12 @@ class SLConfig:
     schedule: str = "constant"     #: learning rate: constant, or cosine (decay to lr/10)
     loss: str = "sl"               #: sl: the paper's L_SL; sdf: 1 - mean SDF (see LOSSES)
 
+    def __post_init__(self) -> None:
+        if self.loss not in LOSSES:
+            raise ValueError(f"loss must be one of {sorted(LOSSES)}, got {self.loss!r}")
+        if self.schedule not in ("constant", "cosine"):
+            raise ValueError(f"schedule must be constant or cosine, got {self.schedule!r}")
+
     def total_steps(self) -> int:
         per_epoch = math.ceil(self.train_spills / min(self.batch, self.train_spills))
         return self.epochs * per_epoch if self.epochs is not None else self.steps
@@ -69,8 +75,6 @@ def make_controller(kind: str, hidden: int, clip: float | None) -> TorchControll
 def train_supervised(cfg: SLConfig, spill_config: SpillConfig | None = None, *,
                      device: str | torch.device = "cpu", progress: bool = True) -> TrainResult:
     """Train a GRU or TCN controller through the closed loop; returns the best validated one."""
-    if cfg.loss not in LOSSES:
-        raise ValueError(f"loss must be one of {sorted(LOSSES)}, got {cfg.loss!r}")
     loss_fn, loss_label = LOSSES[cfg.loss]
     tune_threads()
     device = torch.device(device)
@@ -82,8 +86,6 @@ def train_supervised(cfg: SLConfig, spill_config: SpillConfig | None = None, *,
     opt = torch.optim.Adam(ctrl.parameters(), lr=cfg.lr)
     batch = min(cfg.batch, cfg.train_spills)
     total = cfg.total_steps()
-    if cfg.schedule not in ("constant", "cosine"):
-        raise ValueError(f"schedule must be constant or cosine, got {cfg.schedule!r}")
     sched = (torch.optim.lr_scheduler.CosineAnnealingLR(opt, total, eta_min=cfg.lr / 10)
              if cfg.schedule == "cosine" else None)
     history: list[dict[str, float]] = []
