@@ -17,25 +17,11 @@ import time
 import torch
 
 from spill_hls.artifact import load_model
-from spill_hls.controllers.baselines import oracle_actions
+from spill_hls.controllers.baselines import Replay, oracle_actions
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillConfig, summarize
 from spill_hls.sim.sets import evaluation_seeds
 from spill_hls.training.spills import draw
-
-
-class Replay:
-    """A fixed (B, T) action sequence as a controller."""
-
-    def __init__(self, actions: torch.Tensor) -> None:
-        self.actions = actions
-
-    def reset(self, spills) -> None:
-        self.k = 0
-
-    def step(self, s: torch.Tensor) -> torch.Tensor:
-        self.k += 1
-        return self.actions[:, self.k - 1]
 
 
 def late(actions: torch.Tensor, ticks: int) -> torch.Tensor:
@@ -75,7 +61,13 @@ def main() -> None:
     cfg = SpillConfig()
     seeds = evaluation_seeds(args.spills)
     spills = draw(seeds, cfg)
-    ripple = oracle_actions(draw(seeds, dataclasses.replace(cfg, ou_sigma=0.0)))
+    quiet = draw(seeds, dataclasses.replace(cfg, ou_sigma=0.0))
+    # Same seeds without the OU term: the ripple is drawn first, so only the noise may differ.
+    noise = float((spills.current - quiet.current).std())
+    if not 0.5 * cfg.ou_sigma < noise < 1.5 * cfg.ou_sigma:
+        raise SystemExit(f"the ripple changed with ou_sigma (difference rms {noise:.3f} A, expected "
+                         f"~{cfg.ou_sigma} A): the draw order no longer separates ripple and noise")
+    ripple = oracle_actions(quiet)
     rows = [("oracle (whole disturbance)", oracle_actions(spills)),
             ("ripple-only oracle (no OU noise knowledge)", ripple),
             ("ripple-only oracle, 1 tick late", late(ripple, 1)),

@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 
 from spill_hls.controllers import PIDController
-from spill_hls.controllers.baselines import OpenLoop, Oracle, oracle_actions
+from spill_hls.controllers.baselines import OpenLoop, Oracle, Replay, oracle_actions
 from spill_hls.loop import LoopResult, run_loop
 from spill_hls.sim import SpillBatch, SpillConfig, SpillModel, sdf
 
@@ -61,6 +61,9 @@ def test_oracle_beats_open_loop_and_respects_clip():
     assert float(clipped.action.abs().max()) <= 0.5
     acts = oracle_actions(spills)
     assert torch.all(acts[:, -CFG.latency:] == 0)
+    with torch.no_grad():                      # the oracle is a replay of its actions
+        replayed = run_loop(Replay(acts), spills)
+    assert torch.equal(replayed.action, acts) and torch.equal(replayed.intensity, orc.intensity)
 
 
 def test_loop_is_differentiable_through_a_pid():

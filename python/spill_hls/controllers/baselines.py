@@ -1,4 +1,5 @@
-"""The two reference controllers: open loop (no correction) and the oracle (knows the future).
+"""The reference controllers: open loop (no correction), the oracle (knows the future), and a
+replay of fixed actions (what the oracle is, and what diagnostics replay through the loop).
 
 The oracle reads its own spill's future disturbance current I_n and cancels it at the tune:
 a_k = -(I_n + tau_scr dI_n/dt), evaluated mid-cycle in the cycle where a_k takes effect (after the
@@ -43,17 +44,28 @@ def oracle_actions(spills: Any) -> torch.Tensor:
     return out
 
 
-class Oracle:
-    """Feed-forward of the spill's own future disturbance (reads it in reset)."""
+class Replay:
+    """A fixed (B, T) action sequence, one column per tick, whatever the loop observes."""
 
-    def __init__(self, clip: float | None = None) -> None:
-        self.clip = clip
+    def __init__(self, actions: torch.Tensor | None = None) -> None:
+        self._actions = actions
 
     def reset(self, spills: Any) -> None:
-        self._actions = limit_action(oracle_actions(spills), self.clip)
         self._k = 0
 
     def step(self, s: torch.Tensor) -> torch.Tensor:
         a = self._actions[:, self._k]
         self._k += 1
         return a
+
+
+class Oracle(Replay):
+    """Feed-forward of the spill's own future disturbance (reads it in reset)."""
+
+    def __init__(self, clip: float | None = None) -> None:
+        super().__init__()
+        self.clip = clip
+
+    def reset(self, spills: Any) -> None:
+        self._actions = limit_action(oracle_actions(spills), self.clip)
+        super().reset(spills)
