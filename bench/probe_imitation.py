@@ -25,7 +25,7 @@ from spill_hls.controllers.baselines import oracle_actions
 from spill_hls.loop import run_loop
 from spill_hls.sim.sets import training_seeds, validation_seeds
 from spill_hls.training.evaluate import per_spill_sdf
-from spill_hls.training.spills import draw
+from spill_hls.training.spills import draw, subset
 
 
 def folded(student: GRUController, sig: float) -> GRUController:
@@ -87,6 +87,13 @@ def main() -> None:
     mask = torch.ones_like(target)
     mask[:, target.shape[1] - train.config.latency:] = 0     # actions after the spill do nothing
     val = validation_seeds(200)
+    with torch.no_grad():        # the teacher-forced sequence must be the controller's own step
+        res = run_loop(folded(student, args.sig), subset(train, range(4)))
+        prev = torch.cat([torch.zeros_like(res.action[:, :1]), res.action[:, :-1]], 1)
+        gap = float((sequence_actions(student, gru, res.intensity - 1.0, prev, args.sig)
+                     - res.action).abs().max())
+    if gap > 1e-4:
+        raise SystemExit(f"sequence form differs from GRUController.step by {gap:.2e} A")
     opt = torch.optim.Adam(student.parameters(), lr=args.lr)
     data: list[tuple[torch.Tensor, torch.Tensor]] = []
     t0 = time.perf_counter()
