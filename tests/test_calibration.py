@@ -1,13 +1,16 @@
 """Calibration of the default model on the 1000-spill evaluation set (SPILL_MODEL.md section 6).
 
 The PID gains are the best of the grid search recorded in bench/results/sim_calibration.md
-(bench/calibrate_pid.py); this test checks that they still give the paper's PID+GS level.
+(bench/calibrate_pid.py); this test checks that they still give the paper's PID+GS level. The
+reference spills' statistics come from tests/data/reference_stats.json (the files themselves are
+third-party and not in the repository); where the files are present, the record is re-measured.
 """
 
 from __future__ import annotations
 
 import pytest
 import torch
+from _reference import recorded, reference_dir_or_skip
 
 from spill_hls.controllers import PIDController
 from spill_hls.controllers.baselines import OpenLoop, Oracle
@@ -58,6 +61,18 @@ def test_grid_searched_pid_matches_the_paper(evaluation):
 def test_gaps_and_bursts_near_the_reference(evaluation):
     _, ol = evaluation
     st = spill_stats(ol.intensity.double().numpy())
-    ref = reference_stats()
+    ref = recorded()["stats"]
     assert abs(float(st["below_0.1"].mean()) - ref["Normal.txt"]["below_0.1"]) < 0.03
     assert 0.05 < float(st["above_2"].mean()) < 0.2
+    # The reference's SDF lies inside the model's spread of spills.
+    for name in ("Normal.txt", "Pathological.txt"):
+        assert float(st["sdf"].min()) < ref[name]["sdf"] < float(st["sdf"].max())
+
+
+def test_recorded_reference_stats_match_the_files():
+    """The record the calibration relies on is what the files measure (skipped without them)."""
+    measured = reference_stats(reference_dir_or_skip())
+    rec = recorded()["stats"]
+    assert set(measured) == set(rec)
+    for name, stats in measured.items():
+        assert stats == pytest.approx(rec[name], rel=1e-9, abs=1e-12), name

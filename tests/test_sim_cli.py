@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import pytest
+from _reference import reference_dir_or_skip
 
 from spill_hls.cli import main
 
@@ -53,9 +54,29 @@ def test_bad_arguments_exit_2_with_one_line(capsys, argv):
 
 
 def test_compare_reference_table_and_json(capsys):
+    reference_dir_or_skip()
     code, out, _ = run(capsys, "compare-reference", "--spills", "5")
     assert code == 0 and "Normal.txt" in out and "bins < 0.1 x mean" in out
     code, out, _ = run(capsys, "compare-reference", "--spills", "5", "--json")
     data = json.loads(out)
     assert data["spills"] == 5 and "Pathological.txt" in data["reference"]
     assert 0 < data["model"]["mean"]["sdf"] < 1
+
+
+def test_compare_reference_without_the_files_says_where_to_put_them(capsys, tmp_path, monkeypatch):
+    monkeypatch.setenv("SPILL_HLS_REFERENCE_DIR", str(tmp_path))
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run(capsys, "compare-reference", "--spills", "5")
+    lines = err.strip().splitlines()
+    assert code == 2 and out == "" and len(lines) == 1
+    assert lines[0].startswith("error: reference spills") and "$SPILL_HLS_REFERENCE_DIR" in lines[0]
+
+
+@pytest.mark.parametrize("content", [b"", b"\xff\xfe\x00garbage\n", b"0 0\n1 nan\n2 3\n", b"0 0\n0.01 0\n",
+                                     b"1 2 3\n4 5 6\n"])
+def test_compare_reference_bad_file_is_one_line(capsys, tmp_path, content):
+    (tmp_path / "Normal.txt").write_bytes(content)
+    (tmp_path / "Pathological.txt").write_bytes(content)
+    code, out, err = run(capsys, "compare-reference", "--spills", "2", "--reference-dir", str(tmp_path))
+    lines = err.strip().splitlines()
+    assert code == 2 and out == "" and len(lines) == 1 and lines[0].startswith("error: "), err

@@ -24,7 +24,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--spills", type=int, default=1000,
                    help="open-loop spills of the evaluation set to average (default 1000)")
     p.add_argument("--reference-dir", metavar="DIR", help="folder with Normal.txt and "
-                   "Pathological.txt (default: ../shared/reference-spills)")
+                   "Pathological.txt (default: $SPILL_HLS_REFERENCE_DIR, else "
+                   "../shared/reference-spills)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=run)
 
