@@ -2,6 +2,7 @@
 
 from spill_hls.controllers.base import RAIL_AMPS, Controller, TorchController, limit_action
 from spill_hls.controllers.gru import GRUController
+from spill_hls.controllers.observer import HarmonicObserver, ObserverParams
 from spill_hls.controllers.pid import PIDController
 from spill_hls.controllers.tcn import TCNController
 
@@ -10,9 +11,10 @@ KINDS: dict[str, type[TorchController]] = {
     "pid": PIDController,
     "gru": GRUController,
     "tcn": TCNController,
+    "observer": HarmonicObserver,
 }
 
 __all__ = [
-    "KINDS", "RAIL_AMPS", "Controller", "GRUController", "PIDController", "TCNController",
+    "KINDS", "RAIL_AMPS", "Controller", "GRUController", "HarmonicObserver", "ObserverParams", "PIDController", "TCNController",
     "TorchController", "limit_action",
 ]

@@ -101,20 +101,42 @@ def cycle_matrices(cfg: SpillConfig) -> tuple[np.ndarray, np.ndarray]:
     return wf, wt
 
 
-@dataclass
-class SpillState:
+def transit_cycle_system(cfg: SpillConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The transit compartments over one cycle for a release spread evenly over its sub-steps.
+
+    With r the cycle's release (fraction of the beam) and c the compartments at the cycle's start:
+    c' = a c + b r and the cycle's exit, in units of R_nom (the observed s before monitor noise),
+    is h . c + d r. Derived from `cycle_matrices`, so it is the model's own transit, not a copy.
+    Returns (a (nc, nc), b (nc,), h (nc,), d scalar array).
+    """
+    m = cfg.substeps
+    _, wt = cycle_matrices(cfg)                    # (1+M+nc, 1+nc): inputs -> [exit, comp']
+    spread = np.arange(1, m + 1, dtype=np.float64) / m          # E_j - E_prev = (j/M) r
+    gain = spread @ wt[1:1 + m, :]                               # response to r, (1+nc,)
+    comp = wt[1 + m:, :]                                         # (nc, 1+nc)
+    return comp[:, 1:].T.copy(), gain[1:].copy(), comp[:, 0].copy(), np.asarray(gain[0])
+
+
+@dataclass(kw_only=True)
+class ActuatorState:
+    """The commanded-current path of B spills: what a controller can replay from its own actions."""
+
+    cycle: int
+    i_f: torch.Tensor            #: (1, B) screened current / I_span at the end of the last cycle
+    current: torch.Tensor        #: (B,) commanded current at the end of the last cycle
+    pending: list[torch.Tensor] = field(default_factory=list)   #: actions still in the latency
+
+
+@dataclass(kw_only=True)
+class SpillState(ActuatorState):
     """Everything that evolves during a spill, for B spills, stored feature-major ((n, B) tensors,
     so every slice the step takes is contiguous and the cycle maps are wide matrix products)."""
 
-    cycle: int
     drive: torch.Tensor          #: (T, M+1, B) 1 - I_n / I_span per sub-step, last row 0
     meas: torch.Tensor           #: (T, B) monitor gain
-    i_f: torch.Tensor            #: (1, B) screened current / I_span at the end of the last cycle
     x: torch.Tensor              #: (1, B) running minimum of delta / delta0
     e: torch.Tensor              #: (1, B) E = exp(-c0 x^2) at the end of the last cycle
     comp: torch.Tensor           #: (nc, B) contents of the transit compartments
-    pending: list[torch.Tensor] = field(default_factory=list)   #: actions still in the latency
-    current: torch.Tensor | None = None   #: (B,) commanded current at the end of the last cycle
 
 
 class SpillModel:
@@ -154,20 +176,25 @@ class SpillModel:
         meas = spills.meas.to(device=self.device, dtype=self.dtype).transpose(0, 1).contiguous()
         first_if = float(nominal_current(cfg)[0]) / cfg.i_span
         x0 = torch.clamp(drive[0, :1, :] - first_if, 0.0, 1.0)
-        zeros = torch.zeros(b, device=self.device, dtype=self.dtype)
+        act = self.initial_actuator(b)
         return SpillState(
-            cycle=0, drive=drive, meas=meas,
-            i_f=torch.zeros(1, b, device=self.device, dtype=self.dtype),
+            cycle=0, i_f=act.i_f, current=act.current, pending=act.pending, drive=drive, meas=meas,
             x=x0, e=torch.exp(x0.square() * -cfg.c0),
             comp=torch.zeros(self.n_comp, b, device=self.device, dtype=self.dtype),
-            pending=[zeros] * (cfg.latency - 1), current=zeros,
         )
 
-    def step(self, state: SpillState, action: torch.Tensor) -> torch.Tensor:
-        """Advance one cycle with the controller's newest action (A, shape (B,)); return s (B,).
+    def initial_actuator(self, batch: int) -> ActuatorState:
+        """The commanded-current path at the start of a spill (no action yet, nothing screened)."""
+        zeros = torch.zeros(batch, device=self.device, dtype=self.dtype)
+        return ActuatorState(cycle=0, i_f=torch.zeros(1, batch, device=self.device, dtype=self.dtype),
+                             current=zeros, pending=[zeros] * (self.config.latency - 1))
 
-        The action takes effect `latency` cycles after the cycle whose sample it answered: with
-        latency 1 it is applied, held, during this cycle.
+    def actuate(self, state: ActuatorState, action: torch.Tensor) -> torch.Tensor:
+        """The cycle's control part of z = delta / delta0 from the newest action; updates `state`.
+
+        Clip, latency, slew limit, rail and screening, exactly as the plant applies them: returns
+        (M+1, B), rows 0..M-1 = -I_f / I_span per sub-step, row M = I_f / I_span at the cycle's
+        end. Does not advance `state.cycle`.
         """
         cfg, k = self.config, state.cycle
         if k >= cfg.cycles:
@@ -182,13 +209,22 @@ class SpillModel:
             target = self.ramp_cycle[k] + a
             cmd_end = state.current + torch.clamp(target - state.current, -cfg.slew, cfg.slew)
             a = cmd_end - self.ramp_cycle[k]
-        m = cfg.substeps
         cmd = torch.clamp(self._ramp_col[k] + a, 0.0, cfg.current_max)                  # (M, B)
-        z = torch.addmm(state.drive[k], self.wf_t, torch.cat([state.i_f, cmd]))         # (M+1, B)
+        zc = self.wf_t @ torch.cat([state.i_f, cmd])                                     # (M+1, B)
+        state.i_f, state.current = zc[cfg.substeps:], cmd[cfg.substeps - 1]
+        return zc
+
+    def step(self, state: SpillState, action: torch.Tensor) -> torch.Tensor:
+        """Advance one cycle with the controller's newest action (A, shape (B,)); return s (B,).
+
+        The action takes effect `latency` cycles after the cycle whose sample it answered: with
+        latency 1 it is applied, held, during this cycle.
+        """
+        cfg, k, m = self.config, state.cycle, self.config.substeps
+        z = state.drive[k] + self.actuate(state, action)                                # (M+1, B)
         x = torch.clamp(torch.minimum(torch.cummin(z[:m], 0).values, state.x), min=0.0)
         e = torch.exp(x.square() * -cfg.c0)
         v = self.wt_t @ torch.cat([state.e, e, state.comp])                             # (1+nc, B)
-        state.i_f, state.x, state.e, state.comp = z[m:], x[m - 1:], e[m - 1:], v[1:]
-        state.current = cmd[m - 1]
+        state.x, state.e, state.comp = x[m - 1:], e[m - 1:], v[1:]
         state.cycle = k + 1
         return v[0] * state.meas[k]
