@@ -6,7 +6,7 @@ from pathlib import Path
 
 from spill_hls.convert.frontend import build_ir, load_for_convert
 from spill_hls.convert.ir import IR
-from spill_hls.convert.parts import lookup_part
+from spill_hls.convert.parts import checked_part_name, lookup_part
 from spill_hls.convert.precision import HLSConfig
 from spill_hls.convert.project import write_project
 
@@ -17,7 +17,10 @@ DEFAULT_MODEL = "builtin:gru16"
 def convert(model: str | Path, out: str | Path, config: HLSConfig | None = None, force: bool = False) -> IR:
     """Convert `model` (a model.pt or builtin:NAME) into the project folder `out`; returns its IR."""
     config = config or HLSConfig()
-    lookup_part(config.part)  # refuse a part the estimator (and so `verify`) cannot describe, up front
+    # Refuse, up front, a part the estimator (and so `verify`) cannot describe, or whose name is not
+    # a plain part number: it is written into build_prj.tcl.
+    lookup_part(config.part)
+    config.part = checked_part_name(config.part)
     controller, source, name = load_for_convert(model)
     ir = build_ir(controller, config, name, source)
     write_project(ir, controller, out, force=force)

@@ -24,6 +24,7 @@ from typing import Any
 from spill_hls.convert.formats import FormatInfo, format_info
 from spill_hls.convert.ir import GRU, IR, PID, Conv1DStream, Dense, Table
 from spill_hls.convert.parts import Family, Part, lookup_part
+from spill_hls.errors import SpillHlsError
 
 BUDGET_US = 100.0
 
@@ -157,6 +158,8 @@ class _Path:
     """Cycles along one sequential path: combinational delays chain into a cycle until it is full."""
 
     def __init__(self, usable_ns: float) -> None:
+        if not usable_ns > 0 or not math.isfinite(usable_ns):
+            raise SpillHlsError(f"estimate: usable clock period must be finite and > 0 ns, got {usable_ns:g}")
         self.usable = usable_ns
         self.cycles = 0
         self.t = 0.0
@@ -165,6 +168,11 @@ class _Path:
         if self.t > 0 and self.t + ns > self.usable:
             self.cycles += 1
             self.t = 0.0
+        if ns > 1000 * self.usable:
+            # Whole cycles in one step: a tiny clock period would otherwise loop ns / usable times.
+            rest = math.fmod(ns, self.usable) or self.usable  # in (0, usable]
+            self.cycles += round((ns - rest) / self.usable)
+            ns = rest
         while ns > self.usable:  # an operation longer than a cycle is pipelined by the scheduler
             self.cycles += 1
             ns -= self.usable

@@ -8,6 +8,8 @@ Xilinx, M20K for Intel. Intel logic is counted in ALMs.
 
 from __future__ import annotations
 
+import re
+import reprlib
 from dataclasses import dataclass
 
 from spill_hls.errors import SpillHlsError
@@ -135,9 +137,24 @@ PARTS: tuple[Part, ...] = (
 )
 
 
+#: What a part name may hold: it is pasted into build_prj.tcl and the project's README, so nothing
+#: a shell, Tcl or CMake would read as syntax (every vendor part number fits this).
+_PART_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")
+
+
+def checked_part_name(name: object) -> str:
+    """`name` stripped, if it is a plausible part number; one-line refusal otherwise."""
+    text = name.strip() if isinstance(name, str) else ""
+    if not _PART_NAME.fullmatch(text):
+        shown = reprlib.repr(name) if isinstance(name, str) else f"a {type(name).__name__}"
+        raise SpillHlsError(f"part name {shown} may hold only ASCII letters, digits, '-' and '_' "
+                            "(up to 64 characters)")
+    return text
+
+
 def lookup_part(name: str) -> Part:
     """The part whose device name `name` starts with (case-insensitive); one-line refusal otherwise."""
-    key = "".join(str(name).split()).lower()
+    key = checked_part_name(name).lower()
     # longest prefix first, so that e.g. xcu250 never matches a shorter device name
     for p in sorted(PARTS, key=lambda p: -len(p.prefix)):
         if key.startswith(p.prefix):

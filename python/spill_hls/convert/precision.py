@@ -24,10 +24,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from spill_hls.convert.formats import FormatInfo, format_info
 from spill_hls.convert.ir import INDEXING
+from spill_hls.convert.parts import checked_part_name
+from spill_hls.convert.yaml_input import read_yaml, shown
 from spill_hls.errors import SpillHlsError
 
 CLASSES = ("default", "input", "weight", "bias", "accum", "activation", "table", "state", "output")
@@ -176,12 +176,13 @@ def _mapping(v: Any, where: str) -> dict[str, Any]:
 def _keys(d: dict[str, Any], allowed: set[str], where: str) -> None:
     for k in d:
         if k not in allowed:
-            raise SpillHlsError(f"config: {where}: unknown key {k!r} (known: {', '.join(sorted(allowed))})")
+            known = ", ".join(sorted(allowed))
+            raise SpillHlsError(f"config: {where}: unknown key {shown(k)} (known: {known})")
 
 
 def _posint(v: Any, where: str) -> int:
     if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-        raise SpillHlsError(f"config: {where} must be a positive integer, got {v!r}")
+        raise SpillHlsError(f"config: {where} must be a positive integer, got {shown(v)}")
     return v
 
 
@@ -191,9 +192,9 @@ def _precisions(v: Any, where: str, allowed: tuple[str, ...]) -> dict[str, str]:
     out = {}
     for k, p in _mapping(v, where).items():
         if k not in allowed:
-            raise SpillHlsError(f"config: {where}: unknown class {k!r} (known: {', '.join(allowed)})")
+            raise SpillHlsError(f"config: {where}: unknown class {shown(k)} (known: {', '.join(allowed)})")
         if not isinstance(p, str):
-            raise SpillHlsError(f"config: {where}.{k} must be a precision string, got {p!r}")
+            raise SpillHlsError(f"config: {where}.{k} must be a precision string, got {shown(p)}")
         try:
             out[k] = format_info(p).text
         except SpillHlsError as exc:
@@ -216,23 +217,14 @@ def config_from_dict(d: Any, where: str = "config") -> HLSConfig:
         cfg.reuse_factor = _posint(model["ReuseFactor"], "Model.ReuseFactor")
     for fn, td in _mapping(model.get("Tables", {}) or {}, "Model.Tables").items():
         if fn not in DEFAULT_TABLES:
-            raise SpillHlsError(f"config: Model.Tables: unknown table {fn!r} (known: sigmoid, tanh)")
+            raise SpillHlsError(f"config: Model.Tables: unknown table {shown(fn)} (known: sigmoid, tanh)")
         td = _mapping(td, f"Model.Tables.{fn}")
         _keys(td, _TABLE_KEYS, f"Model.Tables.{fn}")
         t = cfg.tables[fn]
         if "Size" in td:
             t.size = _table_size(td["Size"], f"Model.Tables.{fn}.Size")
         if "Range" in td:
-            r = td["Range"]
-            if (
-                isinstance(r, bool)
-                or not isinstance(r, (int, float))
-                or r < 1
-                or int(r) != r
-                or int(r) & (int(r) - 1)
-            ):
-                raise SpillHlsError(f"config: Model.Tables.{fn}.Range must be a power of two >= 1, got {r!r}")
-            t.range = float(r)
+            t.range = _table_range(td["Range"], f"Model.Tables.{fn}.Range")
         if "Indexing" in td:
             if td["Indexing"] not in INDEXING:
                 raise SpillHlsError(
@@ -251,9 +243,10 @@ def config_from_dict(d: Any, where: str = "config") -> HLSConfig:
             lc.reuse_factor = _posint(ld["ReuseFactor"], f"LayerName.{name}.ReuseFactor")
         cfg.layers[str(name)] = lc
     if "Part" in d:
-        if not isinstance(d["Part"], str) or not d["Part"].strip():
-            raise SpillHlsError("config: Part must be a part name string")
-        cfg.part = d["Part"].strip()
+        try:
+            cfg.part = checked_part_name(d["Part"])
+        except SpillHlsError as exc:
+            raise SpillHlsError(f"config: Part: {exc}") from None
     if "ClockPeriod" in d:
         cfg.clock_period_ns = _clock(d["ClockPeriod"], "ClockPeriod")
     return cfg
@@ -266,9 +259,23 @@ def _table_size(v: Any, where: str) -> int:
     return n
 
 
+def _table_range(r: Any, where: str) -> float:
+    ok = (not isinstance(r, bool) and isinstance(r, (int, float)) and math.isfinite(r) and r >= 1
+          and int(r) == r and not int(r) & (int(r) - 1))
+    if not ok:
+        raise SpillHlsError(f"config: {where} must be a power of two >= 1, got {shown(r)}")
+    return float(r)
+
+
+#: The clock period's bounds in ns: 0.5 ns (2 GHz) is beyond any FPGA fabric, and the estimator's
+#: cost grows with the number of cycles an operation spans.
+CLOCK_MIN_NS, CLOCK_MAX_NS = 0.5, 1000.0
+
+
 def _clock(v: Any, where: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < 1000:
-        raise SpillHlsError(f"config: {where} must be a clock period in ns in (0, 1000), got {v!r}")
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not CLOCK_MIN_NS <= v < CLOCK_MAX_NS:
+        raise SpillHlsError(f"config: {where} must be a clock period in ns in [{CLOCK_MIN_NS:g}, "
+                            f"{CLOCK_MAX_NS:g}), got {shown(v)}")
     return float(v)
 
 
@@ -277,14 +284,7 @@ def load_config(path: str | Path | None) -> HLSConfig:
     if path is None:
         return HLSConfig()
     p = Path(path)
-    try:
-        d = yaml.safe_load(p.read_text())
-    except FileNotFoundError:
-        raise SpillHlsError(f"config file not found: {p}") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        at = f" at line {mark.line + 1}" if mark is not None else ""
-        raise SpillHlsError(f"{p}: not valid YAML{at}") from None
+    d = read_yaml(p)
     try:
         return config_from_dict(d)
     except SpillHlsError as exc:
@@ -308,7 +308,10 @@ def apply_overrides(
         for t in cfg.tables.values():
             t.size = _table_size(table_size, "--table-size")
     if part is not None:
-        cfg.part = part
+        try:
+            cfg.part = checked_part_name(part)
+        except SpillHlsError as exc:
+            raise SpillHlsError(f"--part: {exc}") from None
     if clock_period_ns is not None:
         cfg.clock_period_ns = _clock(clock_period_ns, "--clock-period")
     return cfg
