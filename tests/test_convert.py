@@ -165,9 +165,15 @@ def test_existing_folder_refused_without_force(projects, tmp_path, capsys):
     out.mkdir()
     (out / "mine.txt").write_text("user data")
     line = _error_line(capsys, ["convert", model, "-o", str(out)])
-    assert "--force" in line and (out / "mine.txt").read_text() == "user data"
-    assert main(["convert", model, "-o", str(out), "--force"]) == 0
-    assert not (out / "mine.txt").exists() and (out / "ir.json").is_file()
+    assert "not a spill-hls project" in line and (out / "mine.txt").read_text() == "user data"
+    line = _error_line(capsys, ["convert", model, "-o", str(out), "--force"])  # never a user's folder
+    assert "not a spill-hls project" in line and (out / "mine.txt").read_text() == "user data"
+    (out / "mine.txt").unlink()
+    assert main(["convert", model, "-o", str(out)]) == 0  # an empty folder is fine
+    assert "--force" in _error_line(capsys, ["convert", model, "-o", str(out)])
+    (out / "notes.txt").write_text("inside a project")
+    assert main(["convert", model, "-o", str(out), "--force"]) == 0  # a project is replaced whole
+    assert not (out / "notes.txt").exists() and (out / "ir.json").is_file()
 
 
 def _payload_with(path: Path, **changes) -> None:

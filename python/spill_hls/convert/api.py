@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from spill_hls.convert.destination import check_destination
 from spill_hls.convert.frontend import build_ir, load_for_convert
 from spill_hls.convert.ir import IR
 from spill_hls.convert.parts import checked_part_name, lookup_part
@@ -17,6 +18,7 @@ DEFAULT_MODEL = "builtin:gru16"
 def convert(model: str | Path, out: str | Path, config: HLSConfig | None = None, force: bool = False) -> IR:
     """Convert `model` (a model.pt or builtin:NAME) into the project folder `out`; returns its IR."""
     config = config or HLSConfig()
+    check_destination(Path(out), force)  # before any work: the model is read, the project rendered after
     # Refuse, up front, a part the estimator (and so `verify`) cannot describe, or whose name is not
     # a plain part number: it is written into build_prj.tcl.
     lookup_part(config.part)

@@ -282,5 +282,6 @@ def load_for_convert(spec: str | Path) -> tuple[TorchController, dict[str, Any],
             k: v for k, v in payload["provenance"].items() if isinstance(v, (str, int, float, bool))
         },
     }
-    name = "".join(ch if ch.isalnum() else "_" for ch in path.stem) or "controller"
+    # The name becomes C++, CMake and Tcl identifiers: ASCII letters, digits and '_' only.
+    name = "".join(ch if ch.isascii() and ch.isalnum() else "_" for ch in path.stem) or "controller"
     return controller, source, name

@@ -3,11 +3,13 @@ and a copy of the source model."""
 
 from __future__ import annotations
 
+import hashlib
 import shutil
 from pathlib import Path
 
 from spill_hls.artifact import resolve_model_path
 from spill_hls.controllers import TorchController
+from spill_hls.convert.destination import check_destination, staged_project
 from spill_hls.convert.ir import IR
 from spill_hls.convert.paths import include_dir
 from spill_hls.convert.render import render_project, write_rendered
@@ -16,21 +18,6 @@ from spill_hls.errors import SpillHlsError
 
 #: The copy of the source model kept in every project (verified against ir.json's sha256).
 MODEL_FILE = "model.pt"
-
-
-def prepare_dir(out: Path, force: bool) -> None:
-    """Refuse a non-empty folder (or a file) unless `force`; with force, empty the folder."""
-    if out.exists() and not out.is_dir():
-        raise SpillHlsError(f"{out} exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()):
-        if not force:
-            raise SpillHlsError(f"{out} exists and is not empty; pass --force to replace its contents")
-        for child in out.iterdir():
-            if child.is_dir() and not child.is_symlink():
-                shutil.rmtree(child)
-            else:
-                child.unlink()
-    out.mkdir(parents=True, exist_ok=True)
 
 
 def _write_vectors(v: Vectors, root: Path) -> None:
@@ -53,10 +40,25 @@ def _write_vectors(v: Vectors, root: Path) -> None:
             f.write(repr(float(x)) + "\n")
 
 
+def _source_bytes(ir: IR) -> bytes | None:
+    """The source model's bytes, read before anything is written, checked against ir.json's hash."""
+    if not ir.source.get("model"):
+        return None
+    data = resolve_model_path(ir.source["model"]).read_bytes()
+    if ir.source.get("sha256") and hashlib.sha256(data).hexdigest() != ir.source["sha256"]:
+        raise SpillHlsError(f"{ir.source['model']} changed while it was being converted; convert it again")
+    return data
+
+
 def write_project(ir: IR, controller: TorchController, out: str | Path, force: bool = False) -> Path:
-    """Render everything into `out` and return it."""
+    """Render everything into `out` and return it.
+
+    The project is written beside `out` and swapped in whole (convert/destination.py): `out`
+    holds the old project or the new one, never a mix, whatever happens meanwhile.
+    """
     root = Path(out)
-    vectors = make_vectors(controller, ir)  # before touching the folder: a failure leaves it as it was
+    check_destination(root, force)
+    vectors = make_vectors(controller, ir)
     files = render_project(
         ir,
         {
@@ -67,14 +69,15 @@ def write_project(ir: IR, controller: TorchController, out: str | Path, force: b
             "seeds": f"{vectors.seeds[0]}..{vectors.seeds[-1]}",
         },
     )
-    prepare_dir(root, force)
-    write_rendered(files, root)
-    inc = include_dir()
-    for sub in ("fixed", "ap_types"):
-        shutil.copytree(inc / sub, root / "include" / sub)
-    _write_vectors(vectors, root)
-    if ir.source.get("model"):
-        # The float reference travels with the project, so `verify` needs only the folder.
-        shutil.copyfile(resolve_model_path(ir.source["model"]), root / MODEL_FILE)
-    (root / "ir.json").write_text(ir.to_json() + "\n")
+    model = _source_bytes(ir)
+    with staged_project(root) as stage:
+        write_rendered(files, stage)
+        inc = include_dir()
+        for sub in ("fixed", "ap_types"):
+            shutil.copytree(inc / sub, stage / "include" / sub)
+        _write_vectors(vectors, stage)
+        if model is not None:
+            # The float reference travels with the project, so `verify` needs only the folder.
+            (stage / MODEL_FILE).write_bytes(model)
+        (stage / "ir.json").write_text(ir.to_json() + "\n", encoding="utf-8")
     return root

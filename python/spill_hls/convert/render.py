@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import unicodedata
 from pathlib import Path
 
 import jinja2
@@ -71,8 +72,15 @@ def weight_precision(layer: object) -> str:
     return "-"
 
 
+def display(text: object) -> str:
+    """A user's string (a model path) as printable text for a comment or the README: bytes that are
+    not UTF-8 (a file name's, kept by Python as surrogates) become U+FFFD, control characters '?'."""
+    s = str(text).encode("utf-8", "surrogateescape").decode("utf-8", "replace")
+    return "".join("?" if unicodedata.category(ch) in ("Cc", "Cs") else ch for ch in s)
+
+
 def environment() -> jinja2.Environment:
-    return jinja2.Environment(
+    env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(templates_dir())),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
@@ -80,6 +88,8 @@ def environment() -> jinja2.Environment:
         keep_trailing_newline=True,
         autoescape=False,
     )
+    env.filters["display"] = display
+    return env
 
 
 def render_project(ir: IR, extra: dict[str, object] | None = None) -> dict[str, str]:
@@ -105,4 +115,4 @@ def write_rendered(files: dict[str, str], root: Path) -> None:
     for rel, text in files.items():
         p = root / rel
         p.parent.mkdir(parents=True, exist_ok=True)
-        p.write_text(text)
+        p.write_text(text, encoding="utf-8")
