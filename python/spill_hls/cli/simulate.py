@@ -1,4 +1,4 @@
-"""`spill-hls simulate`: run spills of the model open loop or with the oracle; print their SDF."""
+"""`spill-hls simulate`: run spills of the model open loop, with the oracle or a controller; print their SDF."""
 
 from __future__ import annotations
 
@@ -19,7 +19,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=1_000_000,
                    help="seed of the first spill; spills are SEED..SEED+N-1 "
                         "(default 1000000, the evaluation set)")
-    p.add_argument("--controller", default="none", help="none (open loop) or oracle")
+    p.add_argument("--controller", default="none",
+                   help="none (open loop), oracle, or a model file / builtin:NAME")
     p.add_argument("--plot", metavar="FILE.png", help="draw Figure 1 for the first spill")
     p.add_argument("--force", action="store_true", help="overwrite the --plot file")
     p.add_argument("--device", default="cpu", help="cpu or cuda")
@@ -34,8 +35,12 @@ def _check(args: argparse.Namespace) -> None:
     if not 0 <= args.seed <= 2**63 - 1 - args.spills:
         raise SpillHlsError(f"--seed must be a non-negative integer, got {args.seed}")
     if args.controller not in CONTROLLERS:
-        raise SpillHlsError(f"--controller must be one of {', '.join(CONTROLLERS)}, "
-                            f"got {args.controller!r}")
+        from spill_hls.artifact import resolve_model_path
+
+        try:
+            resolve_model_path(args.controller)
+        except SpillHlsError as exc:
+            raise SpillHlsError(f"--controller must be none, oracle or a model: {exc}") from None
     if args.device not in ("cpu", "cuda"):
         raise SpillHlsError(f"--device must be cpu or cuda, got {args.device!r}")
     import torch
@@ -67,7 +72,12 @@ def run(args: argparse.Namespace) -> int:
     seeds = range(args.seed, args.seed + args.spills)
     spills = SpillBatch.draw(seeds, SpillConfig(), device=args.device, dtype=dtype)
     model = SpillModel.for_spills(spills)
-    controller = Oracle() if args.controller == "oracle" else OpenLoop()
+    if args.controller in CONTROLLERS:
+        controller = Oracle() if args.controller == "oracle" else OpenLoop()
+    else:
+        from spill_hls.artifact import load_model_with_payload
+
+        controller = load_model_with_payload(args.controller)[0]
     with torch.no_grad():
         result = run_loop(controller, spills, model)
         raw = run_loop(OpenLoop(), spills, model) if args.plot and args.controller != "none" \

@@ -1,4 +1,4 @@
-"""`spill-hls train {pid-grid,pid-gd,gru,tcn}`: train a controller through the spill model."""
+"""`spill-hls train {pid-grid,pid-gd,gru,tcn,observer}`: train or tune a controller through the spill model."""
 
 from __future__ import annotations
 
@@ -8,11 +8,11 @@ from pathlib import Path
 
 from spill_hls.errors import SpillHlsError
 
-METHODS = ("pid-grid", "pid-gd", "gru", "tcn")
+METHODS = ("pid-grid", "pid-gd", "gru", "tcn", "observer")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("train", help="train a controller (PID grid/GD, GRU+SL, TCN+SL)",
+    p = sub.add_parser("train", help="train a controller (PID grid/GD, GRU+SL, TCN+SL, harmonic observer)",
                        description=__doc__)
     p.add_argument("method", choices=METHODS)
     p.add_argument("--hidden", type=int, default=16, help="GRU hidden size / TCN channels (16)")
@@ -28,6 +28,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "sdf, 1 - mean SDF (what the experiment tables use)")
     p.add_argument("--schedule", choices=("constant", "cosine"), default="constant",
                    help="gru/tcn learning rate: constant (default) or cosine decay to lr/10")
+    p.add_argument("--rounds", type=int, default=2,
+                   help="observer: passes of the coordinate search over its constants (2)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
     p.add_argument("-o", "--output", required=True, help="model file to write (model.pt)")
@@ -48,7 +50,9 @@ def command_line(args: argparse.Namespace) -> str:
             parts += [flag, f"{value:g}" if isinstance(value, float) else str(value)]
     if args.method in ("gru", "tcn"):
         parts += ["--loss", args.loss, "--schedule", args.schedule]
-    if args.method != "pid-grid":
+    if args.method == "observer":
+        parts += ["--rounds", str(args.rounds)]
+    elif args.method != "pid-grid":
         parts += ["--batch", str(args.batch), "--seed", str(args.seed)]
     parts += ["-o", str(args.output)]
     return " ".join(shlex.quote(p) for p in parts)
@@ -65,6 +69,8 @@ def _check(args: argparse.Namespace) -> None:
         value = getattr(args, name)
         if value is not None and value < 1:
             raise SpillHlsError(f"--{name} must be >= 1, got {value}")
+    if not 1 <= args.rounds <= 20:
+        raise SpillHlsError(f"--rounds must be in [1, 20], got {args.rounds}")
     if args.lr is not None and not args.lr > 0:
         raise SpillHlsError(f"--lr must be > 0, got {args.lr:g}")
     out = Path(args.output)
@@ -90,6 +96,10 @@ def run(args: argparse.Namespace) -> int:
                           seed=args.seed, steps=args.steps or PIDGDConfig.steps,
                           lr=args.lr or PIDGDConfig.lr)
         result = train_pid_gd(cfg, device=device, progress=progress)
+    elif args.method == "observer":
+        from spill_hls.training.observer_tune import ObserverTuneConfig, train_observer
+        result = train_observer(ObserverTuneConfig(train_spills=args.train_spills, rounds=args.rounds,
+                                                   clip=args.clip), device=device, progress=progress)
     else:
         from spill_hls.training.supervised import SLConfig, train_supervised
         cfg = SLConfig(kind=args.method, hidden=args.hidden, train_spills=args.train_spills,

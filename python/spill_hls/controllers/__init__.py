@@ -4,6 +4,7 @@ from spill_hls.controllers.base import RAIL_AMPS, Controller, TorchController, l
 from spill_hls.controllers.gru import GRUController
 from spill_hls.controllers.observer import HarmonicObserver, ObserverParams
 from spill_hls.controllers.pid import PIDController
+from spill_hls.controllers.residual import ObserverResidual
 from spill_hls.controllers.tcn import TCNController
 
 #: The controller kinds a model.pt may hold, by the `kind` it records.
@@ -12,9 +13,10 @@ KINDS: dict[str, type[TorchController]] = {
     "gru": GRUController,
     "tcn": TCNController,
     "observer": HarmonicObserver,
+    "observer-gru": ObserverResidual,
 }
 
 __all__ = [
-    "KINDS", "RAIL_AMPS", "Controller", "GRUController", "HarmonicObserver", "ObserverParams", "PIDController", "TCNController",
+    "KINDS", "RAIL_AMPS", "Controller", "GRUController", "HarmonicObserver", "ObserverParams", "ObserverResidual", "PIDController", "TCNController",
     "TorchController", "limit_action",
 ]

@@ -37,17 +37,18 @@ class ObserverParams:
 
     bank: int = 9                  #: mains-frequency hypotheses (odd: the nominal is one of them)
     bank_span: float = 0.012       #: the outermost hypotheses, relative to the nominal frequency
-    release_std: float = 1.5       #: prior std of one cycle's release, R_nom units
-    gate: float = 0.2              #: release (R_nom) above which a cycle counts as extracting
-    noise_scale: float = 1.0       #: inflation of the released-beam variance (its errors are coloured)
+    release_std: float = 0.26      #: prior std of one cycle's release, R_nom units
+    gate: float = 0.018            #: release (R_nom) above which a cycle counts as extracting
+    noise_scale: float = 4.0       #: inflation of the released-beam variance (its errors are coloured)
     noise_floor: float = 0.1       #: current-domain measurement noise floor, A
     drift: float = 0.01            #: random walk of a harmonic coefficient per tick, x its prior std
-    bias_std: float = 0.3          #: prior std of the slow disturbance (bias), A
-    bias_drift: float = 0.005      #: its random walk per tick, A
+    bias_std: float = 0.075        #: prior std of the slow disturbance (bias), A
+    bias_drift: float = 0.0018     #: its random walk per tick, A
     e0_mean: float = 0.0488        #: prior of the beam fraction outside the separatrix at the start
     e0_std: float = 0.0100
     forget: float = 1.0            #: per-tick forgetting of the hypotheses' log-likelihoods
-    bias_gain: float = 1.0         #: share of the estimated bias the action cancels
+    bias_gain: float = 0.5         #: share of the estimated bias the action cancels
+    nowcast: float = 0.42          #: share of the newest (lag-0) residual current the action cancels
 
     def __post_init__(self) -> None:
         def need(ok: bool, what: str) -> None:
@@ -164,22 +165,34 @@ class HarmonicObserver(TorchController):
         self._x[..., n - 1] = p.e0_mean
         self._p = torch.diag(prior ** 2).expand(batch, p.bank, n, n).clone()
         self._loglik = torch.zeros(batch, p.bank, **opts)
+        self._residual = torch.zeros(batch, **opts)
 
     def step_error(self, e: torch.Tensor) -> torch.Tensor:
-        s = (e + 1.0).to(torch.float64)
-        self._observe(s)
-        a = self._predict_action()
-        self._remember_action(a)
-        self._k += 1
+        a = self.propose(e + 1.0)
+        self.commit(a)
         return a.to(self._out_dtype)
 
-    # --- the parts ---------------------------------------------------------------------------
-    def _remember_action(self, a: torch.Tensor) -> None:
-        """Replay the commanded-current path of the cycle to come with the action just given."""
+    @torch.no_grad()
+    def propose(self, s: torch.Tensor) -> torch.Tensor:
+        """Take the newest sample s_k and return the observer's action for it (float64).
+
+        Call `commit` with the action actually applied before the next sample: a controller
+        built on the observer (a residual network, a student) may apply another one.
+        """
+        self._observe(s.detach().to(torch.float64))
+        return self._predict_action()
+
+    @torch.no_grad()
+    def commit(self, applied: torch.Tensor) -> None:
+        """Replay the commanded-current path of the cycle to come with the action applied."""
+        a = applied.detach().to(torch.float64)
         self._i_f_end = self._act.i_f[0].clone()                      # end of cycle k
         if self._act.cycle < self.config.cycles:
             self._plant.actuate(self._act, limit_action(a, self.clip))
             self._act.cycle += 1
+        self._k += 1
+
+    # --- the parts ---------------------------------------------------------------------------
 
     def _observe(self, s: torch.Tensor) -> None:
         """Tick k: the transit filter takes s_k; the bank takes cycle k-1's separatrix (lag 1)."""
@@ -202,6 +215,11 @@ class HarmonicObserver(TorchController):
             extracting = (released_prev > p.gate) & (released_k > p.gate)
             self._update_bank(self._k - 1, y, y_var, extracting)
         self._exits = self._exits + s
+        if p.nowcast > 0.0:
+            comp_end = self._tx[:, :nc] @ self._tf[:nc, :nc].T + self._tx[:, nc:nc + 1] * self._tf[:nc, nc]
+            y_now = (self._exits + comp_end.sum(1)) * cfg.r_nom
+            self._residual = torch.where(released_k > p.gate, self._residual_at(self._k, y_now),
+                                         torch.zeros_like(s))
         self._exit_var = self._exit_var + (cfg.meas_noise * s) ** 2
         # predict to tick k+1
         self._tx = self._tx @ self._tf.T
@@ -250,6 +268,16 @@ class HarmonicObserver(TorchController):
         self._p.diagonal(dim1=-2, dim2=-1).add_(self._q)
         self._loglik = p.forget * self._loglik + loglik
 
+    def _residual_at(self, j: int, y: torch.Tensor) -> torch.Tensor:
+        """Measured minus predicted disturbance (A) at the end of cycle j, if it is extracting."""
+        cfg, n, nh = self.config, self._n, self._nh
+        phi, _ = self._features(j * cfg.substeps + cfg.substeps - 1)
+        big_e = (self._x[..., n - 1] + y[:, None]).clamp(math.exp(-cfg.c0) * 0.999, 1.0 - 1e-9)
+        x = torch.sqrt(-torch.log(big_e) / cfg.c0)
+        measured = cfg.i_span * (1.0 - x - self._act.i_f[0][:, None])
+        predicted = torch.einsum("bkn,kn->bk", self._x[..., : 2 * nh], phi) + self._x[..., 2 * nh]
+        return (torch.softmax(self._loglik, dim=1) * (measured - predicted)).sum(1)
+
     def _predict_action(self) -> torch.Tensor:
         """The oracle's correction on the predicted ripple, mid-cycle where the action acts."""
         cfg, p, nh = self.config, self.params, self._nh
@@ -261,4 +289,4 @@ class HarmonicObserver(TorchController):
         slope = torch.einsum("bkn,kn->bk", coef, dphi)
         act = -(current + cfg.tau_screen * slope)
         w = torch.softmax(self._loglik, dim=1)
-        return (w * act).sum(1)
+        return (w * act).sum(1) - p.nowcast * self._residual

@@ -13,7 +13,7 @@ import torch
 from spill_hls.controllers import Controller
 from spill_hls.controllers.baselines import OpenLoop, Oracle
 from spill_hls.loop import run_loop
-from spill_hls.sim import SpillConfig, summarize
+from spill_hls.sim import SpillBatch, SpillConfig, summarize
 from spill_hls.sim.sets import evaluation_seeds
 from spill_hls.training.spills import chunks, draw, subset
 
@@ -38,7 +38,12 @@ class Evaluation:
 def per_spill_sdf(controller: Controller, seeds: Sequence[int], config: SpillConfig | None = None,
                   *, device: str | torch.device = "cpu", chunk: int = EVAL_CHUNK) -> torch.Tensor:
     """SDF of each spill of `seeds` under `controller` (no gradients), (len(seeds),) float64."""
-    spills = draw(seeds, config, device=device)
+    return batch_sdf(controller, draw(seeds, config, device=device), chunk=chunk)
+
+
+def batch_sdf(controller: Controller, spills: SpillBatch, *, chunk: int = EVAL_CHUNK) -> torch.Tensor:
+    """SDF of each spill of an already drawn batch under `controller` (no gradients), float64."""
+    device = spills.device
     if isinstance(controller, torch.nn.Module):
         controller = controller.to(device)
         was_training = controller.training

@@ -18,7 +18,13 @@ from dataclasses import asdict, dataclass
 import torch
 from tqdm import tqdm
 
-from spill_hls.controllers import GRUController, TCNController, TorchController
+from spill_hls.controllers import (
+    GRUController,
+    HarmonicObserver,
+    ObserverResidual,
+    TCNController,
+    TorchController,
+)
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillConfig
 from spill_hls.sim.sets import training_seeds, validation_seeds
@@ -47,6 +53,7 @@ class SLConfig:
     patience: int = 12             #: validations without improvement before stopping
     schedule: str = "constant"     #: learning rate: constant, or cosine (decay to lr/10)
     loss: str = "sl"               #: sl: the paper's L_SL; sdf: 1 - mean SDF (see LOSSES)
+    base: str | None = None        #: observer-gru: the observer model it corrects (builtin:observer)
 
     def __post_init__(self) -> None:
         if self.loss not in LOSSES:
@@ -64,12 +71,20 @@ class SLConfig:
 LOSSES = {"sl": (sl_loss, "L_SL = mean |I_corr - 1|"), "sdf": (sdf_loss, "1 - mean SDF")}
 
 
-def make_controller(kind: str, hidden: int, clip: float | None) -> TorchController:
+def make_controller(kind: str, hidden: int, clip: float | None,
+                    base: str | None = None) -> TorchController:
+    if kind == "observer-gru":
+        from spill_hls.artifact import load_model_with_payload
+
+        observer = load_model_with_payload(base or "builtin:observer")[0]
+        if not isinstance(observer, HarmonicObserver):
+            raise ValueError(f"--base must be an observer model, {base} is a {observer.kind}")
+        return ObserverResidual(observer, hidden=hidden, clip=clip)
     if kind == "gru":
         return GRUController(hidden=hidden, clip=clip)
     if kind == "tcn":
         return TCNController(channels=hidden, clip=clip)
-    raise ValueError(f"supervised training is for gru or tcn, not {kind!r}")
+    raise ValueError(f"supervised training is for gru, tcn or observer-gru, not {kind!r}")
 
 
 def train_supervised(cfg: SLConfig, spill_config: SpillConfig | None = None, *,
@@ -79,7 +94,7 @@ def train_supervised(cfg: SLConfig, spill_config: SpillConfig | None = None, *,
     tune_threads()
     device = torch.device(device)
     gen = seed_everything(cfg.seed)
-    ctrl = make_controller(cfg.kind, cfg.hidden, cfg.clip).to(device)
+    ctrl = make_controller(cfg.kind, cfg.hidden, cfg.clip, cfg.base).to(device)
     seeds = training_seeds(cfg.train_spills)
     val_seeds = validation_seeds(cfg.val_spills)
     train = draw(seeds, spill_config, device=device)

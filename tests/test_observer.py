@@ -1,0 +1,153 @@
+"""The harmonic observer: causal, replays the plant's actuator exactly, beats the PID, round-trips."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+
+from spill_hls.artifact import load_model_with_payload, save_model
+from spill_hls.controllers import HarmonicObserver, ObserverParams, ObserverResidual, PIDController
+from spill_hls.loop import run_loop
+from spill_hls.sim import SpillBatch, SpillConfig, SpillModel
+from spill_hls.sim.model import transit_cycle_system
+from spill_hls.sim.sets import evaluation_seeds, training_seeds
+from spill_hls.training.observer_tune import coordinate_search, initial_e_prior
+
+CFG = SpillConfig()
+
+
+def test_transit_cycle_system_conserves_the_beam() -> None:
+    a, b, h, d = transit_cycle_system(CFG)
+    c = np.zeros(a.shape[0])
+    exits = 0.0
+    for _ in range(2000):                     # a constant release of R_nom per cycle
+        exits += (h @ c + float(d) * CFG.r_nom) * CFG.r_nom
+        c = a @ c + b * CFG.r_nom
+    assert math.isclose(exits + c.sum(), 2000 * CFG.r_nom, rel_tol=1e-9)
+    assert math.isclose(h @ c + float(d) * CFG.r_nom, 1.0, rel_tol=1e-6)   # steady state s = 1
+
+
+def test_observer_is_causal() -> None:
+    """Two intensity histories equal up to tick K give the same actions up to K."""
+    gen = torch.Generator().manual_seed(0)
+    s1 = 1.0 + 0.5 * torch.randn(3, 60, generator=gen, dtype=torch.float64)
+    s2 = s1.clone()
+    s2[:, 31:] += 0.7
+    spills = SpillBatch.draw(training_seeds(3), CFG, dtype=torch.float64)
+    actions = []
+    for s in (s1, s2):
+        obs = HarmonicObserver(CFG)
+        obs.reset(spills)
+        actions.append(torch.stack([obs.step(s[:, k]) for k in range(60)], 1))
+    assert torch.equal(actions[0][:, :31], actions[1][:, :31])
+    assert not torch.equal(actions[0][:, 31:], actions[1][:, 31:])
+
+
+def test_observer_replays_the_plants_actuator_exactly() -> None:
+    """The screened current the observer replays is the plant's, bit for bit (float64)."""
+    spills = SpillBatch.draw(training_seeds(4), replace(CFG, clip=5.0), dtype=torch.float64)
+    model = SpillModel.for_spills(spills)
+    state = model.initial_state(spills)
+    obs = HarmonicObserver(spills.config)
+    obs.reset(spills)
+    action = torch.zeros(4, dtype=torch.float64)
+    for _ in range(50):
+        s = model.step(state, action)
+        assert torch.equal(obs._act.i_f, state.i_f) if obs._k else True
+        action = obs.step(s)
+        assert torch.equal(obs._i_f_end, state.i_f[0])
+
+
+def test_observer_far_ahead_of_the_pid() -> None:
+    spills = SpillBatch.draw(evaluation_seeds(24), CFG)
+    with torch.no_grad():
+        obs = run_loop(HarmonicObserver(CFG), spills).sdf.mean().item()
+        pid = run_loop(PIDController(0.0, 0.35, 0.2), spills).sdf.mean().item()
+    assert obs > 0.85 and obs > pid + 0.12, (obs, pid)
+
+
+def test_observer_refuses_spills_of_another_config_unless_asked() -> None:
+    spills = SpillBatch.draw(training_seeds(2), replace(CFG, latency=3))
+    obs = HarmonicObserver(CFG)
+    with pytest.raises(ValueError, match="another SpillConfig"):
+        obs.reset(spills)
+    obs.strict = False
+    with torch.no_grad():
+        assert torch.isfinite(run_loop(obs, spills).sdf).all()
+
+
+def test_observer_params_are_validated() -> None:
+    with pytest.raises(ValueError, match="bank"):
+        ObserverParams(bank=0)
+    with pytest.raises(ValueError, match="finite"):
+        ObserverParams(drift=float("nan"))
+    with pytest.raises(ValueError, match="forget"):
+        ObserverParams(forget=1.5)
+
+
+def test_observer_round_trips_through_model_pt(tmp_path) -> None:
+    obs = HarmonicObserver(replace(CFG, f_screen=2500.0), ObserverParams(bank=3, drift=0.02))
+    path = save_model(tmp_path / "obs.pt", obs, {"method": "test"})
+    back, payload = load_model_with_payload(path)
+    assert payload["kind"] == "observer" and isinstance(back, HarmonicObserver)
+    assert back.config == obs.config and back.params == obs.params
+    spills = SpillBatch.draw(training_seeds(3), obs.config)
+    with torch.no_grad():
+        assert torch.equal(run_loop(obs, spills).action, run_loop(back, spills).action)
+
+
+def test_residual_starts_near_the_observer_and_trains() -> None:
+    spills = SpillBatch.draw(training_seeds(3), CFG)
+    obs = HarmonicObserver(CFG, ObserverParams(bank=1))
+    res = ObserverResidual(HarmonicObserver(CFG, ObserverParams(bank=1)), hidden=4, head_scale=0.0)
+    with torch.no_grad():
+        base = run_loop(obs, spills).action
+    out = run_loop(res, spills)
+    assert torch.allclose(out.action, base, atol=2e-3)   # float32 rounding of the applied action
+    (1.0 - out.sdf.mean()).backward()
+    assert res.cell.weight_hh.grad is not None and res.head.weight.grad.abs().sum() > 0
+
+
+def test_e_prior_is_the_training_spills_initial_beam() -> None:
+    mean, std = initial_e_prior(training_seeds(50), CFG)
+    assert math.exp(-CFG.c0) <= mean < 0.07 and 0.0 < std < 0.03
+
+
+def test_coordinate_search_keeps_what_improves() -> None:
+    target = {"drift": 0.04, "gate": 0.018}
+
+    def score(p: ObserverParams) -> float:
+        return -sum((math.log(getattr(p, k) / v)) ** 2 for k, v in target.items())
+
+    best, value, history = coordinate_search(score, ObserverParams(drift=0.01), names=("drift", "gate"),
+                                             factors=(0.5, 2.0), rounds=3)
+    assert best.drift == pytest.approx(0.04) and best.gate == pytest.approx(0.018)
+    assert value == pytest.approx(0.0) and len(history) > 1
+
+
+def test_cli_train_evaluate_simulate_observer(tmp_path) -> None:
+    out = tmp_path / "obs.pt"
+
+    def cli(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([sys.executable, "-m", "spill_hls", *args], capture_output=True,
+                              text=True, timeout=300)
+
+    r = cli("train", "observer", "--train-spills", "3", "--rounds", "1", "--quiet", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "OBSERVER" in r.stdout and out.is_file()
+    _, payload = load_model_with_payload(out)
+    assert payload["provenance"]["command"].startswith("spill-hls train observer --train-spills 3")
+    r = cli("evaluate", str(out), "--spills", "4")
+    assert r.returncode == 0 and "SDF on 4 evaluation spills" in r.stdout, r.stderr
+    r = cli("simulate", "--spills", "3", "--controller", str(out))
+    assert r.returncode == 0 and str(out) in r.stdout, r.stderr
+    r = cli("simulate", "--spills", "3", "--controller", "builtin:nope")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "no built-in model" in r.stderr
+    r = cli("train", "observer", "--train-spills", "3", "--rounds", "0", "-o", str(tmp_path / "x.pt"))
+    assert r.returncode == 2 and "--rounds" in r.stderr
