@@ -5,9 +5,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
+from pathlib import Path
 
 from spill_hls.errors import SpillHlsError
+from spill_hls.outputs import probe_writable
+
+#: More emulator threads than this buys nothing (they split the spills of one batch); a C int.
+MAX_THREADS = 1024
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -33,12 +39,18 @@ def run(args: argparse.Namespace) -> int:
         raise SpillHlsError(f"--spills must be in [1, 1000] (the evaluation set), got {args.spills}")
     if args.csim_spills < 0:
         raise SpillHlsError(f"--csim-spills must be >= 0, got {args.csim_spills}")
-    if not args.tolerance >= 0:
-        raise SpillHlsError(f"--tolerance must be >= 0, got {args.tolerance}")
-    result = verify_project(args.project, args.spills, args.tolerance, args.csim_spills, max(1, args.threads))
+    if not 0 <= args.tolerance < math.inf:
+        raise SpillHlsError(f"--tolerance must be finite and >= 0, got {args.tolerance}")
+    project = Path(args.project)
+    if project.exists() and not project.is_dir():
+        raise SpillHlsError(f"{project} is not a folder; verify takes a project folder written by convert")
+    if project.is_dir():  # the report goes into the project: refuse a read-only one before the run
+        probe_writable(project)
+    threads = max(1, min(args.threads, MAX_THREADS))  # the emulator uses at most one per spill anyway
+    result = verify_project(project, args.spills, args.tolerance, args.csim_spills, threads)
     files = write_report(result)
     if args.json:
-        sys.stdout.write(json.dumps(result.summary(), indent=1) + "\n")
+        sys.stdout.write(json.dumps(result.summary(), indent=1, allow_nan=False) + "\n")
     else:
         sys.stdout.write("\n".join(summary_lines(result)) + "\n")
         sys.stdout.write(f"  report: {files[0]}\n")

@@ -75,6 +75,7 @@ class VerifyResult:
         f, x = summarize(torch.as_tensor(self.sdf_float)), summarize(torch.as_tensor(self.sdf_fixed))
         d: dict[str, Any] = {
             "project": self.project, "name": self.name, "spills": self.spills,
+            "csim_checked": self.bit is not None,
             "bit_exact": None if self.bit is None else self.bit.bit_exact,
             "csim_spills": None if self.bit is None else self.bit.spills,
             "csim_mismatches": None if self.bit is None else self.bit.mismatches,

@@ -1,23 +1,24 @@
 """Bit accuracy: run a generated project's csim on the intensity sequences the emulator saw and
 compare the raw action words at every step of every spill.
 
-The csim is the project's own CMake build (`PROJECT/build/csim`, built here if missing or older
-than its sources); its testbench reads one spill per line and writes one raw word per tick.
+The csim is the project's own CMake build (`PROJECT/build/csim`; `cmake --build` decides what to
+rebuild); its testbench reads one spill per line and writes one raw word per tick.
 """
 
 from __future__ import annotations
 
+import fcntl
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from spill_hls.errors import SpillHlsError
-
-SOURCES = ("firmware", "tb", "CMakeLists.txt")
 
 
 @dataclass
@@ -49,35 +50,68 @@ class BitAccuracy:
                 f"first at spill {m.spill}, step {m.step}: emulator {m.emulator}, csim {m.csim}")
 
 
-def _newest_source(project: Path) -> float:
-    times = []
-    for name in SOURCES:
-        p = project / name
-        files = [p] if p.is_file() else [f for f in p.rglob("*") if f.is_file()] if p.is_dir() else []
-        times += [f.stat().st_mtime for f in files]
-    return max(times, default=0.0)
+def _cmake_home(build: Path) -> Path | None:
+    """The source folder a build folder was configured for (from its CMakeCache.txt), or None."""
+    cache = build / "CMakeCache.txt"
+    if not cache.is_file():
+        return None
+    with open(cache, encoding="utf-8", errors="replace") as f:
+        for line in f:
+            if line.startswith("CMAKE_HOME_DIRECTORY:"):
+                return Path(line.split("=", 1)[1].strip())
+    return None
+
+
+def _run(cmd: list[str]) -> None:
+    r = subprocess.run(cmd, capture_output=True)
+    if r.returncode != 0:
+        text = (r.stdout + r.stderr).decode("utf-8", errors="replace")
+        tail = text.strip().splitlines()[-15:]
+        raise SpillHlsError(f"csim build failed ({' '.join(cmd[:2])}...):\n" + "\n".join(tail))
+
+
+@contextmanager
+def _build_lock(build: Path) -> Iterator[None]:
+    """Serialise builds of one build folder (two `verify` runs of one project at once)."""
+    build.mkdir(parents=True, exist_ok=True)
+    with open(build / ".spill-hls-build.lock", "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
 
 
 def build_csim(project: str | Path, build_type: str = "Release", build_dir: str | Path | None = None) -> Path:
-    """The csim executable of `project`, configured and built with cmake if missing or stale."""
+    """The csim executable of `project`, configured (once) and built with cmake.
+
+    `cmake --build` runs every time: CMake's own dependency tracking decides what is stale
+    (firmware, testbench, the project's include/ headers, an external AP_TYPES_DIR), so a binary
+    older than any of its inputs is never taken for the csim. Builds of one folder take a lock.
+    """
     project = Path(project)
     if not (project / "CMakeLists.txt").is_file():
         raise SpillHlsError(f"{project}: no CMakeLists.txt (not a spill-hls project folder)")
     build = Path(build_dir) if build_dir is not None else project / "build"
-    exe = build / "csim"
-    if exe.is_file() and exe.stat().st_mtime >= _newest_source(project):
-        return exe
     cmake = shutil.which("cmake")
     if cmake is None:
         raise SpillHlsError("cmake is not installed; it is needed to build the csim")
-    configure = [cmake, "-S", str(project), "-B", str(build)]
-    if build_type:
-        configure.append(f"-DCMAKE_BUILD_TYPE={build_type}")
-    for cmd in (configure, [cmake, "--build", str(build), "--target", "csim"]):
-        r = subprocess.run(cmd, capture_output=True, text=True)
-        if r.returncode != 0:
-            tail = (r.stdout + r.stderr).strip().splitlines()[-15:]
-            raise SpillHlsError(f"csim build failed ({' '.join(cmd[:2])}...):\n" + "\n".join(tail))
+    with _build_lock(build):
+        home = _cmake_home(build)
+        if home is not None and home.resolve() != project.resolve():
+            # a build folder copied along with the project: configured for another source folder
+            (build / "CMakeCache.txt").unlink()
+            shutil.rmtree(build / "CMakeFiles", ignore_errors=True)
+            home = None
+        if home is None:
+            configure = [cmake, "-S", str(project), "-B", str(build)]
+            if build_type:
+                configure.append(f"-DCMAKE_BUILD_TYPE={build_type}")
+            _run(configure)
+        _run([cmake, "--build", str(build), "--target", "csim"])
+    exe = build / "csim"
+    if not exe.is_file():
+        raise SpillHlsError(f"csim build did not produce {exe}")
     return exe
 
 
@@ -92,9 +126,10 @@ def run_csim(exe: str | Path, intensity: np.ndarray) -> np.ndarray:
             f.write("# spill-hls verify: the intensity samples the emulator saw, one spill per line\n")
             for row in intensity:
                 f.write(" ".join(repr(float(x)) for x in row) + "\n")  # repr round-trips exactly
-        r = subprocess.run([str(exe), str(inp), str(out)], capture_output=True, text=True)
+        r = subprocess.run([str(exe), str(inp), str(out)], capture_output=True)
         if r.returncode != 0:
-            raise SpillHlsError(f"csim failed (exit {r.returncode}): {(r.stdout + r.stderr).strip()[-500:]}")
+            text = (r.stdout + r.stderr).decode("utf-8", errors="replace").strip()
+            raise SpillHlsError(f"csim failed (exit {r.returncode}): {text[-500:]}")
         raw = np.loadtxt(out, dtype=np.int64, ndmin=1)
     if raw.size != intensity.size:
         raise SpillHlsError(f"csim wrote {raw.size} words for {intensity.size} ticks")

@@ -9,9 +9,11 @@ from typing import Any
 
 import numpy as np
 
+from spill_hls.outputs import atomic_path, write_text_atomic
 from spill_hls.verify.check import VerifyResult
 
 FILES = ("verify_report.md", "verify_report.json", "verify_sdf.png", "verify_worst_spill.png")
+NOT_CHECKED = "not checked against the csim (--csim-spills 0)"
 
 
 def summary_lines(r: VerifyResult) -> list[str]:
@@ -27,7 +29,7 @@ def summary_lines(r: VerifyResult) -> list[str]:
         f"  overflows  {s['overflows']}" + (
             " (" + ", ".join(f"{k}: {v['saturations']} sat / {v['wraps']} wrap"
                              for k, v in s["overflows_by_tensor"].items()) + ")" if s["overflows"] else ""),
-        "  bit accuracy vs csim: " + ("not checked" if r.bit is None else r.bit.summary()),
+        "  bit accuracy vs csim: " + (NOT_CHECKED if r.bit is None else r.bit.summary()),
     ]
     if r.estimate is not None:
         e = r.estimate
@@ -38,7 +40,11 @@ def summary_lines(r: VerifyResult) -> list[str]:
                      f"{e['lut']} {u['lut']} ({100 * e['share']['lut']:.1f} %), "
                      f"{e['ff']} FF ({100 * e['share']['ff']:.1f} %), "
                      f"{e['bram']} {u['bram']} ({100 * e['share']['bram']:.1f} %) on {e['part']} (estimate)")
-    lines.append("  PASS" if not r.failures else "  FAIL: " + "; ".join(r.failures))
+    if r.failures:
+        lines.append("  FAIL: " + "; ".join(r.failures))
+    else:  # a skipped csim is no evidence of bit accuracy: say so on the verdict line too
+        lines.append("  PASS" if r.bit is not None else "  PASS (SDF, latency, resources only; "
+                     "not checked against the csim)")
     return lines
 
 
@@ -82,7 +88,8 @@ def _plots(r: VerifyResult, root: Path) -> None:
     ax.set_ylabel("SDF, fixed point (emulator)")
     ax.set_title(f"{r.name}: {r.spills} evaluation spills")
     fig.tight_layout()
-    fig.savefig(root / "verify_sdf.png", dpi=110)
+    with atomic_path(root / "verify_sdf.png") as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
 
     k = r.worst_spill
@@ -97,7 +104,8 @@ def _plots(r: VerifyResult, root: Path) -> None:
     a2.set_xlabel("time (ms)")
     a1.set_title(f"worst spill {k}: SDF float {r.sdf_float[k]:.4f}, fixed {r.sdf_fixed[k]:.4f}")
     fig.tight_layout()
-    fig.savefig(root / "verify_worst_spill.png", dpi=110)
+    with atomic_path(root / "verify_worst_spill.png") as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
 
 
@@ -107,7 +115,8 @@ def write_report(r: VerifyResult, root: str | Path | None = None) -> list[Path]:
     summary: dict[str, Any] = r.summary()
     summary["sdf_float_per_spill"] = r.sdf_float.tolist()
     summary["sdf_fixed_per_spill"] = r.sdf_fixed.tolist()
-    (root / "verify_report.json").write_text(json.dumps(summary, indent=1) + "\n")
-    (root / "verify_report.md").write_text(_markdown(r))
+    # Through a temporary file and a rename: never through a symbolic link planted in the folder.
+    write_text_atomic(root / "verify_report.json", json.dumps(summary, indent=1, allow_nan=False) + "\n")
+    write_text_atomic(root / "verify_report.md", _markdown(r))
     _plots(r, root)
     return [root / f for f in FILES]
