@@ -16,6 +16,9 @@ from torch import nn
 from spill_hls.controllers.base import TorchController
 
 WINDOW = 60
+#: Layers at most: with kernel_size 1 the receptive field no longer bounds them, and each costs
+#: channels^2 weights (a 406-byte-per-layer model file could ask for tens of GB).
+MAX_LAYERS = 16
 
 
 class TCNController(TorchController):
@@ -29,6 +32,8 @@ class TCNController(TorchController):
         clip: float | None = None,
     ) -> None:
         super().__init__(clip)
+        if not 1 <= len(dilations) <= MAX_LAYERS:  # bounded before anything is built (a model file sets it)
+            raise ValueError(f"a TCN has 1 to {MAX_LAYERS} layers (dilations), got {len(dilations)}")
         dilations = tuple(int(d) for d in dilations)
         if not (1 <= channels <= 256 and 1 <= kernel_size <= 16 and dilations):
             raise ValueError("channels in [1, 256], kernel_size in [1, 16], at least one dilation")
