@@ -96,13 +96,56 @@ def save_model(
     return path
 
 
-def read_artifact(spec: str | Path) -> dict[str, Any]:
-    """The validated payload of a model file; one clear error for anything else."""
-    path = resolve_model_path(spec)
+#: Bounds on a model file, checked on the zip's directory before torch.load reads anything: the
+#: largest model spill-hls builds (a GRU of 1024 units) is about 40 MB of tensors.
+MAX_MODEL_BYTES = 256 << 20
+MAX_PICKLE_BYTES = 16 << 20
+MAX_MEMBERS = 10_000
+
+
+def _check_zip(path: Path) -> None:
+    """Refuse a zip torch.load could not read within bounded memory: compressed members (torch.save
+    stores them; deflate lets a small file expand a thousandfold), or members, a pickle or a total
+    beyond the bounds above."""
     if not zipfile.is_zipfile(path):
         raise SpillHlsError(
             f"{path}: not a model file (corrupt or truncated, or not written by torch.save)"
         )
+    try:
+        with zipfile.ZipFile(path) as z:
+            infos = z.infolist()
+    except (zipfile.BadZipFile, OSError, ValueError, NotImplementedError):
+        raise SpillHlsError(f"{path}: not a model file (unreadable zip directory)") from None
+    if len(infos) > MAX_MEMBERS:
+        raise SpillHlsError(f"{path}: not a model file ({len(infos)} zip members)")
+    if any(i.compress_type != zipfile.ZIP_STORED for i in infos):
+        raise SpillHlsError(f"{path}: not a model file (compressed zip members; torch.save stores them)")
+    total = sum(i.file_size for i in infos)
+    if total > MAX_MODEL_BYTES:
+        raise SpillHlsError(f"{path}: {total / 2**20:.0f} MiB of data, more than a model holds "
+                            f"(at most {MAX_MODEL_BYTES >> 20} MiB)")
+    if any(i.filename.endswith("data.pkl") and i.file_size > MAX_PICKLE_BYTES for i in infos):
+        raise SpillHlsError(f"{path}: its pickle is larger than {MAX_PICKLE_BYTES >> 20} MiB; "
+                            "not a model file")
+
+
+def _check_tensors(path: Path, state: dict[str, Any]) -> None:
+    """Real, finite floating-point (or integer) tensors only: complex weights would lose their
+    imaginary part, NaN or inf weights make every result NaN."""
+    for k, v in state.items():
+        if not isinstance(v, torch.Tensor):
+            raise SpillHlsError(f"{path}: model file's state_dict holds something other than tensors")
+        if v.is_complex() or v.dtype == torch.bool or v.layout != torch.strided:
+            raise SpillHlsError(f"{path}: tensor {str(k)[:60]!r} is {v.dtype} ({v.layout}); "
+                                "a model holds real dense tensors")
+        if v.is_floating_point() and not bool(torch.isfinite(v).all()):
+            raise SpillHlsError(f"{path}: tensor {str(k)[:60]!r} holds NaN or infinite values")
+
+
+def read_artifact(spec: str | Path) -> dict[str, Any]:
+    """The validated payload of a model file; one clear error for anything else."""
+    path = resolve_model_path(spec)
+    _check_zip(path)
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as exc:
@@ -118,22 +161,33 @@ def read_artifact(spec: str | Path) -> dict[str, Any]:
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise SpillHlsError(f"{path}: not a spill-hls model (no '{FORMAT}' header)")
     version = payload.get("format_version")
-    if version != FORMAT_VERSION:
+    if type(version) is not int or version != FORMAT_VERSION:
         raise SpillHlsError(
             f"{path}: model format version {version!r}, this spill-hls reads {FORMAT_VERSION}"
         )
     kind = payload.get("kind")
-    if kind not in KINDS:
-        raise SpillHlsError(f"{path}: unknown controller kind {kind!r} (known: {', '.join(KINDS)})")
+    if not isinstance(kind, str) or kind not in KINDS:
+        shown = repr(kind[:40]) if isinstance(kind, str) else f"a {type(kind).__name__}"
+        raise SpillHlsError(f"{path}: unknown controller kind {shown} (known: {', '.join(KINDS)})")
     for key in ("hyperparameters", "state_dict", "provenance"):
         if not isinstance(payload.get(key), dict):
             raise SpillHlsError(f"{path}: model file lacks a valid '{key}' entry")
-    if not all(isinstance(v, torch.Tensor) for v in payload["state_dict"].values()):
-        raise SpillHlsError(f"{path}: model file's state_dict holds something other than tensors")
+    _check_tensors(path, payload["state_dict"])
     clip = payload.get("clip")
-    if clip is not None and not isinstance(clip, (int, float)):
+    if clip is not None and (isinstance(clip, bool) or not isinstance(clip, (int, float))):
         raise SpillHlsError(f"{path}: model file's clip is not a number")
     return payload
+
+
+def _first_informative_line(exc: BaseException) -> str:
+    """The line of an error that says what is wrong: torch's load_state_dict opens with a header
+    ("Error(s) in loading state_dict for X:") and names the key and shape on the next line."""
+    lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
+    if not lines:
+        return type(exc).__name__
+    if lines[0].endswith(":") and len(lines) > 1:
+        return f"{lines[0]} {lines[1]}"[:240]
+    return lines[0][:240]
 
 
 def controller_from_artifact(payload: dict[str, Any]) -> TorchController:
@@ -143,7 +197,7 @@ def controller_from_artifact(payload: dict[str, Any]) -> TorchController:
         controller = cls(clip=payload.get("clip"), **payload["hyperparameters"])
         controller.load_state_dict(payload["state_dict"])
     except (TypeError, ValueError, RuntimeError) as exc:
-        msg = str(exc).strip().splitlines()[0][:160] if str(exc).strip() else type(exc).__name__
+        msg = _first_informative_line(exc)
         raise SpillHlsError(
             f"model does not match its declared {payload['kind']} architecture: {msg}"
         ) from None

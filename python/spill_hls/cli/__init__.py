@@ -46,7 +46,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _is_allocation_failure(exc: BaseException) -> bool:
+    """A MemoryError, or torch's RuntimeError for a failed allocation (CPU or CUDA)."""
+    if isinstance(exc, MemoryError):
+        return True
+    text = str(exc)
+    return isinstance(exc, RuntimeError) and ("can't allocate memory" in text or "out of memory" in text
+                                              or "DefaultCPUAllocator" in text)
+
+
+def _tolerant_streams() -> None:
+    """Names the user gave (a file name with a non-UTF-8 byte) must not make printing fail."""
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)
+        if reconfigure is not None:
+            reconfigure(errors="backslashreplace")
+
+
 def main(argv: list[str] | None = None) -> int:
+    _tolerant_streams()
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "run", None):
@@ -56,6 +74,12 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.run(args) or 0)
     except SpillHlsError as exc:
         sys.stderr.write(f"error: {exc}\n")
+        return 2
+    except (MemoryError, RuntimeError) as exc:
+        if not _is_allocation_failure(exc):
+            raise
+        sys.stderr.write(f"error: out of memory ({type(exc).__name__}); try fewer spills or a smaller "
+                         "batch\n")
         return 2
     except BrokenPipeError:  # the reader went away (`spill-hls ... | head`): not an error of ours
         sys.stderr.close()

@@ -4,10 +4,11 @@ resource estimate) whose emulated closed-loop SDF loss stays within the toleranc
 from __future__ import annotations
 
 import argparse
+import math
 import sys
-from pathlib import Path
 
 from spill_hls.errors import SpillHlsError
+from spill_hls.outputs import check_output_file, write_text_atomic
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -18,8 +19,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--spills", type=int, default=200, help="validation spills per trial (default 200)")
     p.add_argument("--step", type=int, default=2, help="fraction bits dropped per trial (default 2)")
     p.add_argument("--threads", type=int, default=1, help="emulator threads (default 1)")
-    p.add_argument("-o", "--output", metavar="YAML", help="write the config here (and a table of the trials "
-                   "next to it, .md); default: print it")
+    p.add_argument("-o", "--output", metavar="YAML", help="write the config here, a .yaml file (and a table "
+                   "of the trials next to it, .md); default: print it")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
     p.set_defaults(run=run)
 
@@ -27,24 +28,24 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from spill_hls.verify.autotune import autotune
 
-    if not args.tolerance >= 0:
-        raise SpillHlsError(f"--tolerance must be >= 0, got {args.tolerance}")
+    if not 0 <= args.tolerance < math.inf:
+        raise SpillHlsError(f"--tolerance must be finite and >= 0, got {args.tolerance}")
     if not 1 <= args.spills <= 100_000:
         raise SpillHlsError(f"--spills must be in [1, 100000], got {args.spills}")
     if args.step < 1:
         raise SpillHlsError(f"--step must be >= 1, got {args.step}")
-    out = Path(args.output) if args.output else None
-    table_path = out.with_suffix(".md") if out else None
-    if out and not args.force:
-        for p in (out, table_path):
-            if p.exists():
-                raise SpillHlsError(f"{p} exists; pass --force to overwrite it")
+    out = table_path = None
+    if args.output:
+        # The config must be YAML, so its trials table (the same name, .md) is never the same file.
+        out = check_output_file(args.output, args.force, (".yaml", ".yml"))
+        table_path = check_output_file(out.with_suffix(".md"), args.force)
     result = autotune(args.model, args.tolerance, args.spills, args.step, threads=max(1, args.threads),
                       progress=True)
     table = result.table()
     if out:
-        out.write_text(result.yaml())
-        table_path.write_text(f"# spill-hls autotune {args.model}, tolerance {args.tolerance:g}\n\n{table}\n")
+        write_text_atomic(out, result.yaml())
+        write_text_atomic(table_path, f"# spill-hls autotune {args.model}, tolerance {args.tolerance:g}\n\n"
+                          f"{table}\n")
         sys.stdout.write(f"{table}\n\nconfig: {out}\ntrials: {table_path}\n")
     else:
         sys.stdout.write(f"{table}\n\n{result.yaml()}")
