@@ -39,7 +39,10 @@ def test_check_output_file(tmp_path):
     for path, force, needle in cases:
         with pytest.raises(SpillHlsError, match=needle):
             check_output_file(path, force, (".png",))
-    assert check_output_file(tmp_path / "new" / "y.png", False, (".png",)) == tmp_path / "new" / "y.png"
+    new = tmp_path / "new" / "y.png"
+    with pytest.raises(SpillHlsError, match="does not exist"):
+        check_output_file(new, False, (".png",))
+    assert check_output_file(new, False, (".png",), parents=True) == new
 
 
 def test_atomic_write_replaces_a_link_and_cleans_up_on_failure(tmp_path):

@@ -40,10 +40,13 @@ def probe_writable(folder: Path, what: Path | None = None) -> None:
 
 
 def check_output_file(path: str | Path, force: bool, suffixes: tuple[str, ...] = (),
-                      option: str = "-o") -> Path:
+                      option: str = "-o", parents: bool = False) -> Path:
     """Refuse an output file that exists (without --force), is not a file, is a link, has the
-    wrong suffix, or lies in a folder that cannot be written. Returns it as a Path."""
+    wrong suffix, or lies in a folder that cannot be written (or does not exist, unless the
+    writer creates it: `parents`). Returns it as a Path."""
     p = Path(path)
+    if not parents and not p.absolute().parent.is_dir():
+        raise SpillHlsError(f"{option}: folder {p.absolute().parent} does not exist")
     if suffixes and p.suffix.lower() not in suffixes:
         raise SpillHlsError(f"{option} must name a {' or '.join(suffixes)} file, got {p}")
     if p.is_symlink():

@@ -37,8 +37,8 @@ def run(args: argparse.Namespace) -> int:
     out = table_path = None
     if args.output:
         # The config must be YAML, so its trials table (the same name, .md) is never the same file.
-        out = check_output_file(args.output, args.force, (".yaml", ".yml"))
-        table_path = check_output_file(out.with_suffix(".md"), args.force)
+        out = check_output_file(args.output, args.force, (".yaml", ".yml"), parents=True)
+        table_path = check_output_file(out.with_suffix(".md"), args.force, parents=True)
     result = autotune(args.model, args.tolerance, args.spills, args.step, threads=max(1, args.threads),
                       progress=True)
     table = result.table()

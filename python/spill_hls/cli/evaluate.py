@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
 from spill_hls.errors import SpillHlsError
+from spill_hls.outputs import check_output_file
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -24,12 +24,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     if not 1 <= args.spills <= 1000:
         raise SpillHlsError(f"--spills must be in [1, 1000] (the evaluation set), got {args.spills}")
-    if args.plot is not None:
-        plot = Path(args.plot)
-        if plot.suffix.lower() != ".png":
-            raise SpillHlsError(f"--plot must name a .png file, got {plot}")
-        if plot.exists() and not args.force:
-            raise SpillHlsError(f"{plot} exists; pass --force to overwrite it")
+    if args.plot is not None:  # before the evaluation, not after it
+        check_output_file(args.plot, args.force, (".png",), option="--plot")
     from spill_hls.artifact import load_model_with_payload
     from spill_hls.training.common import resolve_device, tune_threads
     from spill_hls.training.evaluate import evaluate

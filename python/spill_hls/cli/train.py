@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import math
 import shlex
-from pathlib import Path
 
 from spill_hls.errors import SpillHlsError
+from spill_hls.outputs import check_output_file
 
 METHODS = ("pid-grid", "pid-gd", "gru", "tcn", "observer")
 
@@ -71,13 +72,11 @@ def _check(args: argparse.Namespace) -> None:
             raise SpillHlsError(f"--{name} must be >= 1, got {value}")
     if not 1 <= args.rounds <= 20:
         raise SpillHlsError(f"--rounds must be in [1, 20], got {args.rounds}")
-    if args.lr is not None and not args.lr > 0:
-        raise SpillHlsError(f"--lr must be > 0, got {args.lr:g}")
-    out = Path(args.output)
-    if out.exists() and not args.force:
-        raise SpillHlsError(f"{out} exists; pass --force to overwrite it")
-    if out.suffix != ".pt":
-        raise SpillHlsError(f"-o must name a .pt file, got {out}")
+    if args.lr is not None and not 0 < args.lr < math.inf:
+        raise SpillHlsError(f"--lr must be finite and > 0, got {args.lr:g}")
+    if not 0 <= args.seed < 2**63:  # torch.manual_seed takes a 64-bit integer
+        raise SpillHlsError(f"--seed must be in [0, 2^63), got {str(args.seed)[:30]}")
+    check_output_file(args.output, args.force, (".pt",), parents=True)  # before the training, not after it
 
 
 def run(args: argparse.Namespace) -> int:
