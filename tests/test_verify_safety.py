@@ -132,3 +132,19 @@ def test_project_folder_with_a_non_utf8_name(capsys, pid_project, tmp_path):
     (p / "firmware" / "controller.cpp").write_text("#error broken on purpose\n")  # echo the path
     code, _, err = run_cli(capsys, "verify", p, "--spills", "2", "--csim-spills", "2")
     assert code == 2 and err.startswith("error: csim build failed")
+
+
+@pytest.mark.parametrize("expected, rc", [
+    ("# kind float\n# tolerance nan\n12345.0\n12345.0\n12345.0\n", 2),   # D21: PASS, rc 0
+    ("# kind float\n# tolerance inf\n0.0\n0.0\n0.0\n", 2),
+    ("# kind float\n# tolerance 1e9\nnan\nnan\nnan\n", 1),               # NaN expected values fail
+])
+def test_testbench_refuses_nan_tolerance_and_values(pid_project, tmp_path, expected, rc):
+    from spill_hls.verify.csim import build_csim
+
+    exe = build_csim(_copy(pid_project, tmp_path / "tb"), build_type="")
+    (tmp_path / "in.txt").write_text("1.0 1.1 0.9\n")
+    (tmp_path / "e.txt").write_text(expected)
+    files = [str(tmp_path / f) for f in ("in.txt", "out.txt", "e.txt")]
+    r = subprocess.run([str(exe), *files], capture_output=True, text=True)
+    assert r.returncode == rc and "PASS" not in r.stdout, (r.stdout, r.stderr)
