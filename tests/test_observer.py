@@ -20,6 +20,7 @@ from spill_hls.sim.sets import evaluation_seeds, training_seeds
 from spill_hls.training.observer_tune import coordinate_search, initial_e_prior
 
 CFG = SpillConfig()
+torch.set_num_threads(1)   # the loop is small ops: threads only add synchronisation (tune_threads)
 
 
 def test_transit_cycle_system_conserves_the_beam() -> None:
@@ -138,7 +139,8 @@ def test_cli_train_evaluate_simulate_observer(tmp_path) -> None:
         return subprocess.run([sys.executable, "-m", "spill_hls", *args], capture_output=True,
                               text=True, timeout=300)
 
-    r = cli("train", "observer", "--train-spills", "3", "--rounds", "1", "--quiet", "-o", str(out))
+    r = cli("train", "observer", "--train-spills", "3", "--rounds", "1", "--val-spills", "3", "--quiet",
+            "-o", str(out))
     assert r.returncode == 0, r.stderr
     assert "OBSERVER" in r.stdout and out.is_file()
     _, payload = load_model_with_payload(out)

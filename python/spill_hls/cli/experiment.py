@@ -1,4 +1,5 @@
-"""`spill-hls experiment {table1,table2,table3,figure1,figure2}`: the paper's experiments.
+"""`spill-hls experiment {table1,table2,table3,figure1,figure2,robustness}`: the paper's experiments,
+and the shipped controllers under model mismatch.
 
 Each table cell is trained and evaluated once and cached in DIR/cells/ under a hash of its
 configuration, so an interrupted run resumes where it stopped; --quick is a small version.
@@ -8,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-EXPERIMENTS = ("table1", "table2", "table3", "figure1", "figure2")
+EXPERIMENTS = ("table1", "table2", "table3", "figure1", "figure2", "robustness")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

@@ -9,11 +9,12 @@ import shlex
 from spill_hls.errors import SpillHlsError
 from spill_hls.outputs import check_output_file
 
-METHODS = ("pid-grid", "pid-gd", "gru", "tcn", "observer")
+METHODS = ("pid-grid", "pid-gd", "gru", "tcn", "observer", "observer-gru")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("train", help="train a controller (PID grid/GD, GRU+SL, TCN+SL, harmonic observer)",
+    p = sub.add_parser("train", help="train a controller (PID grid/GD, GRU+SL, TCN+SL, harmonic observer, "
+                            "a residual GRU on an observer)",
                        description=__doc__)
     p.add_argument("method", choices=METHODS)
     p.add_argument("--hidden", type=int, default=16, help="GRU hidden size / TCN channels (16)")
@@ -31,6 +32,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="gru/tcn learning rate: constant (default) or cosine decay to lr/10")
     p.add_argument("--rounds", type=int, default=2,
                    help="observer: passes of the coordinate search over its constants (2)")
+    p.add_argument("--val-spills", type=int, default=200,
+                   help="observer: validation spills that score the tuned constants (200)")
+    p.add_argument("--base", default="builtin:observer",
+                   help="observer-gru: the observer model the GRU corrects (builtin:observer)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
     p.add_argument("-o", "--output", required=True, help="model file to write (model.pt)")
@@ -42,17 +47,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def command_line(args: argparse.Namespace) -> str:
     """The canonical command that reproduces this training (recorded in the provenance)."""
     parts = ["spill-hls", "train", args.method]
-    if args.method in ("gru", "tcn"):
+    if args.method in ("gru", "tcn", "observer-gru"):
         parts += ["--hidden", str(args.hidden)]
+    if args.method == "observer-gru":
+        parts += ["--base", str(args.base)]
     parts += ["--train-spills", str(args.train_spills)]
     for flag, value in (("--clip", args.clip), ("--epochs", args.epochs), ("--steps", args.steps),
                         ("--lr", args.lr)):
         if value is not None:
             parts += [flag, f"{value:g}" if isinstance(value, float) else str(value)]
-    if args.method in ("gru", "tcn"):
+    if args.method in ("gru", "tcn", "observer-gru"):
         parts += ["--loss", args.loss, "--schedule", args.schedule]
     if args.method == "observer":
-        parts += ["--rounds", str(args.rounds)]
+        parts += ["--rounds", str(args.rounds), "--val-spills", str(args.val_spills)]
     elif args.method != "pid-grid":
         parts += ["--batch", str(args.batch), "--seed", str(args.seed)]
     parts += ["-o", str(args.output)]
@@ -70,6 +77,8 @@ def _check(args: argparse.Namespace) -> None:
         value = getattr(args, name)
         if value is not None and value < 1:
             raise SpillHlsError(f"--{name} must be >= 1, got {value}")
+    if not 1 <= args.val_spills <= 100_000:
+        raise SpillHlsError(f"--val-spills must be in [1, 100000], got {args.val_spills}")
     if not 1 <= args.rounds <= 20:
         raise SpillHlsError(f"--rounds must be in [1, 20], got {args.rounds}")
     if args.lr is not None and not 0 < args.lr < math.inf:
@@ -98,13 +107,14 @@ def run(args: argparse.Namespace) -> int:
     elif args.method == "observer":
         from spill_hls.training.observer_tune import ObserverTuneConfig, train_observer
         result = train_observer(ObserverTuneConfig(train_spills=args.train_spills, rounds=args.rounds,
-                                                   clip=args.clip), device=device, progress=progress)
+                                                   val_spills=args.val_spills, clip=args.clip), device=device, progress=progress)
     else:
         from spill_hls.training.supervised import SLConfig, train_supervised
         cfg = SLConfig(kind=args.method, hidden=args.hidden, train_spills=args.train_spills,
                        clip=args.clip, epochs=args.epochs, steps=args.steps or SLConfig.steps,
                        batch=args.batch, lr=args.lr or SLConfig.lr, seed=args.seed,
-                       loss=args.loss, schedule=args.schedule)
+                       loss=args.loss, schedule=args.schedule,
+                       base=args.base if args.method == "observer-gru" else None)
         result = train_supervised(cfg, device=device, progress=progress)
     prov = dict(result.provenance, command=command_line(args))
     path = save_model(args.output, result.controller, prov, force=args.force)

@@ -431,8 +431,16 @@ def figure1(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     return [png, out / "figure1.json", out / "figure1.md"]
 
 
+def robustness(out: Path, cache: CellCache, quick: bool) -> list[Path]:
+    """The shipped controllers under model mismatch (spill_hls.training.robustness)."""
+    from spill_hls.training.robustness import run_robustness
+
+    return run_robustness(out, cache.budget.eval_spills, device=cache.device, progress=cache.progress)
+
+
 EXPERIMENTS: dict[str, Callable[[Path, CellCache, bool], list[Path]]] = {
     "table1": table1, "table2": table2, "table3": table3, "figure1": figure1, "figure2": figure2,
+    "robustness": robustness,
 }
 
 
