@@ -13,6 +13,7 @@
 // Shifts keep the type and shift the raw bits (wrapping), as the vendor's do.
 #pragma once
 
+#include <climits>
 #include <iosfwd>
 #include <type_traits>
 
@@ -60,8 +61,10 @@ template <class T>
 class BitRef {
   public:
     constexpr BitRef(T* t, int i) : t_(t), i_(i) {}
-    constexpr operator bool() const { return (t_->bits() >> i_) & 1; }
+    // An index outside the 128 stored bits reads 0 and writes nothing (the vendor asserts).
+    constexpr operator bool() const { return i_ >= 0 && i_ < 128 && ((t_->bits() >> i_) & 1); }
     constexpr BitRef& operator=(bool b) {
+        if (i_ < 0 || i_ >= 128) return *this;
         const u128 m = u128(1) << i_;
         t_->set_bits(b ? (t_->bits() | m) : (t_->bits() & ~m));
         return *this;
@@ -75,13 +78,14 @@ class BitRef {
     int i_;
 };
 
-/// Bits hi..lo of a Num as an unsigned integer (x.range(hi, lo)); hi < lo reverses, as the
-/// vendor's does not: we refuse it instead (the range is empty).
+/// Bits hi..lo of a Num as an unsigned integer (x.range(hi, lo)); hi < lo reverses in the
+/// vendor's; here that range is empty (reads 0, writes nothing), as is one outside bits 0..127.
 template <class T>
 class RangeRef {
   public:
     constexpr RangeRef(T* t, int hi, int lo) : t_(t), hi_(hi), lo_(lo) {}
-    constexpr u128 value() const { return (t_->bits() >> lo_) & low_mask(hi_ - lo_ + 1); }
+    constexpr bool empty() const { return hi_ < lo_ || lo_ < 0 || lo_ >= 128; }
+    constexpr u128 value() const { return empty() ? 0 : (t_->bits() >> lo_) & low_mask(hi_ - lo_ + 1); }
     constexpr operator unsigned long long() const { return (unsigned long long)value(); }
     constexpr unsigned long long to_uint64() const { return (unsigned long long)value(); }
     constexpr long long to_int64() const { return (long long)value(); }
@@ -92,6 +96,7 @@ class RangeRef {
     constexpr RangeRef& operator=(const V& v) {
         u128 x;
         if constexpr (is_num_v<V>) x = v.bits(); else x = u128(v);
+        if (empty()) return *this;
         const u128 m = low_mask(hi_ - lo_ + 1) << lo_;
         t_->set_bits((t_->bits() & ~m) | ((x << lo_) & m));
         return *this;
@@ -102,6 +107,13 @@ class RangeRef {
     T* t_;
     int hi_, lo_;
 };
+
+template <class A, class B>
+struct Res;
+namespace detail {
+template <class Acc, class T>
+constexpr auto addend(const T& o);
+}  // namespace detail
 
 template <int W, int I, bool S, QMode Q, OMode O, int N, bool IsInt>
 class Num {
@@ -196,11 +208,11 @@ class Num {
 
     // shifts keep the type (raw shift, wrapping; >> is arithmetic on signed types)
     constexpr Num operator<<(int sh) const {
-        if (sh < 0) return *this >> -sh;
+        if (sh < 0) return *this >> (sh == INT_MIN ? 128 : -sh);  // -INT_MIN would overflow
         return from_raw(sh >= 128 ? 0 : bits() << sh);
     }
     constexpr Num operator>>(int sh) const {
-        if (sh < 0) return *this << -sh;
+        if (sh < 0) return *this << (sh == INT_MIN ? 128 : -sh);
         const i128 v = extend(bits(), W, S);
         if (S) return from_raw(u128(sh >= 128 ? (v < 0 ? -1 : 0) : v >> sh));
         return from_raw(sh >= 128 ? 0 : bits() >> sh);
@@ -216,9 +228,9 @@ class Num {
 
     // compound assignment: full-precision operation, then quantise into this type
     template <class T>
-    constexpr Num& operator+=(const T& o) { return *this = Num(*this + o); }
+    constexpr Num& operator+=(const T& o) { return *this = Num(*this + detail::addend<Num>(o)); }
     template <class T>
-    constexpr Num& operator-=(const T& o) { return *this = Num(*this - o); }
+    constexpr Num& operator-=(const T& o) { return *this = Num(*this - detail::addend<Num>(o)); }
     template <class T>
     constexpr Num& operator*=(const T& o) { return *this = Num(*this * o); }
     template <class T>
@@ -251,6 +263,31 @@ struct Res {
     using sub = T<Ia + 1 + F, Ia + 1, true>;
     using logic = T<Ia + F, Ia, S1 || S2>;
 };
+
+namespace detail {
+/// The right operand of `acc += o` and `acc -= o`. Where the exact acc + o would need more than
+/// 128 bits (a 64 x 64-bit product into a 64-bit accumulator, which the vendor compiles), o is cut
+/// to acc's fraction bits + 2, the dropped bits OR'ed into the last one kept ("jamming"): the sum
+/// then lies in the same rounding class as the exact one (on the LSB grid, in the half below or
+/// above, or exactly at the half), so every quantisation and overflow mode gives the same result.
+template <class Acc, class T>
+constexpr auto addend(const T& o) {
+    if constexpr (!is_num_v<T>) {
+        return o;
+    } else if constexpr (Res<Acc, T>::Ia + 1 + Res<Acc, T>::F <= kMaxWidth) {
+        return o;
+    } else {
+        constexpr int drop = T::fwidth - (Acc::fwidth + 2);
+        static_assert(drop > 0 && T::width - drop >= 1,
+                      "spill_hls::fx: acc += x needs more than 128 bits even with x cut to acc's precision");
+        using R = Num<T::width - drop, T::iwidth, T::is_signed, TRN, WRAP, 0, false>;
+        const u128 b = o.bits();
+        const bool sticky = (b & low_mask(drop)) != 0;
+        const u128 kept = T::is_signed ? u128(extend(b, T::width, true) >> drop) : (b >> drop);
+        return from_bits<R>(kept | u128(sticky));
+    }
+}
+}  // namespace detail
 
 /// The raw bits of a, sign/zero-extended to 128 and aligned to F fractional bits (F >= a's).
 template <class A>
@@ -307,6 +344,8 @@ constexpr Int<cmax(A::width + B::is_signed, 1), A::is_signed || B::is_signed> op
 template <class A, class B,
           std::enable_if_t<is_num_v<A> && is_num_v<B> && A::is_int && B::is_int, int> = 0>
 constexpr Int<B::width, A::is_signed> operator%(const A& a, const B& b) {
+    // x % -1 is 0; computed directly, since INT128_MIN % -1 overflows in C++
+    if (B::is_signed && b.to_i128() == -1) return Int<B::width, A::is_signed>(0);
     return Int<B::width, A::is_signed>(a.to_i128() % b.to_i128());
 }
 
@@ -325,8 +364,8 @@ constexpr int compare(const A& a, const B& b) {
     if (sx && mx && (sx >= 128 || (mx >> (128 - sx)))) c = 1;
     else if (sy && my && (sy >= 128 || (my >> (128 - sy)))) c = -1;
     else {
-        mx <<= sx;
-        my <<= sy;
+        mx = sx >= 128 ? 0 : mx << sx;  // a magnitude shifted that far is 0 here (checked above)
+        my = sy >= 128 ? 0 : my << sy;
         c = mx == my ? 0 : (mx < my ? -1 : 1);
     }
     return xn ? -c : c;

@@ -57,7 +57,8 @@ struct Exact {
     int exp = 0;
 };
 
-constexpr u128 low_mask(int w) { return w >= 128 ? ~u128(0) : (u128(1) << w) - 1; }
+/// The low w bits set (none for w <= 0, all for w >= 128).
+constexpr u128 low_mask(int w) { return w <= 0 ? 0 : w >= 128 ? ~u128(0) : (u128(1) << w) - 1; }
 
 /// The exact value of a double. NaN gives 0; +-infinity gives +-2^1024 (beyond every finite
 /// double, so it saturates in AP_SAT* modes and wraps to the bits of 2^1024 in AP_WRAP).
