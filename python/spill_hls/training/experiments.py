@@ -28,9 +28,11 @@ import torch
 from spill_hls import __version__
 from spill_hls.artifact import save_model
 from spill_hls.errors import SpillHlsError
+from spill_hls.outputs import write_text_atomic
 from spill_hls.sim import SpillConfig, summarize
 from spill_hls.sim.sets import evaluation_seeds
 from spill_hls.training.evaluate import oracle_sdf, per_spill_sdf
+from spill_hls.training.experiment_files import check_experiment_outputs
 from spill_hls.training.grid import PIDGrid, train_pid_grid
 from spill_hls.training.pid_gd import PIDGDConfig, train_pid_gd
 from spill_hls.training.supervised import SLConfig, train_supervised
@@ -225,6 +227,7 @@ class CellCache:
         self.dir = root / "cells"
         self.budget, self.device, self.progress = budget, device, progress
         self.max_new, self.new = max_new, 0
+        self.foreign: set[Path] = set()  # locks of cells left to other runs (waited for at the end)
 
     def path(self, cell: Cell) -> Path:
         return self.dir / f"{cell.name}-{cell_key(cell, self.budget)}.json"
@@ -241,6 +244,7 @@ class CellCache:
         if not lock.acquire():              # another run is training this cell right now
             print(f"{cell.name}: left to the run that holds {lock.path} (not run here)",
                   file=sys.stderr)
+            self.foreign.add(lock.path)
             return None
         try:
             self.new += 1
@@ -321,10 +325,10 @@ def _write(out: Path, name: str, title: str, md_parts: list[str], cells: list[di
                      *walls,
                     "", f"{len(done)} of {len(cells)} cells done.", ""])
     md_path, json_path = out / f"{name}.md", out / f"{name}.json"
-    md_path.write_text(md)
+    write_text_atomic(md_path, md)
     slim = [None if c is None else {k: v for k, v in c.items() if k != "per_spill_sdf"}
             for c in cells]
-    json_path.write_text(json.dumps(dict(extra, experiment=name, cells=slim), indent=1))
+    write_text_atomic(json_path, json.dumps(dict(extra, experiment=name, cells=slim), indent=1))
     return [md_path, json_path]
 
 
@@ -446,7 +450,7 @@ EXPERIMENTS: dict[str, Callable[[Path, CellCache, bool], list[Path]]] = {
 
 def run_experiment(name: str, out: str | Path, *, quick: bool = False,
                    device: torch.device | str = "cpu", eval_spills: int | None = None,
-                   max_cells: int | None = None, progress: bool = True) -> list[Path]:
+                   max_cells: int | None = None, progress: bool = True, force: bool = False) -> list[Path]:
     """Build one experiment in `out` (reusing cached cells); returns the files written."""
     if name not in EXPERIMENTS:
         raise SpillHlsError(f"unknown experiment {name!r} (known: {', '.join(EXPERIMENTS)})")
@@ -460,5 +464,31 @@ def run_experiment(name: str, out: str | Path, *, quick: bool = False,
     root = Path(out)
     if root.exists() and not root.is_dir():
         raise SpillHlsError(f"{root} exists and is not a folder")
+    check_experiment_outputs(root, name, force)
     cache = CellCache(root, budget, torch.device(device), progress, max_cells)
-    return EXPERIMENTS[name](root, cache, quick)
+    written = EXPERIMENTS[name](root, cache, quick)
+    if cache.foreign:  # cells other runs were training: wait for them, then write the whole table
+        wait_for_locks(cache.foreign, progress)
+        cache.foreign.clear()
+        written = EXPERIMENTS[name](root, cache, quick)
+    return written
+
+
+def wait_for_locks(locks: set[Path], progress: bool, poll_s: float = 0.5) -> None:
+    """Until no lock is held by a live process on this host (a dead holder's lock is taken over by
+    get(); another host's cannot be judged, and its cells stay "not run" in this run's table)."""
+    if progress:
+        print(f"waiting for {len(locks)} cell(s) other runs are training", file=sys.stderr)
+    while any(_held_here(p) for p in locks):
+        time.sleep(poll_s)
+
+
+def _held_here(lock: Path) -> bool:
+    try:
+        host, pid = lock.read_text().split()
+        if host != platform.node():
+            return False
+        os.kill(int(pid), 0)
+    except (OSError, ValueError):  # gone, unreadable, or its process no longer runs
+        return False
+    return True
