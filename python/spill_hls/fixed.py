@@ -149,6 +149,54 @@ def _raw_array(raw: np.ndarray | tuple[np.ndarray, np.ndarray], fmt: Format) -> 
     return out
 
 
+#: Integers up to this magnitude are exactly doubles; larger ones would be rounded on the way in.
+_EXACT_INT = 1 << 53
+
+
+def _doubles(x: np.typing.ArrayLike) -> np.ndarray:
+    """x as a C-contiguous float64 array (no copy when it already is one), refusing what would
+    convert silently but wrongly: masked arrays (the mask would be ignored), complex, datetime,
+    structured or None values, and integers beyond 2^53 (rounded through double)."""
+    if isinstance(x, np.ma.MaskedArray):
+        raise TypeError("quantize: a masked array's mask would be ignored; pass x.filled(v) or "
+                        "x.compressed()")
+    a = np.asarray(x)
+    kind = a.dtype.kind
+    if kind in "cMmV":  # complex, datetime, timedelta, structured (strings are parsed as numbers)
+        raise TypeError(f"quantize: values of dtype {a.dtype} are not real numbers")
+    if kind == "O" and any(v is None or isinstance(v, complex) for v in a.flat):
+        raise TypeError("quantize: None or complex values in an object array")
+    if kind in "iu" and a.size and (int(a.max()) > _EXACT_INT or int(a.min()) < -_EXACT_INT):
+        raise ValueError("quantize: integers beyond 2^53 are not exactly doubles; convert them explicitly")
+    return np.ascontiguousarray(a, dtype=np.float64)  # numpy's MemoryError if it cannot be held
+
+
+def _raws(raw: np.typing.ArrayLike, fmt: Format, what: str) -> np.ndarray:
+    """Raw words of `fmt` (W <= 64) as int64; refuses non-integers and words with more than W
+    bits (which would wrap silently)."""
+    a = np.asarray(raw)
+    if a.dtype.kind == "O":
+        if not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in a.flat):
+            raise TypeError(f"{what}: raw words must be integers")
+        a = np.array([int(v) for v in a.flat], dtype=object).reshape(a.shape)
+    elif a.dtype.kind == "f":
+        if a.size and not bool(np.all(np.isfinite(a) & (a == np.floor(a)))):
+            raise TypeError(f"{what}: raw words must be integers, got non-integral floats")
+    elif a.dtype.kind not in "iub":
+        raise TypeError(f"{what}: raw words must be integers, got dtype {a.dtype}")
+    if fmt.W > 64:
+        raise ValueError(f"{what}: formats wider than 64 bits are not supported here")
+    if a.size and not (fmt.W == 64 and a.dtype.kind in "iu"):  # 64-bit words: any bit pattern
+        # a word is the format's integer or its W-bit two's-complement pattern; more bits would wrap
+        lo, hi = -(1 << (fmt.W - 1)), (1 << fmt.W) - 1
+        if int(a.min()) < lo or int(a.max()) > hi:
+            raise ValueError(f"{what}: raw words outside [{lo}, {hi}], more than the {fmt.W} bits of {fmt}")
+    if a.dtype.kind == "O":
+        words = [v - (1 << 64) if v >= 1 << 63 else v for v in a.flat]
+        return np.array(words, dtype=np.int64).reshape(a.shape)
+    return np.ascontiguousarray(a).astype(np.int64)
+
+
 def quantize(x: np.typing.ArrayLike, fmt: str | Format) -> np.ndarray:
     """The values that ``fmt`` represents for each double of x (a new float64 array, same shape;
     a C-contiguous float64 input is read in place, without a copy).
@@ -159,23 +207,23 @@ def quantize(x: np.typing.ArrayLike, fmt: str | Format) -> np.ndarray:
     Formats with W <= 53 and |F| <= 1022 take a fast path (bit-identical; tests/test_fixed_fast.py).
     """
     f = parse_format(fmt)
-    return _fx.quantize(np.asarray(x, dtype=np.float64), f.spec)
+    return _fx.quantize(_doubles(x), f.spec)
 
 
 def quantize_raw(x: np.typing.ArrayLike, fmt: str | Format) -> np.ndarray:
     """The raw integers of ``fmt`` for each double of x: int64 (uint64 for a 64-bit unsigned
     format; an object array of Python ints for W > 64)."""
     f = parse_format(fmt)
-    return _raw_array(_fx.quantize_raw(np.asarray(x, dtype=np.float64), f.spec), f)
+    return _raw_array(_fx.quantize_raw(_doubles(x), f.spec), f)
 
 
 def convert_raw(raw: np.typing.ArrayLike, src: str | Format, dst: str | Format) -> np.ndarray:
     """Fixed-to-fixed assignment (``dst y = x``) of raw integers of ``src`` (W <= 64)."""
     s, d = parse_format(src), parse_format(dst)
-    return _raw_array(_fx.convert_raw(np.asarray(raw).astype(np.int64), s.spec, d.spec), d)
+    return _raw_array(_fx.convert_raw(_raws(raw, s, "convert_raw"), s.spec, d.spec), d)
 
 
 def raw_to_float(raw: np.typing.ArrayLike, fmt: str | Format) -> np.ndarray:
     """The value of raw integers of ``fmt`` (W <= 64) as the nearest doubles."""
     f = parse_format(fmt)
-    return _fx.raw_to_double(np.asarray(raw).astype(np.int64), f.spec)
+    return _fx.raw_to_double(_raws(raw, f, "raw_to_float"), f.spec)
