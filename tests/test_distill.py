@@ -48,3 +48,26 @@ def test_distill_runs_and_records(tmp_path) -> None:
                     progress=False)
     with pytest.raises(ValueError, match="beta"):
         DistillConfig(beta=2.0)
+
+
+def test_cli_distil_then_fine_tune(tmp_path) -> None:
+    import subprocess
+    import sys
+
+    teacher = save_model(tmp_path / "t.pt", HarmonicObserver(params=ObserverParams(bank=1)))
+
+    def cli(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([sys.executable, "-m", "spill_hls", "train", "gru", "--hidden", "4",
+                               "--train-spills", "3", "--quiet", *args], capture_output=True, text=True,
+                              timeout=300)
+
+    student = tmp_path / "s.pt"
+    r = cli("--teacher", str(teacher), "--rounds", "1", "-o", str(student))
+    assert r.returncode == 0, r.stderr
+    r = cli("--init", str(student), "--steps", "1", "--batch", "3", "-o", str(tmp_path / "f.pt"))
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([sys.executable, "-m", "spill_hls", "train", "gru", "--hidden", "8", "--init",
+                        str(student), "-o", str(tmp_path / "g.pt")], capture_output=True, text=True)
+    assert r.returncode == 2 and "has size 4" in r.stderr
+    r = cli("--teacher", "builtin:pid", "-o", str(tmp_path / "h.pt"))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1

@@ -31,11 +31,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--schedule", choices=("constant", "cosine"), default="constant",
                    help="gru/tcn learning rate: constant (default) or cosine decay to lr/10")
     p.add_argument("--rounds", type=int, default=2,
-                   help="observer: passes of the coordinate search over its constants (2)")
+                   help="observer: passes of the coordinate search over its constants; "
+                        "gru --teacher: DAgger rounds (2)")
     p.add_argument("--val-spills", type=int, default=200,
                    help="observer: validation spills that score the tuned constants (200)")
     p.add_argument("--base", default="builtin:observer",
                    help="observer-gru: the observer model the GRU corrects (builtin:observer)")
+    p.add_argument("--teacher", default=None, metavar="MODEL",
+                   help="gru: distil from this observer (DAgger, --rounds rounds) instead of "
+                        "backpropagation through the loop")
+    p.add_argument("--init", default=None, metavar="MODEL",
+                   help="gru/tcn/observer-gru: start from this model's weights (fine-tuning)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
     p.add_argument("-o", "--output", required=True, help="model file to write (model.pt)")
@@ -51,12 +57,16 @@ def command_line(args: argparse.Namespace) -> str:
         parts += ["--hidden", str(args.hidden)]
     if args.method == "observer-gru":
         parts += ["--base", str(args.base)]
+    if args.teacher is not None:
+        parts += ["--teacher", str(args.teacher), "--rounds", str(args.rounds)]
+    if args.init is not None:
+        parts += ["--init", str(args.init)]
     parts += ["--train-spills", str(args.train_spills)]
     for flag, value in (("--clip", args.clip), ("--epochs", args.epochs), ("--steps", args.steps),
                         ("--lr", args.lr)):
         if value is not None:
             parts += [flag, f"{value:g}" if isinstance(value, float) else str(value)]
-    if args.method in ("gru", "tcn", "observer-gru"):
+    if args.method in ("gru", "tcn", "observer-gru") and args.teacher is None:
         parts += ["--loss", args.loss, "--schedule", args.schedule]
     if args.method == "observer":
         parts += ["--rounds", str(args.rounds), "--val-spills", str(args.val_spills)]
@@ -85,7 +95,30 @@ def _check(args: argparse.Namespace) -> None:
         raise SpillHlsError(f"--lr must be finite and > 0, got {args.lr:g}")
     if not 0 <= args.seed < 2**63:  # torch.manual_seed takes a 64-bit integer
         raise SpillHlsError(f"--seed must be in [0, 2^63), got {str(args.seed)[:30]}")
+    _check_models(args)
     check_output_file(args.output, args.force, (".pt",), parents=True)  # before the training, not after it
+
+
+def _check_models(args: argparse.Namespace) -> None:
+    """The models a training starts from (--base, --teacher, --init): readable and of the right kind."""
+    from spill_hls.artifact import read_artifact
+
+    if args.method == "observer-gru" and read_artifact(args.base)["kind"] != "observer":
+        raise SpillHlsError(f"--base must be an observer model, {args.base} is not")
+    if args.teacher is not None:
+        if args.method != "gru":
+            raise SpillHlsError("--teacher is for gru (distillation from an observer)")
+        if read_artifact(args.teacher)["kind"] != "observer":
+            raise SpillHlsError(f"--teacher must be an observer model, {args.teacher} is not")
+    if args.init is not None:
+        if args.method not in ("gru", "tcn", "observer-gru") or args.teacher is not None:
+            raise SpillHlsError("--init is for gru, tcn or observer-gru trained through the loop")
+        init = read_artifact(args.init)
+        if init["kind"] != args.method:
+            raise SpillHlsError(f"--init must be a {args.method} model, {args.init} is not")
+        size = init["hyperparameters"].get("channels" if args.method == "tcn" else "hidden")
+        if size != args.hidden:
+            raise SpillHlsError(f"--init {args.init} has size {size}, not --hidden {args.hidden}")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -104,6 +137,12 @@ def run(args: argparse.Namespace) -> int:
                           seed=args.seed, steps=args.steps or PIDGDConfig.steps,
                           lr=args.lr or PIDGDConfig.lr)
         result = train_pid_gd(cfg, device=device, progress=progress)
+    elif args.teacher is not None:
+        from spill_hls.training.distill import DistillConfig, distill_gru
+        dcfg = DistillConfig(hidden=args.hidden, train_spills=args.train_spills, rounds=args.rounds,
+                             batch=args.batch, lr=args.lr or DistillConfig.lr, teacher=args.teacher,
+                             clip=args.clip, seed=args.seed)
+        result = distill_gru(dcfg, device=device, progress=progress)
     elif args.method == "observer":
         from spill_hls.training.observer_tune import ObserverTuneConfig, train_observer
         result = train_observer(ObserverTuneConfig(train_spills=args.train_spills, rounds=args.rounds,
@@ -114,7 +153,7 @@ def run(args: argparse.Namespace) -> int:
                        clip=args.clip, epochs=args.epochs, steps=args.steps or SLConfig.steps,
                        batch=args.batch, lr=args.lr or SLConfig.lr, seed=args.seed,
                        loss=args.loss, schedule=args.schedule,
-                       base=args.base if args.method == "observer-gru" else None)
+                       base=args.base if args.method == "observer-gru" else None, init=args.init)
         result = train_supervised(cfg, device=device, progress=progress)
     prov = dict(result.provenance, command=command_line(args))
     path = save_model(args.output, result.controller, prov, force=args.force)

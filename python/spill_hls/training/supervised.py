@@ -54,6 +54,7 @@ class SLConfig:
     schedule: str = "constant"     #: learning rate: constant, or cosine (decay to lr/10)
     loss: str = "sl"               #: sl: the paper's L_SL; sdf: 1 - mean SDF (see LOSSES)
     base: str | None = None        #: observer-gru: the observer model it corrects (builtin:observer)
+    init: str | None = None        #: a model of the same kind whose weights training starts from
 
     def __post_init__(self) -> None:
         if self.loss not in LOSSES:
@@ -95,6 +96,13 @@ def train_supervised(cfg: SLConfig, spill_config: SpillConfig | None = None, *,
     device = torch.device(device)
     gen = seed_everything(cfg.seed)
     ctrl = make_controller(cfg.kind, cfg.hidden, cfg.clip, cfg.base).to(device)
+    if cfg.init is not None:
+        from spill_hls.artifact import load_model_with_payload
+
+        start_from = load_model_with_payload(cfg.init)[0]
+        if start_from.kind != ctrl.kind or start_from.hyperparameters() != ctrl.hyperparameters():
+            raise ValueError(f"--init {cfg.init} is a {start_from.summary()}, not this {ctrl.kind}")
+        ctrl.load_state_dict(start_from.state_dict())
     seeds = training_seeds(cfg.train_spills)
     val_seeds = validation_seeds(cfg.val_spills)
     train = draw(seeds, spill_config, device=device)
