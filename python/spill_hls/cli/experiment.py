@@ -25,6 +25,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-cells", type=int, default=None,
                    help="train at most N new cells this run, then write what is done")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
+                   help="train the missing cells as Ray tasks: on a local Ray, or on the cluster "
+                        "at ADDRESS (needs the extra: pip install \"spill-hls[ray]\")")
     p.add_argument("--force", action="store_true",
                    help="overwrite DIR/NAME.md/.json/.png even if an earlier run did not write them")
     p.set_defaults(run=run)
@@ -36,7 +39,8 @@ def run(args: argparse.Namespace) -> int:
 
     written = run_experiment(args.name, args.output, quick=args.quick,
                              device=resolve_device(args.device), eval_spills=args.eval_spills,
-                             max_cells=args.max_cells, progress=not args.quiet, force=args.force)
+                             max_cells=args.max_cells, progress=not args.quiet, force=args.force,
+                             ray=args.ray)
     for path in written:
         print(f"wrote {path}")
     return 0

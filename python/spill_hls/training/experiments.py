@@ -17,6 +17,7 @@ import math
 import os
 import platform
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
@@ -28,7 +29,7 @@ import torch
 from spill_hls import __version__
 from spill_hls.artifact import save_model
 from spill_hls.errors import SpillHlsError
-from spill_hls.outputs import write_text_atomic
+from spill_hls.outputs import atomic_path, write_text_atomic
 from spill_hls.sim import SpillConfig, summarize
 from spill_hls.sim.sets import evaluation_seeds
 from spill_hls.training.evaluate import oracle_sdf, per_spill_sdf
@@ -253,30 +254,49 @@ class CellCache:
             lock.release()
 
     def _train(self, cell: Cell, path: Path) -> dict[str, Any]:
-        result = train_cell(cell, self.budget, self.device, self.progress)
-        start = time.perf_counter()
-        seeds = evaluation_seeds(self.budget.eval_spills)
-        sdf = per_spill_sdf(result.controller, seeds, device=self.device)
-        mean, std = summarize(sdf)
-        model = save_model(path.with_suffix(".pt"), result.controller,
-                           dict(result.provenance, cell=asdict(cell)), force=True)
-        record = {
-            "cell": asdict(cell), "label": METHOD_LABEL[cell.method], "key": cell_key(cell, self.budget),
-            "budget": self.budget.fields_for(cell.method), "sdf_mean": mean, "sdf_std": std,
-            "eval_spills": len(seeds), "train_wall_s": round(result.wall_s, 2),
-            "eval_wall_s": round(time.perf_counter() - start, 2),
-            "validation_sdf": result.provenance.get("validation_sdf"),
-            "steps_run": result.provenance.get("steps_run"),
-            "parameters": result.controller.parameter_count(), "model": model.name,
-            "device": str(self.device), "machine": f"{platform.node()} {platform.machine()}",
-            "threads": torch.get_num_threads(),
-            "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-            "per_spill_sdf": [round(float(v), 6) for v in sdf],
-        }
-        tmp = path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(record, indent=1))
-        tmp.replace(path)
+        record, model = compute_cell(cell, self.budget, self.device, self.progress, path.stem)
+        return self.store(cell, record, model)
+
+    def store(self, cell: Cell, record: dict[str, Any], model: bytes) -> dict[str, Any]:
+        """Write a computed cell (its record and model.pt bytes) into the cache, atomically."""
+        path = self.path(cell)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        with atomic_path(path.with_suffix(".pt")) as tmp:
+            Path(tmp).write_bytes(model)
+        write_text_atomic(path, json.dumps(record, indent=1))
         return record
+
+
+def compute_cell(cell: Cell, budget: Budget, device: torch.device | str, progress: bool,
+                 stem: str) -> tuple[dict[str, Any], bytes]:
+    """Train and evaluate one cell; its record and model file bytes (nothing written to the cache).
+
+    A pure function of (cell, budget), so it runs as well in a Ray worker on another host as here.
+    """
+    device = torch.device(device)
+    result = train_cell(cell, budget, device, progress)
+    start = time.perf_counter()
+    seeds = evaluation_seeds(budget.eval_spills)
+    sdf = per_spill_sdf(result.controller, seeds, device=device)
+    mean, std = summarize(sdf)
+    with tempfile.TemporaryDirectory() as tmp:
+        model_path = save_model(Path(tmp) / f"{stem}.pt", result.controller,
+                                dict(result.provenance, cell=asdict(cell)))
+        model = model_path.read_bytes()
+    record = {
+        "cell": asdict(cell), "label": METHOD_LABEL[cell.method], "key": cell_key(cell, budget),
+        "budget": budget.fields_for(cell.method), "sdf_mean": mean, "sdf_std": std,
+        "eval_spills": len(seeds), "train_wall_s": round(result.wall_s, 2),
+        "eval_wall_s": round(time.perf_counter() - start, 2),
+        "validation_sdf": result.provenance.get("validation_sdf"),
+        "steps_run": result.provenance.get("steps_run"),
+        "parameters": result.controller.parameter_count(), "model": f"{stem}.pt",
+        "device": str(device), "machine": f"{platform.node()} {platform.machine()}",
+        "threads": torch.get_num_threads(),
+        "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "per_spill_sdf": [round(float(v), 6) for v in sdf],
+    }
+    return record, model
 
 
 def _fmt(rec: dict[str, Any] | None) -> str:
@@ -450,8 +470,13 @@ EXPERIMENTS: dict[str, Callable[[Path, CellCache, bool], list[Path]]] = {
 
 def run_experiment(name: str, out: str | Path, *, quick: bool = False,
                    device: torch.device | str = "cpu", eval_spills: int | None = None,
-                   max_cells: int | None = None, progress: bool = True, force: bool = False) -> list[Path]:
-    """Build one experiment in `out` (reusing cached cells); returns the files written."""
+                   max_cells: int | None = None, progress: bool = True, force: bool = False,
+                   ray: str | None = None) -> list[Path]:
+    """Build one experiment in `out` (reusing cached cells); returns the files written.
+
+    ray: None trains the missing cells here, one after another; "" on a local Ray, an address on
+    that Ray cluster (spill_hls.training.ray_sweep).
+    """
     if name not in EXPERIMENTS:
         raise SpillHlsError(f"unknown experiment {name!r} (known: {', '.join(EXPERIMENTS)})")
     budget = Budget.quick() if quick else Budget()
@@ -466,6 +491,13 @@ def run_experiment(name: str, out: str | Path, *, quick: bool = False,
         raise SpillHlsError(f"{root} exists and is not a folder")
     check_experiment_outputs(root, name, force)
     cache = CellCache(root, budget, torch.device(device), progress, max_cells)
+    if ray is not None:
+        from spill_hls.training.ray_sweep import compute_on_ray, missing_cells
+
+        todo = missing_cells(name, root, budget, quick)
+        compute_on_ray(todo if max_cells is None else todo[:max_cells], cache, ray or None,
+                       progress=progress)
+        cache.max_new = 0                   # what Ray did not compute stays "not run"
     written = EXPERIMENTS[name](root, cache, quick)
     if cache.foreign:  # cells other runs were training: wait for them, then write the whole table
         wait_for_locks(cache.foreign, progress)

@@ -9,8 +9,6 @@ drawn and simulated with one parameter changed. Every controller sees the same s
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import replace
@@ -20,6 +18,7 @@ from typing import Any
 import torch
 
 from spill_hls.artifact import builtin_models, load_model_with_payload
+from spill_hls.outputs import write_text_atomic
 from spill_hls.sim import SpillConfig, summarize
 from spill_hls.sim.sets import evaluation_seeds
 from spill_hls.training.common import tune_threads
@@ -56,17 +55,6 @@ def _lift_strict(controller: torch.nn.Module) -> torch.nn.Module:
         if hasattr(module, "strict"):
             module.strict = False
     return controller
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def robustness_table(models: list[str], eval_spills: int, *, base: SpillConfig | None = None,
@@ -117,6 +105,6 @@ def run_robustness(out: Path, eval_spills: int, *, device: str | torch.device = 
     out.mkdir(parents=True, exist_ok=True)
     table = robustness_table(models, eval_spills, device=device, progress=progress)
     md, js = out / "robustness.md", out / "robustness.json"
-    _atomic_write(md, robustness_markdown(table))
-    _atomic_write(js, json.dumps(table, indent=1) + "\n")
+    write_text_atomic(md, robustness_markdown(table))
+    write_text_atomic(js, json.dumps(table, indent=1) + "\n")
     return [md, js]
