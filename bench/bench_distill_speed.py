@@ -58,13 +58,13 @@ def main() -> None:
         ctrl = GRUController(hidden)
         opt = torch.optim.Adam(ctrl.parameters(), lr=1e-3)
 
-        def loop_step() -> None:
+        def loop_step(ctrl: GRUController = ctrl, opt: torch.optim.Adam = opt) -> None:
             loss = sdf_loss(run_loop(ctrl, spills).intensity)
             opt.zero_grad()
             loss.backward()
             opt.step()
 
-        def forced_step() -> None:
+        def forced_step(ctrl: GRUController = ctrl, opt: torch.optim.Adam = opt) -> None:
             loss = (sequence_actions(ctrl, errors, prev) - labels).square().mean()
             opt.zero_grad()
             loss.backward()

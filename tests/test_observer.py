@@ -126,8 +126,9 @@ def test_coordinate_search_keeps_what_improves() -> None:
     def score(p: ObserverParams) -> float:
         return -sum((math.log(getattr(p, k) / v)) ** 2 for k, v in target.items())
 
-    best, value, history = coordinate_search(score, ObserverParams(drift=0.01), names=("drift", "gate"),
-                                             factors=(0.5, 2.0), rounds=3)
+    start = ObserverParams(drift=0.01, gate=0.009)
+    best, value, history = coordinate_search(score, start, names=("drift", "gate"), factors=(0.5, 2.0),
+                                             rounds=3)
     assert best.drift == pytest.approx(0.04) and best.gate == pytest.approx(0.018)
     assert value == pytest.approx(0.0) and len(history) > 1
 

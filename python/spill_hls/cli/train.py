@@ -1,4 +1,4 @@
-"""`spill-hls train {pid-grid,pid-gd,gru,tcn,observer}`: train or tune a controller through the spill model."""
+"""`spill-hls train METHOD`: train or tune a controller (PID, GRU, TCN, observer) through the spill model."""
 
 from __future__ import annotations
 
@@ -145,8 +145,9 @@ def run(args: argparse.Namespace) -> int:
         result = distill_gru(dcfg, device=device, progress=progress)
     elif args.method == "observer":
         from spill_hls.training.observer_tune import ObserverTuneConfig, train_observer
-        result = train_observer(ObserverTuneConfig(train_spills=args.train_spills, rounds=args.rounds,
-                                                   val_spills=args.val_spills, clip=args.clip), device=device, progress=progress)
+        tune = ObserverTuneConfig(train_spills=args.train_spills, rounds=args.rounds,
+                                  val_spills=args.val_spills, clip=args.clip)
+        result = train_observer(tune, device=device, progress=progress)
     else:
         from spill_hls.training.supervised import SLConfig, train_supervised
         cfg = SLConfig(kind=args.method, hidden=args.hidden, train_spills=args.train_spills,

@@ -63,4 +63,5 @@ class ObserverResidual(TorchController):
 
     def summary(self) -> str:
         n = sum(p.numel() for p in self.parameters())
-        return f"OBSERVER + residual GRU-{self.hidden}: {self.observer.parameter_count()} constants, {n:,} weights"
+        constants = self.observer.parameter_count()
+        return f"OBSERVER + residual GRU-{self.hidden}: {constants} constants, {n:,} weights"
