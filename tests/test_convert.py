@@ -15,10 +15,10 @@ from spill_hls.artifact import save_model
 from spill_hls.cli import main
 from spill_hls.controllers import GRUController, PIDController, TCNController
 from spill_hls.convert.api import convert
-from spill_hls.convert.formats import format_info
 from spill_hls.convert.ir import load_ir
 from spill_hls.convert.precision import HLSConfig, apply_overrides
 from spill_hls.convert.vectors import float_actions
+from spill_hls.ir.precision import Precision
 
 pytestmark = pytest.mark.skipif(
     shutil.which("cmake") is None or shutil.which("g++") is None,
@@ -79,7 +79,7 @@ def projects(tmp_path_factory):
 def _csim_values(project: Path, build: str = "build") -> np.ndarray:
     ir = load_ir(project)
     raw = np.loadtxt(project / build / "csim_output.txt", dtype=np.int64)
-    return raw * format_info(ir.output.precision).lsb
+    return raw * Precision.parse(ir.output.precision).lsb
 
 
 def _error_line(capsys, argv: list[str]) -> str:
@@ -154,7 +154,7 @@ def test_ir_semantics_recorded(projects):
     assert all(t.indexing == "round" and t.index_precision.endswith("AP_RND,AP_SAT>") for t in ir.tables)
     assert ir.output.feedback == "a_prev" and ir.output.bound == 20.0
     # exact accumulators: 2H products of weight x activation plus a bias cannot overflow
-    acc = format_info(cell.accum)
+    acc = Precision.parse(cell.accum)
     assert acc.integer >= 6 + 6 + 4 and acc.frac >= 20
     assert not ir.warnings
 

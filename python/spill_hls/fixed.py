@@ -21,7 +21,9 @@ O_MODES = ("AP_SAT", "AP_SAT_ZERO", "AP_SAT_SYM", "AP_WRAP", "AP_WRAP_SM")
 MAX_WIDTH = int(_fx.MAX_WIDTH)
 
 _TYPE = re.compile(r"^\s*(ap_fixed|ap_ufixed|ap_int|ap_uint)\s*<(.*)>\s*$", re.S)
-_INT = re.compile(r"^[+-]?\d+$")
+#: An integer template argument: ASCII decimal digits only, no leading zero (C++ reads 020 as octal
+#: 16, and Unicode digits are not C++ at all), at most 9 digits (every bound below is far smaller).
+_INT = re.compile(r"[+-]?(?:0|[1-9][0-9]{0,8})", re.ASCII)
 
 
 class FixedFormatError(SpillHlsError, ValueError):
@@ -82,8 +84,13 @@ class Format:
         return float(self.raw_max * 2.0 ** -self.F)
 
     def __str__(self) -> str:
+        """The canonical C++ spelling: ap_fixed/ap_ufixed with trailing default parameters
+        (AP_TRN, AP_WRAP, 0) left out, so that one value has one spelling."""
         base = "ap_fixed" if self.signed else "ap_ufixed"
-        return f"{base}<{self.W},{self.I},{self.q},{self.o},{self.n}>"
+        params = [str(self.W), str(self.I), self.q, self.o, str(self.n)]
+        while len(params) > 2 and params[-1] == ("AP_TRN", "AP_WRAP", "0")[len(params) - 3]:
+            params.pop()
+        return f"{base}<{','.join(params)}>"
 
 
 def parse_format(text: str | Format) -> Format:
@@ -102,15 +109,13 @@ def _parse(text: str) -> Format:
             f"not a fixed-point type: {text!r} (expected e.g. 'ap_fixed<16,6,AP_RND,AP_SAT>')")
     kind, params = m.group(1), [p.strip() for p in m.group(2).split(",")]
     if kind in ("ap_int", "ap_uint"):
-        if len(params) != 1 or not _INT.match(params[0]):
+        if len(params) != 1:
             raise FixedFormatError(f"{text!r}: {kind} takes one integer parameter, the width")
-        w = int(params[0])
+        w = _literal(text, "W", params[0])
         return _make(text, w, w, kind == "ap_int", "AP_TRN_ZERO", "AP_WRAP", 0)
     if not 2 <= len(params) <= 5:
         raise FixedFormatError(f"{text!r}: {kind} takes 2 to 5 parameters, got {len(params)}")
-    for name, p in zip(("W", "I"), params[:2], strict=True):
-        if not _INT.match(p):
-            raise FixedFormatError(f"{text!r}: {name} must be an integer literal, got {p!r}")
+    w, i = (_literal(text, name, p) for name, p in zip(("W", "I"), params[:2], strict=True))
     q = params[2] if len(params) > 2 else "AP_TRN"
     o = params[3] if len(params) > 3 else "AP_WRAP"
     if q not in Q_MODES:
@@ -119,12 +124,22 @@ def _parse(text: str) -> Format:
     if o not in O_MODES:
         raise FixedFormatError(f"{text!r}: unknown overflow mode {o!r} "
                                f"(one of {', '.join(O_MODES)})")
-    n = 0
-    if len(params) > 4:
-        if not _INT.match(params[4]):
-            raise FixedFormatError(f"{text!r}: N must be an integer literal, got {params[4]!r}")
-        n = int(params[4])
-    return _make(text, int(params[0]), int(params[1]), kind == "ap_fixed", q, o, n)
+    n = _literal(text, "N", params[4]) if len(params) > 4 else 0
+    return _make(text, w, i, kind == "ap_fixed", q, o, n)
+
+
+def _literal(text: str, name: str, p: str) -> int:
+    """A template argument's value; refuses what C++ would read otherwise or not at all."""
+    if _INT.fullmatch(p):
+        return int(p)
+    shown = p if len(p) <= 20 else p[:20] + "..."
+    if re.fullmatch(r"[+-]?0[0-9]+", p, re.ASCII):
+        why = "a leading zero makes it octal in C++; write it without"
+    elif re.fullmatch(r"[+-]?[0-9]+", p, re.ASCII):
+        why = "out of range"
+    else:
+        why = "ASCII decimal digits only"
+    raise FixedFormatError(f"{text[:60]!r}: {name} must be an integer literal, got {shown!r} ({why})")
 
 
 def _make(text: str, w: int, i: int, signed: bool, q: str, o: str, n: int) -> Format:

@@ -26,8 +26,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from spill_hls.convert.api import DEFAULT_MODEL, convert
-    from spill_hls.convert.formats import format_info
     from spill_hls.convert.precision import apply_overrides, load_config
+    from spill_hls.ir.precision import Precision
 
     cfg = apply_overrides(
         load_config(args.config),
@@ -62,9 +62,9 @@ def run(args: argparse.Namespace) -> int:
             f"  table {tb.function:<7} {tb.size} entries over [-{tb.range:g}, {tb.range:g}), "
             f"{tb.indexing} indexing, {tb.values.precision}"
         )
-    out = format_info(ir.output.precision)
+    out = Precision.parse(ir.output.precision)
     print(
-        f"  output {out.text}, clipped to +-{ir.output.bound_raw * out.lsb:g} A; "
+        f"  output {out}, clipped to +-{ir.output.bound_raw * out.lsb:g} A; "
         f"part {ir.target.part} at {ir.target.clock_period_ns:g} ns"
     )
     print(

@@ -10,9 +10,9 @@ The weights are zeros: the estimate depends on shapes and types only.
 
 from __future__ import annotations
 
-from spill_hls.convert.formats import format_info
 from spill_hls.convert.ir import GRU, IR, Const, Output, Target, Tensor, validate
 from spill_hls.convert.tables import build_table
+from spill_hls.ir.precision import Precision, canonical
 
 #: The published figures (cycles: the middle of "74 to 75").
 ANCHOR = {"latency_cycles": 74.5, "dsp": 576, "lut": 56_000, "ff": 31_000, "bram": 268}
@@ -22,7 +22,7 @@ def _zeros(shape: list[int], precision: str) -> Const:
     n = 1
     for s in shape:
         n *= s
-    return Const(list(shape), format_info(precision).text, [0.0] * n, [0] * n)
+    return Const(list(shape), canonical(precision), [0.0] * n, [0] * n)
 
 
 def gru_layer_ir(
@@ -37,9 +37,9 @@ def gru_layer_ir(
     table_size: int = 1024,
 ) -> IR:
     """One GRU layer as an IR (the anchor by default); sizes and types are parameters for tests."""
-    p = format_info(precision).text
-    acc = format_info(accum or precision).text
-    tab = format_info(table).text
+    p = canonical(precision)
+    acc = canonical(accum or precision)
+    tab = canonical(table)
     h = hidden
     tensors = [Tensor("e", 1, p, "input"), Tensor("x", n_in, p, "input"), Tensor("h", h, p, "state")]
     tables = [
@@ -61,7 +61,7 @@ def gru_layer_ir(
         _zeros([3 * h], p),
         _zeros([3 * h], p),
     )
-    out = format_info(p)
+    out = Precision.parse(p)
     bound = min(80.0, out.max_value)
     ir = IR(
         name=f"gru_{n_in}x{h}",

@@ -21,10 +21,10 @@ import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from spill_hls.convert.formats import FormatInfo, format_info
 from spill_hls.convert.ir import GRU, IR, PID, Conv1DStream, Dense, Table
 from spill_hls.convert.parts import Family, Part, lookup_part
 from spill_hls.errors import SpillHlsError
+from spill_hls.ir.precision import Precision
 
 BUDGET_US = 100.0
 
@@ -105,11 +105,7 @@ class Estimate:
 
 
 # ----- primitives
-def _w(text: str) -> FormatInfo:
-    return format_info(text)
-
-
-def add_width(a: FormatInfo, b: FormatInfo) -> int:
+def add_width(a: Precision, b: Precision) -> int:
     """Width of a + b (or a - b) as ap_fixed computes it in full precision."""
     integer = max(a.integer, b.integer) + 1
     return max(a.frac, b.frac) + integer
@@ -280,8 +276,8 @@ def _matvec(
 
 def _lookups(c: _Ctx, acc: _Acc, table: Table, n: int, path: _Path | None) -> None:
     """n parallel lookups of a table: copies for the ports, index logic per lookup, its cycles."""
-    vf = _w(table.values.precision)
-    fi = _w(table.input_precision)
+    vf = Precision.parse(table.values.precision)
+    fi = Precision.parse(table.input_precision)
     index_bits = table.size.bit_length() - 1
     copies = math.ceil(n / 2)
     acc.rom(copies, table.size, vf.width, c.fam)
@@ -296,10 +292,10 @@ def _lookups(c: _Ctx, acc: _Acc, table: Table, n: int, path: _Path | None) -> No
 
 def _dense(c: _Ctx, ly: Dense | Conv1DStream) -> LayerEstimate:
     acc = _Acc()
-    x = _w(c.ir.tensor(ly.inputs[0]).precision)
-    w = _w(ly.weight.precision)
-    a = _w(ly.accum)
-    out = _w(c.ir.tensor(ly.output).precision)
+    x = Precision.parse(c.ir.tensor(ly.inputs[0]).precision)
+    w = Precision.parse(ly.weight.precision)
+    a = Precision.parse(ly.accum)
+    out = Precision.parse(c.ir.tensor(ly.output).precision)
     if isinstance(ly, Dense):
         n_in, n_out = ly.n_in, ly.n_out
     else:
@@ -318,12 +314,12 @@ def _dense(c: _Ctx, ly: Dense | Conv1DStream) -> LayerEstimate:
 def _gru(c: _Ctx, ly: GRU) -> LayerEstimate:
     acc = _Acc()
     h = ly.hidden
-    x = _w(c.ir.tensor(ly.inputs[0]).precision)
-    st = _w(c.ir.tensor(ly.output).precision)
-    w = _w(ly.w_ih.precision)
-    a = _w(ly.accum)
-    act = _w(ly.activation)
-    tab = _w(ly.table)
+    x = Precision.parse(c.ir.tensor(ly.inputs[0]).precision)
+    st = Precision.parse(c.ir.tensor(ly.output).precision)
+    w = Precision.parse(ly.w_ih.precision)
+    a = Precision.parse(ly.accum)
+    act = Precision.parse(ly.activation)
+    tab = Precision.parse(ly.table)
     rf = ly.reuse_factor
     # the two matrix-vector products run side by side (independent)
     cyc_ih = _matvec(c, acc, 3 * h * ly.n_in, ly.n_in, 3 * h, rf, w.width, x.width, a.width, "W_ih x")
@@ -359,11 +355,11 @@ def _gru(c: _Ctx, ly: GRU) -> LayerEstimate:
 
 def _pid(c: _Ctx, ly: PID) -> LayerEstimate:
     acc = _Acc()
-    e = _w(c.ir.tensor(ly.inputs[0]).precision)
-    st = _w(c.ir.tensor(ly.integral).precision)
-    g = _w(ly.gains.precision)
-    a = _w(ly.accum)
-    out = _w(c.ir.tensor(ly.output).precision)
+    e = Precision.parse(c.ir.tensor(ly.inputs[0]).precision)
+    st = Precision.parse(c.ir.tensor(ly.integral).precision)
+    g = Precision.parse(ly.gains.precision)
+    a = Precision.parse(ly.accum)
+    out = Precision.parse(c.ir.tensor(ly.output).precision)
     de = e.width + 1
     for wx in (e.width, st.width, de):
         acc.multipliers_of(1, g.width, wx, c.fam)
@@ -406,8 +402,8 @@ _LAYERS = {"dense": _dense, "conv1d_stream": _dense, "gru": _gru, "pid": _pid}
 
 def _io_stage(c: _Ctx) -> LayerEstimate:
     """e = s - 1 at the input and the saturating clamp of the action at the output."""
-    e = _w(c.ir.input_precision)
-    o = _w(c.ir.output.precision)
+    e = Precision.parse(c.ir.input_precision)
+    o = Precision.parse(c.ir.output.precision)
     path = _Path(c.usable)
     path.comb(t_add(e.width))
     path.comb(t_add(o.width))  # clamp: two compares in parallel, then a mux

@@ -24,11 +24,11 @@ from spill_hls.controllers import (
     TorchController,
 )
 from spill_hls.controllers.tcn import WINDOW
-from spill_hls.convert.formats import format_info, quantize_raw
 from spill_hls.convert.ir import GRU, IR, PID, Const, Conv1DStream, Dense, Output, Target, Tensor, validate
 from spill_hls.convert.precision import HLSConfig, resolve_accum
 from spill_hls.convert.tables import build_table
 from spill_hls.errors import SpillHlsError
+from spill_hls.ir.precision import Precision, canonical
 
 
 class _Builder:
@@ -43,7 +43,7 @@ class _Builder:
         self.tensor("e", 1, self.input, "input")
 
     def tensor(self, name: str, size: int, precision: str, role: str) -> str:
-        self.tensors.append(Tensor(name, size, format_info(precision).text, role))
+        self.tensors.append(Tensor(name, size, canonical(precision), role))
         return name
 
     def const(
@@ -54,18 +54,18 @@ class _Builder:
         )
         if not np.all(np.isfinite(arr)):
             raise SpillHlsError(f"{where}: the model holds non-finite values (NaN or infinity)")
-        f = format_info(precision)
+        f = Precision.parse(precision)
         if f.width > 53:
             raise SpillHlsError(
-                f"{where}: {f.text} is wider than 53 bits (the most IR version 1 allows for a constant)"
+                f"{where}: {f} is wider than 53 bits (the most IR version 1 allows for a constant)"
             )
         over = int(np.sum((arr > f.max_value) | (arr < f.min_value)))
         if over:
             self.warnings.append(
-                f"{where}: {over} of {arr.size} values lie outside {f.text} "
+                f"{where}: {over} of {arr.size} values lie outside {f} "
                 f"([{f.min_value:g}, {f.max_value:g}]) and {'saturate' if f.saturates else 'wrap'}"
             )
-        return Const(list(shape), f.text, [float(v) for v in arr], quantize_raw(arr, f.text))
+        return Const(list(shape), str(f), [float(v) for v in arr], f.quantize_raw(arr))
 
     def result(self, layer: str, final: bool) -> str:
         """A layer's result precision: its `activation` class; the final layer's defaults to the output's."""
@@ -107,13 +107,13 @@ class _Builder:
 
     def output(self, source: str, clip: float | None, feedback: str | None) -> Output:
         bound = RAIL_AMPS if clip is None else min(float(clip), RAIL_AMPS)
-        f = format_info(self.out)
+        f = Precision.parse(self.out)
         if not f.signed:
-            raise SpillHlsError(f"output precision {f.text} must be signed (actions are +- amperes)")
-        raw = quantize_raw([bound], f.with_modes("AP_TRN", "AP_SAT"))[0]
+            raise SpillHlsError(f"output precision {f} must be signed (actions are +- amperes)")
+        raw = f.with_modes("AP_TRN", "AP_SAT").quantize_raw([bound])[0]
         if bound - raw * f.lsb > f.lsb:
-            self.warnings.append(f"output: {f.text} reaches only {raw * f.lsb:g} A of the {bound:g} A bound")
-        return Output(source, f.text, bound, int(raw), feedback)
+            self.warnings.append(f"output: {f} reaches only {raw * f.lsb:g} A of the {bound:g} A bound")
+        return Output(source, str(f), bound, int(raw), feedback)
 
 
 def _gru(c: GRUController, b: _Builder) -> tuple[list[Any], list[Any], str, str | None]:
@@ -140,8 +140,8 @@ def _gru(c: GRUController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
         h,
         cfg.reuse_for("cell"),
         accum,
-        format_info(act_p).text,
-        format_info(tab_p).text,
+        canonical(act_p),
+        canonical(tab_p),
         b.const(cell.weight_ih, [3 * h, 2 * h], w_p, "cell.weight_ih"),
         b.const(cell.weight_hh, [3 * h, h], w_p, "cell.weight_hh"),
         b.const(cell.bias_ih, [3 * h], b_p, "cell.bias_ih"),
@@ -199,12 +199,12 @@ def _pid(c: PIDController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
     cfg = b.cfg
     w_p, st_p = cfg.precision_for("pid", "weight"), cfg.precision_for("pid", "state")
     if cfg.explicit("pid", "state") is None:  # the default integrator holds its limit
-        f = format_info(st_p)
+        f = Precision.parse(st_p)
         need = max(f.integer, math.ceil(math.log2(c.integral_limit + 1.0)) + 1)
         st_p = f"ap_fixed<{f.frac + need},{need},{f.quant},{f.overflow}>"
     integral = b.tensor("integral", 1, st_p, "state")
     prev_e = b.tensor("prev_e", 1, b.input, "state")
-    fi = format_info(b.input)
+    fi = Precision.parse(b.input)
     de_p = f"ap_fixed<{fi.width + 1},{fi.integer + 1}>"
     accum = resolve_accum(
         cfg, "pid", [([(w_p, b.input, 1), (w_p, st_p, 1), (w_p, de_p, 1)], None)], b.warnings
@@ -232,7 +232,7 @@ def build_ir(
     ir = IR(
         name=name,
         kind=controller.kind,
-        input_precision=format_info(b.input).text,
+        input_precision=canonical(b.input),
         tensors=b.tensors,
         layers=layers,
         tables=tables,

@@ -16,8 +16,8 @@ from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from spill_hls.convert.formats import MAX_LITERAL_WIDTH, format_info
 from spill_hls.errors import SpillHlsError
+from spill_hls.ir.precision import MAX_LITERAL_WIDTH, Precision
 
 IR_FORMAT = "spill-hls-ir"
 IR_VERSION = 1
@@ -298,7 +298,7 @@ def _check_const(c: Const | None, shape: list[int], where: str) -> None:
     _check(
         len(c.raw) == c.size and len(c.source) == c.size, f"{where}: {len(c.raw)} values for shape {c.shape}"
     )
-    f = format_info(c.precision)
+    f = Precision.parse(c.precision)
     _check(f.width <= MAX_LITERAL_WIDTH, f"{where}: {c.precision} is wider than {MAX_LITERAL_WIDTH} bits")
     _check(
         all(isinstance(r, int) and f.raw_min <= r <= f.raw_max for r in c.raw),
@@ -309,13 +309,13 @@ def _check_const(c: Const | None, shape: list[int], where: str) -> None:
 def validate(ir: IR) -> None:
     """Refuse an IR that the renderer or an interpreter could not execute as documented."""
     _check(ir.kind in ("gru", "tcn", "pid"), f"unknown kind {ir.kind!r}")
-    format_info(ir.input_precision)
+    Precision.parse(ir.input_precision)
     names = [t.name for t in ir.tensors]
     _check(len(set(names)) == len(names), "duplicate tensor names")
     for t in ir.tensors:
         _check(t.role in ROLES, f"tensor {t.name}: role {t.role!r}")
         _check(t.size >= 1, f"tensor {t.name}: size {t.size}")
-        _check(format_info(t.precision).width <= 64, f"tensor {t.name}: wider than 64 bits")
+        _check(Precision.parse(t.precision).width <= 64, f"tensor {t.name}: wider than 64 bits")
     _check("e" in names and ir.tensor("e").precision == ir.input_precision, "tensor 'e' must hold the input")
     tables = {t.name: t for t in ir.tables}
     for tb in ir.tables:
@@ -332,14 +332,14 @@ def validate(ir: IR) -> None:
         _check(tb.size >= 2 * r, f"table {tb.name}: size {tb.size} below 2 * range")
         _check(tb.indexing in INDEXING, f"table {tb.name}: indexing {tb.indexing!r}")
         _check_const(tb.values, [tb.size], f"table {tb.name}")
-        format_info(tb.index_precision)
+        Precision.parse(tb.index_precision)
     produced = {t.name for t in ir.tensors if t.role in ("input", "state")}
     layer_names: set[str] = set()
     for ly in ir.layers:
         _check(ly.name not in layer_names, f"duplicate layer {ly.name}")
         layer_names.add(ly.name)
         _check(ly.reuse_factor >= 1, f"{ly.name}: reuse factor {ly.reuse_factor}")
-        format_info(ly.accum)
+        Precision.parse(ly.accum)
         for i in ly.inputs:
             _check(i in produced, f"{ly.name}: input {i!r} not computed before it")
         _check(ly.output in names, f"{ly.name}: output {ly.output!r} is not a tensor")
@@ -399,7 +399,7 @@ def validate(ir: IR) -> None:
         produced.add(ly.output)
     out = ir.output
     _check(out.source in produced, f"output source {out.source!r} is not computed")
-    of = format_info(out.precision)
+    of = Precision.parse(out.precision)
     _check(of.signed and of.width <= MAX_LITERAL_WIDTH, f"output {out.precision}: must be signed, <= 53 bits")
     _check(
         0 <= out.bound_raw <= of.raw_max and -out.bound_raw >= of.raw_min, "output bound outside its format"

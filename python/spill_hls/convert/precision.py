@@ -24,11 +24,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from spill_hls.convert.formats import FormatInfo, format_info
 from spill_hls.convert.ir import INDEXING
 from spill_hls.convert.parts import checked_part_name
 from spill_hls.convert.yaml_input import read_yaml, shown
 from spill_hls.errors import SpillHlsError
+from spill_hls.ir.precision import Precision, canonical
 
 CLASSES = ("default", "input", "weight", "bias", "accum", "activation", "table", "state", "output")
 #: The classes each layer op may override in `LayerName:`.
@@ -86,13 +86,13 @@ class HLSConfig:
         chosen = self.explicit(layer, cls)
         if chosen is not None:
             return chosen
-        d = format_info(self.default)
+        d = Precision.parse(self.default)
         if cls == "table":
             return _fmt(True, d.width, 2, d)
         if cls == "output":
             integer = max(d.integer, 8)
             return _fmt(True, d.frac + integer, integer, d)
-        return d.text
+        return str(d)
 
     def reuse_for(self, layer: str) -> int:
         lc = self.layers.get(layer)
@@ -112,9 +112,8 @@ class HLSConfig:
                     )
 
 
-def _fmt(signed: bool, width: int, integer: int, like: FormatInfo) -> str:
-    base = "ap_fixed" if signed else "ap_ufixed"
-    return format_info(f"{base}<{width},{integer},{like.quant},{like.overflow}>").text
+def _fmt(signed: bool, width: int, integer: int, like: Precision) -> str:
+    return str(Precision.of(signed, width, integer, like.quant, like.overflow))
 
 
 # ----- accumulators
@@ -122,12 +121,12 @@ def exact_accum(products: list[tuple[str, str, int]], bias: str | None) -> tuple
     """(width, integer bits) of a sum that holds `n` products a*b of each (a, b, n), plus a bias, exactly."""
     frac, integer, terms = 0, 1, 0
     for a, b, n in products:
-        fa, fb = format_info(a), format_info(b)
+        fa, fb = Precision.parse(a), Precision.parse(b)
         frac = max(frac, fa.frac + fb.frac)
         integer = max(integer, fa.integer + fb.integer)
         terms += n
     if bias is not None:
-        fb = format_info(bias)
+        fb = Precision.parse(bias)
         frac, integer, terms = max(frac, fb.frac), max(integer, fb.integer), terms + 1
     integer += math.ceil(math.log2(max(terms, 1))) if terms > 1 else 0
     return frac + integer, integer
@@ -147,17 +146,17 @@ def resolve_accum(
     exact_text = f"ap_fixed<{width},{integer}>"
     chosen = cfg.explicit(layer, "accum")
     if chosen is not None:
-        f = format_info(chosen)
+        f = Precision.parse(chosen)
         if f.integer < integer or not f.signed:
-            warnings.append(f"{layer}: accum {f.text} can overflow (the exact width is {exact_text})")
-        return f.text
+            warnings.append(f"{layer}: accum {f} can overflow (the exact width is {exact_text})")
+        return str(f)
     if width > MAX_ACCUM_WIDTH:
         capped = f"ap_fixed<{MAX_ACCUM_WIDTH},{integer}>"
         warnings.append(
             f"{layer}: exact accum {exact_text} exceeds {MAX_ACCUM_WIDTH} bits; using {capped}, which rounds"
         )
-        return format_info(capped).text
-    return format_info(exact_text).text
+        return canonical(capped)
+    return canonical(exact_text)
 
 
 # ----- YAML
@@ -188,7 +187,7 @@ def _posint(v: Any, where: str) -> int:
 
 def _precisions(v: Any, where: str, allowed: tuple[str, ...]) -> dict[str, str]:
     if isinstance(v, str):
-        return {"default": format_info(v).text}
+        return {"default": canonical(v)}
     out = {}
     for k, p in _mapping(v, where).items():
         if k not in allowed:
@@ -196,7 +195,7 @@ def _precisions(v: Any, where: str, allowed: tuple[str, ...]) -> dict[str, str]:
         if not isinstance(p, str):
             raise SpillHlsError(f"config: {where}.{k} must be a precision string, got {shown(p)}")
         try:
-            out[k] = format_info(p).text
+            out[k] = canonical(p)
         except SpillHlsError as exc:
             raise SpillHlsError(f"config: {where}.{k}: {exc}") from None
     return out
@@ -301,7 +300,7 @@ def apply_overrides(
 ) -> HLSConfig:
     """Command-line options override the file's Model-level settings."""
     if precision is not None:
-        cfg.model["default"] = format_info(precision).text
+        cfg.model["default"] = canonical(precision)
     if reuse_factor is not None:
         cfg.reuse_factor = _posint(reuse_factor, "--reuse-factor")
     if table_size is not None:

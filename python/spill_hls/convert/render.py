@@ -9,9 +9,9 @@ from pathlib import Path
 import jinja2
 
 from spill_hls import __version__
-from spill_hls.convert.formats import format_info, raw_to_float
 from spill_hls.convert.ir import IR, Const
 from spill_hls.convert.paths import templates_dir
+from spill_hls.ir.precision import Precision
 
 #: (template, file written in the project), in the order they are rendered.
 FILES = [
@@ -37,7 +37,7 @@ def literal(v: float) -> str:
 
 
 def literals(c: Const) -> list[str]:
-    return [literal(v) for v in raw_to_float(c.raw, c.precision)]
+    return [literal(v) for v in Precision.parse(c.precision).raw_to_float(c.raw)]
 
 
 #: The C integer that holds a raw word of up to this many bits (signed, unsigned), narrowest first.
@@ -51,7 +51,7 @@ _C_INTS = [
 
 def raw_type(precision: str) -> str:
     """The raw-word type of constants of `precision`: SPILL_RAW_T(C integer, ap_int<W>) (parameters.h)."""
-    f = format_info(precision)
+    f = Precision.parse(precision)
     ctype = next(s if f.signed else u for bits, s, u in _C_INTS if f.width <= bits)
     return f"SPILL_RAW_T({ctype}, {'ap_int' if f.signed else 'ap_uint'}<{f.width}>)"
 
@@ -95,7 +95,7 @@ def environment() -> jinja2.Environment:
 def render_project(ir: IR, extra: dict[str, object] | None = None) -> dict[str, str]:
     """{relative path: text} of every rendered file."""
     env = environment()
-    out = format_info(ir.output.precision)
+    out = Precision.parse(ir.output.precision)
     ctx = {
         "ir": ir,
         "version": __version__,

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from spill_hls.convert.formats import format_info, quantize_raw
 from spill_hls.convert.ir import INDEXING, Const, Table
 from spill_hls.errors import SpillHlsError
+from spill_hls.ir.precision import Precision, canonical
 
 FUNCTIONS = {
     "sigmoid": lambda x: 1.0 / (1.0 + np.exp(-x)),
@@ -26,7 +26,7 @@ def index_precision(size: int, range_: float, indexing: str) -> str:
     n = size.bit_length() - 1
     r = int(range_).bit_length() - 1
     q = "AP_RND" if indexing == "round" else "AP_TRN"
-    return format_info(f"ap_ufixed<{n},{r + 1},{q},AP_SAT>").text
+    return str(Precision.of(False, n, r + 1, q, "AP_SAT"))
 
 
 def sample_points(size: int, range_: float, indexing: str) -> np.ndarray:
@@ -47,21 +47,16 @@ def build_table(
     if size < 2 * range_:
         raise SpillHlsError(f"{function} table: size {size} is below 2 * range ({2 * range_:g}); enlarge it")
     src = FUNCTIONS[function](sample_points(size, range_, indexing))
-    raw = quantize_raw(src, precision)
-    values = Const([size], format_info(precision).text, [float(v) for v in src], raw)
+    raw = Precision.parse(precision).quantize_raw(src)
+    values = Const([size], canonical(precision), [float(v) for v in src], raw)
     return Table(
         function,
         function,
         size,
         float(range_),
         indexing,
-        format_info(input_precision).text,
+        canonical(input_precision),
         index_precision(size, range_, indexing),
         values,
     )
 
-
-def lookup_index(x: np.ndarray, table: Table) -> np.ndarray:
-    """Indices of already-quantised inputs x (for the converter's own float bound; hardware uses raw bits)."""
-    q = quantize_raw(np.asarray(x, dtype=np.float64) + table.range, table.index_precision)
-    return np.asarray(q, dtype=np.int64)

@@ -23,8 +23,8 @@ import torch
 
 from spill_hls.controllers import PIDController, TCNController, TorchController
 from spill_hls.controllers.baselines import OpenLoop
-from spill_hls.convert.formats import format_info, quantize_raw, raw_to_float
 from spill_hls.convert.ir import IR, Const, Conv1DStream, Dense
+from spill_hls.ir.precision import Precision
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillBatch, SpillConfig
 from spill_hls.sim.sets import evaluation_seeds
@@ -72,20 +72,22 @@ def float_actions(controller: TorchController, intensity: np.ndarray) -> np.ndar
 
 
 def _cast_err(precision: str) -> float:
-    f = format_info(precision)
+    f = Precision.parse(precision)
     return f.lsb / 2 if f.rounds else f.lsb
 
 
 def _const_err(c: Const) -> np.ndarray:
-    return np.abs(np.asarray(raw_to_float(c.raw, c.precision)) - np.asarray(c.source)).reshape(c.shape)
+    values = Precision.parse(c.precision).raw_to_float(c.raw)
+    return np.abs(np.asarray(values) - np.asarray(c.source)).reshape(c.shape)
 
 
 def _quantised(c: Const) -> np.ndarray:
-    return np.asarray(raw_to_float(c.raw, c.precision)).reshape(c.shape)
+    return np.asarray(Precision.parse(c.precision).raw_to_float(c.raw)).reshape(c.shape)
 
 
 def _input_error(ir: IR, intensity: np.ndarray) -> float:
-    q = np.asarray(raw_to_float(quantize_raw(intensity, ir.input_precision), ir.input_precision))
+    inp = Precision.parse(ir.input_precision)
+    q = np.asarray(inp.raw_to_float(inp.quantize_raw(intensity)))
     return float(np.max(np.abs(q - intensity.reshape(-1))))
 
 
@@ -99,17 +101,17 @@ def _layer_error(ly: Dense | Conv1DStream, ir: IR, eps_in: float, x_max: float, 
     err = np.abs(w).sum(1) * eps_in + dw.sum(1) * (x_max + eps_in) + db
     err += (w.shape[1] + 1) * _cast_err(ly.accum) * _accum_rounds(ly, ir)
     out = ir.tensor(ly.output).precision
-    if y_max + float(err.max()) > format_info(out).max_value:
+    if y_max + float(err.max()) > Precision.parse(out).max_value:
         return float("inf")  # the result can saturate: no bound
     return float(err.max()) + _cast_err(out)
 
 
 def _accum_rounds(ly: Dense | Conv1DStream, ir: IR) -> float:
-    x = format_info(ir.tensor(ly.inputs[0]).precision)
-    need = format_info(ly.weight.precision).frac + x.frac
+    x = Precision.parse(ir.tensor(ly.inputs[0]).precision)
+    need = Precision.parse(ly.weight.precision).frac + x.frac
     if ly.bias is not None:
-        need = max(need, format_info(ly.bias.precision).frac)
-    return 0.0 if format_info(ly.accum).frac >= need else 1.0
+        need = max(need, Precision.parse(ly.bias.precision).frac)
+    return 0.0 if Precision.parse(ly.accum).frac >= need else 1.0
 
 
 def _tcn_bound(c: TCNController, ir: IR, intensity: np.ndarray) -> float:
@@ -131,7 +133,7 @@ def _tcn_bound(c: TCNController, ir: IR, intensity: np.ndarray) -> float:
         head = ir.layers[-1]
         y = torch.einsum("bct,oc->bot", x, c.head.weight.double()) + c.head.bias.double()[None, :, None]
         eps = _layer_error(head, ir, eps, float(x.abs().max()), float(y.abs().max()))
-    return eps + format_info(ir.output.precision).lsb  # the bound is truncated into the output type
+    return eps + Precision.parse(ir.output.precision).lsb  # the bound is truncated into the output type
 
 
 def _pid_bound(c: PIDController, ir: IR, intensity: np.ndarray, expected: np.ndarray) -> float:
@@ -148,15 +150,15 @@ def _pid_bound(c: PIDController, ir: IR, intensity: np.ndarray, expected: np.nda
     mags = np.array([np.abs(e).max(), np.abs(integral).max(), 2 * np.abs(e).max()])
     errs = np.array([eps_e, eps_int, 2 * eps_e])
     err = float(np.sum(np.abs(gq) * errs + dg * (mags + errs)))
-    acc = format_info(ly.accum)
+    acc = Precision.parse(ly.accum)
     err += (
         3 * _cast_err(ly.accum)
         if acc.frac
-        < format_info(ly.gains.precision).frac
-        + max(format_info(ir.input_precision).frac, format_info(state).frac)
+        < Precision.parse(ly.gains.precision).frac
+        + max(Precision.parse(ir.input_precision).frac, Precision.parse(state).frac)
         else 0.0
     )
-    return err + _cast_err(ir.tensor(ly.output).precision) + format_info(ir.output.precision).lsb
+    return err + _cast_err(ir.tensor(ly.output).precision) + Precision.parse(ir.output.precision).lsb
 
 
 def make_vectors(controller: TorchController, ir: IR, spills: int = SPILLS) -> Vectors:
@@ -169,6 +171,6 @@ def make_vectors(controller: TorchController, ir: IR, spills: int = SPILLS) -> V
     elif isinstance(controller, PIDController):
         tol = _pid_bound(controller, ir, intensity, expected)
     if not np.isfinite(tol):
-        tol = 0.05 * float(np.abs(expected).max()) + 16 * format_info(ir.output.precision).lsb
+        tol = 0.05 * float(np.abs(expected).max()) + 16 * Precision.parse(ir.output.precision).lsb
         kind = "sanity"
     return Vectors(intensity, expected, tol, kind, seeds)
