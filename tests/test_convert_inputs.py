@@ -12,7 +12,7 @@ import pytest
 from _cli import one_error_line, run_cli
 
 from spill_hls.convert.estimate import estimate
-from spill_hls.convert.ir import load_ir
+from spill_hls.ir import load_ir
 
 
 @pytest.mark.parametrize("part", [

@@ -14,8 +14,8 @@ import torch
 from spill_hls.artifact import save_model
 from spill_hls.controllers import GRUController, PIDController, TCNController
 from spill_hls.convert.api import convert
-from spill_hls.convert.ir import load_ir
 from spill_hls.convert.precision import config_from_dict
+from spill_hls.ir import load_ir
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillBatch
 from spill_hls.sim.sets import evaluation_seeds

@@ -41,12 +41,7 @@ def run(args: argparse.Namespace) -> int:
     ir = convert(args.model, args.output, cfg, force=args.force)
     for w in ir.warnings:
         sys.stderr.write(f"warning: {w}\n")
-    n_const = sum(
-        len(getattr(ly, k).raw)
-        for ly in ir.layers
-        for k in ("weight", "bias", "w_ih", "w_hh", "b_ih", "b_hh", "gains")
-        if getattr(ly, k, None)
-    )
+    n_const = sum(c.size for ly in ir.layers for c in ly.constants())
     print(
         f"converted {args.model} ({ir.kind.upper()}, {len(ir.layers)} layers, {n_const} constants) "
         f"-> {args.output}"

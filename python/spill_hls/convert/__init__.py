@@ -1,5 +1,6 @@
-"""The converter: model.pt -> typed IR -> rendered HLS project (firmware, testbench, csim, Vitis script)."""
+"""The converter: model.pt -> typed IR (spill_hls.ir) -> rendered HLS project (firmware, testbench,
+csim, Vitis script)."""
 
-from spill_hls.convert.ir import IR, IR_FORMAT, IR_VERSION, load_ir
+from spill_hls.ir import IR, IR_FORMAT, IR_VERSION, load_ir
 
 __all__ = ["IR", "IR_FORMAT", "IR_VERSION", "load_ir"]

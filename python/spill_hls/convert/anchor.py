@@ -10,8 +10,10 @@ The weights are zeros: the estimate depends on shapes and types only.
 
 from __future__ import annotations
 
-from spill_hls.convert.ir import GRU, IR, Const, Output, Target, Tensor, validate
+import math
+
 from spill_hls.convert.tables import build_table
+from spill_hls.ir import GRU, IR, Const, Output, Target, Tensor, validate
 from spill_hls.ir.precision import Precision, canonical
 
 #: The published figures (cycles: the middle of "74 to 75").
@@ -19,10 +21,8 @@ ANCHOR = {"latency_cycles": 74.5, "dsp": 576, "lut": 56_000, "ff": 31_000, "bram
 
 
 def _zeros(shape: list[int], precision: str) -> Const:
-    n = 1
-    for s in shape:
-        n *= s
-    return Const(list(shape), canonical(precision), [0.0] * n, [0] * n)
+    n = math.prod(shape)
+    return Const(shape=list(shape), precision=precision, source=[0.0] * n, raw=[0] * n)
 
 
 def gru_layer_ir(
@@ -41,25 +41,29 @@ def gru_layer_ir(
     acc = canonical(accum or precision)
     tab = canonical(table)
     h = hidden
-    tensors = [Tensor("e", 1, p, "input"), Tensor("x", n_in, p, "input"), Tensor("h", h, p, "state")]
+    tensors = [
+        Tensor(name="e", size=1, precision=p, role="input"),
+        Tensor(name="x", size=n_in, precision=p, role="input"),
+        Tensor(name="h", size=h, precision=p, role="state"),
+    ]
     tables = [
         build_table("sigmoid", table_size, 8.0, "round", p, tab),
         build_table("tanh", table_size, 4.0, "round", p, tab),
     ]
     cell = GRU(
-        "cell",
-        ["x"],
-        "h",
-        n_in,
-        h,
-        reuse_factor,
-        acc,
-        p,
-        tab,
-        _zeros([3 * h, n_in], p),
-        _zeros([3 * h, h], p),
-        _zeros([3 * h], p),
-        _zeros([3 * h], p),
+        name="cell",
+        inputs=["x"],
+        output="h",
+        n_in=n_in,
+        hidden=h,
+        reuse_factor=reuse_factor,
+        accum=acc,
+        activation=p,
+        table=tab,
+        w_ih=_zeros([3 * h, n_in], p),
+        w_hh=_zeros([3 * h, h], p),
+        b_ih=_zeros([3 * h], p),
+        b_hh=_zeros([3 * h], p),
     )
     out = Precision.parse(p)
     bound = min(80.0, out.max_value)
@@ -70,8 +74,8 @@ def gru_layer_ir(
         tensors=tensors,
         layers=[cell],
         tables=tables,
-        output=Output("h", p, bound, int(bound / out.lsb)),
-        target=Target(part, clock_period_ns),
+        output=Output(source="h", precision=p, bound=bound, bound_raw=int(bound / out.lsb)),
+        target=Target(part=part, clock_period_ns=clock_period_ns),
     )
     validate(ir)
     return ir

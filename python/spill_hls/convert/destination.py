@@ -23,8 +23,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from spill_hls.convert.ir import IR_FORMAT
 from spill_hls.errors import SpillHlsError
+from spill_hls.ir import IR_FORMAT
 
 _HEADER = re.compile(rb'^\s*\{\s*"format"\s*:\s*"' + re.escape(IR_FORMAT.encode()) + rb'"')
 

@@ -21,9 +21,9 @@ import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from spill_hls.convert.ir import GRU, IR, PID, Conv1DStream, Dense, Table
 from spill_hls.convert.parts import Family, Part, lookup_part
 from spill_hls.errors import SpillHlsError
+from spill_hls.ir import GRU, IR, PID, Conv1DStream, Dense, Op, Table
 from spill_hls.ir.precision import Precision
 
 BUDGET_US = 100.0
@@ -243,14 +243,14 @@ def _matvec(
     products: int,
     n_in: int,
     n_out: int,
-    rf: int,
+    op: Op,
     w_w: int,
     w_x: int,
     w_acc: int,
     label: str,
 ) -> int:
     """A product of a weight ROM with an input vector into n_out accumulators; returns its cycles."""
-    m = max(1, math.ceil(products / rf))
+    m = op.multipliers(products)
     issue = math.ceil(products / m)  # uses of each multiplier per tick
     acc.multipliers_of(m, w_w, w_x, c.fam)
     acc.rom(m, issue, w_w, c.fam)
@@ -301,7 +301,7 @@ def _dense(c: _Ctx, ly: Dense | Conv1DStream) -> LayerEstimate:
     else:
         n_in, n_out = ly.c_in * ly.kernel_size, ly.c_out
         acc.ff += ly.c_in * ly.buffer_length * x.width  # the line buffer: complete partition -> registers
-    cycles = _matvec(c, acc, n_in * n_out, n_in, n_out, ly.reuse_factor, w.width, x.width, a.width, ly.name)
+    cycles = _matvec(c, acc, ly.products(), n_in, n_out, ly, w.width, x.width, a.width, ly.name)
     path = _Path(c.usable)
     path.cycles = cycles
     if ly.activation == "relu":
@@ -320,10 +320,9 @@ def _gru(c: _Ctx, ly: GRU) -> LayerEstimate:
     a = Precision.parse(ly.accum)
     act = Precision.parse(ly.activation)
     tab = Precision.parse(ly.table)
-    rf = ly.reuse_factor
     # the two matrix-vector products run side by side (independent)
-    cyc_ih = _matvec(c, acc, 3 * h * ly.n_in, ly.n_in, 3 * h, rf, w.width, x.width, a.width, "W_ih x")
-    cyc_hh = _matvec(c, acc, 3 * h * h, h, 3 * h, rf, w.width, st.width, a.width, "W_hh h")
+    cyc_ih = _matvec(c, acc, ly.products_ih(), ly.n_in, 3 * h, ly, w.width, x.width, a.width, "W_ih x")
+    cyc_hh = _matvec(c, acc, ly.products_hh(), h, 3 * h, ly, w.width, st.width, a.width, "W_hh h")
     path = _Path(c.usable)
     path.cycles = max(cyc_ih, cyc_hh)
     # r, z: pre-activation adds (2H), sigmoid lookups (2H)

@@ -24,11 +24,12 @@ from spill_hls.controllers import (
     TorchController,
 )
 from spill_hls.controllers.tcn import WINDOW
-from spill_hls.convert.ir import GRU, IR, PID, Const, Conv1DStream, Dense, Output, Target, Tensor, validate
 from spill_hls.convert.precision import HLSConfig, resolve_accum
 from spill_hls.convert.tables import build_table
 from spill_hls.errors import SpillHlsError
-from spill_hls.ir.precision import Precision, canonical
+from spill_hls.ir import GRU, IR, PID, Const, Conv1DStream, Dense, Output, Target, Tensor, validate
+from spill_hls.ir.ops.conv1d_stream import buffer_length
+from spill_hls.ir.precision import Precision
 
 
 class _Builder:
@@ -43,7 +44,7 @@ class _Builder:
         self.tensor("e", 1, self.input, "input")
 
     def tensor(self, name: str, size: int, precision: str, role: str) -> str:
-        self.tensors.append(Tensor(name, size, canonical(precision), role))
+        self.tensors.append(Tensor(name=name, size=size, precision=precision, role=role))
         return name
 
     def const(
@@ -65,7 +66,8 @@ class _Builder:
                 f"{where}: {over} of {arr.size} values lie outside {f} "
                 f"([{f.min_value:g}, {f.max_value:g}]) and {'saturate' if f.saturates else 'wrap'}"
             )
-        return Const(list(shape), str(f), [float(v) for v in arr], f.quantize_raw(arr))
+        source = [float(v) for v in arr]
+        return Const(shape=list(shape), precision=str(f), source=source, raw=f.quantize_raw(arr))
 
     def result(self, layer: str, final: bool) -> str:
         """A layer's result precision: its `activation` class; the final layer's defaults to the output's."""
@@ -84,16 +86,16 @@ class _Builder:
         out = self.tensor(f"{name}_out", n_out, self.result(name, final), "activation")
         bias = None if lin.bias is None else self.const(lin.bias, [n_out], b_p or "", f"{name}.bias")
         return Dense(
-            name,
-            inputs,
-            out,
-            n_in,
-            n_out,
-            activation,
-            self.cfg.reuse_for(name),
-            accum,
-            self.const(lin.weight, [n_out, n_in], w_p, f"{name}.weight"),
-            bias,
+            name=name,
+            inputs=inputs,
+            output=out,
+            n_in=n_in,
+            n_out=n_out,
+            activation=activation,
+            reuse_factor=self.cfg.reuse_for(name),
+            accum=accum,
+            weight=self.const(lin.weight, [n_out, n_in], w_p, f"{name}.weight"),
+            bias=bias,
         )
 
     def tensors_by_name(self, names: list[str]) -> str:
@@ -113,7 +115,7 @@ class _Builder:
         raw = f.with_modes("AP_TRN", "AP_SAT").quantize_raw([bound])[0]
         if bound - raw * f.lsb > f.lsb:
             self.warnings.append(f"output: {f} reaches only {raw * f.lsb:g} A of the {bound:g} A bound")
-        return Output(source, str(f), bound, int(raw), feedback)
+        return Output(source=source, precision=str(f), bound=bound, bound_raw=int(raw), feedback=feedback)
 
 
 def _gru(c: GRUController, b: _Builder) -> tuple[list[Any], list[Any], str, str | None]:
@@ -133,19 +135,19 @@ def _gru(c: GRUController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
     ]
     cell = c.cell
     gru = GRU(
-        "cell",
-        [emb_e.output, emb_a.output],
-        hid,
-        2 * h,
-        h,
-        cfg.reuse_for("cell"),
-        accum,
-        canonical(act_p),
-        canonical(tab_p),
-        b.const(cell.weight_ih, [3 * h, 2 * h], w_p, "cell.weight_ih"),
-        b.const(cell.weight_hh, [3 * h, h], w_p, "cell.weight_hh"),
-        b.const(cell.bias_ih, [3 * h], b_p, "cell.bias_ih"),
-        b.const(cell.bias_hh, [3 * h], b_p, "cell.bias_hh"),
+        name="cell",
+        inputs=[emb_e.output, emb_a.output],
+        output=hid,
+        n_in=2 * h,
+        hidden=h,
+        reuse_factor=cfg.reuse_for("cell"),
+        accum=accum,
+        activation=act_p,
+        table=tab_p,
+        w_ih=b.const(cell.weight_ih, [3 * h, 2 * h], w_p, "cell.weight_ih"),
+        w_hh=b.const(cell.weight_hh, [3 * h, h], w_p, "cell.weight_hh"),
+        b_ih=b.const(cell.bias_ih, [3 * h], b_p, "cell.bias_ih"),
+        b_hh=b.const(cell.bias_hh, [3 * h], b_p, "cell.bias_hh"),
     )
     head = b.dense("head", c.head, [hid], "linear", True)
     return [emb_e, emb_a, gru, head], tables, head.output, a_prev
@@ -164,25 +166,25 @@ def _tcn(c: TCNController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
         d, k = int(conv.dilation[0]), int(conv.kernel_size[0])
         c_in, c_out = conv.in_channels, conv.out_channels
         x_p = b.tensors_by_name([x])
-        buf = b.tensor(f"{name}_buf", c_in * ((k - 1) * d + 1), x_p, "state")
+        buf = b.tensor(f"{name}_buf", c_in * buffer_length(k, d), x_p, "state")
         w_p, b_p = cfg.precision_for(name, "weight"), cfg.precision_for(name, "bias")
         accum = resolve_accum(cfg, name, [([(w_p, x_p, c_in * k)], b_p)], b.warnings)
         out = b.tensor(f"{name}_out", c_out, cfg.precision_for(name, "activation"), "activation")
         layers.append(
             Conv1DStream(
-                name,
-                [x],
-                out,
-                buf,
-                c_in,
-                c_out,
-                k,
-                d,
-                "relu",
-                cfg.reuse_for(name),
-                accum,
-                b.const(conv.weight, [c_out, c_in, k], w_p, f"{name}.weight"),
-                b.const(conv.bias, [c_out], b_p, f"{name}.bias"),
+                name=name,
+                inputs=[x],
+                output=out,
+                buffer=buf,
+                c_in=c_in,
+                c_out=c_out,
+                kernel_size=k,
+                dilation=d,
+                activation="relu",
+                reuse_factor=cfg.reuse_for(name),
+                accum=accum,
+                weight=b.const(conv.weight, [c_out, c_in, k], w_p, f"{name}.weight"),
+                bias=b.const(conv.bias, [c_out], b_p, f"{name}.bias"),
             )
         )
         x = out
@@ -212,7 +214,9 @@ def _pid(c: PIDController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
     out = b.tensor("pid_out", 1, b.out, "activation")
     gains = b.const(torch.cat([c.gp, c.gi, c.gd]), [3], w_p, "pid.gains")
     limit = b.const([c.integral_limit], [1], st_p, "pid.integral_limit")
-    return [PID("pid", ["e"], out, integral, prev_e, accum, gains, limit)], [], out, None
+    pid = PID(name="pid", inputs=["e"], output=out, integral=integral, prev_error=prev_e, accum=accum,
+              gains=gains, integral_limit=limit)
+    return [pid], [], out, None
 
 
 _BUILDERS = {"gru": _gru, "tcn": _tcn, "pid": _pid}
@@ -232,12 +236,12 @@ def build_ir(
     ir = IR(
         name=name,
         kind=controller.kind,
-        input_precision=canonical(b.input),
+        input_precision=b.input,
         tensors=b.tensors,
         layers=layers,
         tables=tables,
         output=b.output(y, controller.clip, feedback),
-        target=Target(cfg.part, cfg.clock_period_ns),
+        target=Target(part=cfg.part, clock_period_ns=cfg.clock_period_ns),
         source=dict(source or {}),
         warnings=b.warnings,
     )

@@ -24,20 +24,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from spill_hls.convert.ir import INDEXING
 from spill_hls.convert.parts import checked_part_name
 from spill_hls.convert.yaml_input import read_yaml, shown
 from spill_hls.errors import SpillHlsError
+from spill_hls.ir import INDEXING, OPS
 from spill_hls.ir.precision import Precision, canonical
 
 CLASSES = ("default", "input", "weight", "bias", "accum", "activation", "table", "state", "output")
-#: The classes each layer op may override in `LayerName:`.
-LAYER_CLASSES = {
-    "dense": ("weight", "bias", "accum", "activation"),
-    "gru": ("weight", "bias", "accum", "activation", "table", "state"),
-    "conv1d_stream": ("weight", "bias", "accum", "activation"),
-    "pid": ("weight", "accum", "state"),
-}
 DEFAULT_PRECISION = "ap_fixed<16,6,AP_RND,AP_SAT>"
 DEFAULT_PART = "xcu50-fsvh2104-2-e"
 DEFAULT_CLOCK_NS = 5.0
@@ -103,7 +96,7 @@ class HLSConfig:
         for name, lc in self.layers.items():
             if name not in known:
                 raise SpillHlsError(f"config: LayerName.{name}: no such layer (layers: {', '.join(known)})")
-            allowed = LAYER_CLASSES[known[name]]
+            allowed = OPS[known[name]].CLASSES  # the classes the op takes
             for cls in lc.precision:
                 if cls not in allowed:
                     raise SpillHlsError(

@@ -10,11 +10,11 @@ from pathlib import Path
 from spill_hls.artifact import resolve_model_path
 from spill_hls.controllers import TorchController
 from spill_hls.convert.destination import check_destination, staged_project
-from spill_hls.convert.ir import IR
 from spill_hls.convert.paths import include_dir
 from spill_hls.convert.render import render_project, write_rendered
 from spill_hls.convert.vectors import Vectors, make_vectors
 from spill_hls.errors import SpillHlsError
+from spill_hls.ir import IR
 
 #: The copy of the source model kept in every project (verified against ir.json's sha256).
 MODEL_FILE = "model.pt"

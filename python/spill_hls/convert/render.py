@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import math
 import unicodedata
 from pathlib import Path
 
 import jinja2
 
 from spill_hls import __version__
-from spill_hls.convert.ir import IR, Const
 from spill_hls.convert.paths import templates_dir
+from spill_hls.ir import IR, Const, Op
 from spill_hls.ir.precision import Precision
 
 #: (template, file written in the project), in the order they are rendered.
@@ -61,15 +60,9 @@ def raw_literals(c: Const) -> list[str]:
     return [str(r) if -(1 << 31) < r < (1 << 31) else f"{r}LL" for r in c.raw]
 
 
-def multipliers(products: int, reuse_factor: int) -> int:
-    return max(1, math.ceil(products / reuse_factor))
-
-
-def weight_precision(layer: object) -> str:
-    for k in ("weight", "w_ih", "gains"):
-        if hasattr(layer, k):
-            return getattr(layer, k).precision
-    return "-"
+def weight_precision(layer: Op) -> str:
+    consts = layer.constants()
+    return consts[0].precision if consts else "-"
 
 
 def display(text: object) -> str:
@@ -102,7 +95,6 @@ def render_project(ir: IR, extra: dict[str, object] | None = None) -> dict[str, 
         "literals": literals,
         "raw_literals": raw_literals,
         "raw_type": raw_type,
-        "multipliers": multipliers,
         "weight_precision": weight_precision,
         "out_frac": out.frac,
         "bound_literal": literal(ir.output.bound_raw * out.lsb),

@@ -12,21 +12,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from spill_hls.convert.ir import INDEXING, Const, Table
 from spill_hls.errors import SpillHlsError
-from spill_hls.ir.precision import Precision, canonical
+from spill_hls.ir import INDEXING, Const, Table, index_precision
+from spill_hls.ir.precision import Precision
 
 FUNCTIONS = {
     "sigmoid": lambda x: 1.0 / (1.0 + np.exp(-x)),
     "tanh": np.tanh,
 }
-
-
-def index_precision(size: int, range_: float, indexing: str) -> str:
-    n = size.bit_length() - 1
-    r = int(range_).bit_length() - 1
-    q = "AP_RND" if indexing == "round" else "AP_TRN"
-    return str(Precision.of(False, n, r + 1, q, "AP_SAT"))
 
 
 def sample_points(size: int, range_: float, indexing: str) -> np.ndarray:
@@ -48,15 +41,15 @@ def build_table(
         raise SpillHlsError(f"{function} table: size {size} is below 2 * range ({2 * range_:g}); enlarge it")
     src = FUNCTIONS[function](sample_points(size, range_, indexing))
     raw = Precision.parse(precision).quantize_raw(src)
-    values = Const([size], canonical(precision), [float(v) for v in src], raw)
+    values = Const(shape=[size], precision=precision, source=[float(v) for v in src], raw=raw)
     return Table(
-        function,
-        function,
-        size,
-        float(range_),
-        indexing,
-        canonical(input_precision),
-        index_precision(size, range_, indexing),
-        values,
+        name=function,
+        function=function,
+        size=size,
+        range=float(range_),
+        indexing=indexing,
+        input_precision=input_precision,
+        index_precision=index_precision(size, range_, indexing),
+        values=values,
     )
 

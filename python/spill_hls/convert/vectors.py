@@ -23,7 +23,7 @@ import torch
 
 from spill_hls.controllers import PIDController, TCNController, TorchController
 from spill_hls.controllers.baselines import OpenLoop
-from spill_hls.convert.ir import IR, Const, Conv1DStream, Dense
+from spill_hls.ir import IR, Const, Conv1DStream, Dense
 from spill_hls.ir.precision import Precision
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillBatch, SpillConfig

@@ -1,6 +1,29 @@
 """The IR: the contract between the converter's frontend, the HLS backend, the estimator and the
-emulator. It imports no torch and no Jinja."""
+emulator (spec: IR.md beside the converter). It imports no torch and no Jinja.
 
+- precision.py: the one typed Precision (canonical spelling, compared by value, bounded);
+- core.py: constants, tensors, tables, output, target, and the typed loader of ir.json;
+- ops/: one module per op (fields, checks, precision classes, product counts);
+- ir.py: the IR container, its JSON form, `load_ir` and `validate`.
+"""
+
+from spill_hls.ir.core import (
+    INDEXING,
+    TICK_US,
+    Const,
+    IRError,
+    Output,
+    Table,
+    Target,
+    Tensor,
+    index_precision,
+)
+from spill_hls.ir.ir import IR, IR_FORMAT, IR_VERSION, load_ir, validate
+from spill_hls.ir.ops import GRU, OPS, PID, Conv1DStream, Dense, Layer, Op
 from spill_hls.ir.precision import Precision, canonical
 
-__all__ = ["Precision", "canonical"]
+__all__ = [
+    "GRU", "INDEXING", "IR", "IR_FORMAT", "IR_VERSION", "OPS", "PID", "TICK_US", "Const", "Conv1DStream",
+    "Dense", "IRError", "Layer", "Op", "Output", "Precision", "Table", "Target", "Tensor", "canonical",
+    "index_precision", "load_ir", "validate",
+]

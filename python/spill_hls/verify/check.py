@@ -15,9 +15,9 @@ import torch
 
 from spill_hls.artifact import load_model, resolve_model_path
 from spill_hls.controllers import TorchController
-from spill_hls.convert.ir import IR, load_ir
 from spill_hls.convert.project import MODEL_FILE
 from spill_hls.errors import SpillHlsError
+from spill_hls.ir import IR, load_ir
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillBatch, summarize
 from spill_hls.sim.sets import evaluation_seeds

@@ -15,8 +15,9 @@ import numpy as np
 import torch
 
 from spill_hls._core import emulator as _emu
-from spill_hls.convert.ir import GRU, IR, PID, Const, Conv1DStream, Dense, load_ir
+from spill_hls.errors import SpillHlsError
 from spill_hls.fixed import parse_format
+from spill_hls.ir import GRU, IR, PID, Const, Conv1DStream, Dense, load_ir
 
 
 def _fmt(precision: str) -> tuple[int, int, bool, int, int, int]:
@@ -70,7 +71,10 @@ class Emulator:
     def __init__(self, ir: IR | str | Path, batch: int, threads: int = 1, misround: bool = False) -> None:
         self.ir = ir if isinstance(ir, IR) else load_ir(ir)
         self._program = program(self.ir)
-        self._em = _emu.Emulator(self._program, int(batch), int(threads))
+        try:
+            self._em = _emu.Emulator(self._program, int(batch), int(threads))
+        except ValueError as exc:  # the C++ side's own refusal of the program: one line, never a traceback
+            raise SpillHlsError(f"IR: {exc}") from None
         self._em.misround = bool(misround)
         self.output_frac_bits = parse_format(self.ir.output.precision).F
 

@@ -1,0 +1,60 @@
+"""What every op of the IR has: a name, inputs, an output tensor, a reuse factor and an accumulator.
+
+Each op module (dense, gru, conv1d_stream, pid) adds its fields, the precision classes a config may
+set for it (CLASSES), its constants, its product count and its own checks; the rest of the code asks
+the op instead of listing its fields.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import fields
+from typing import TYPE_CHECKING, ClassVar
+
+from spill_hls.ir.core import MAX_REUSE, Const, Part, check
+
+if TYPE_CHECKING:
+    from spill_hls.ir.ir import IR
+
+
+class Op(Part):
+    """The base of the op dataclasses; each declares every field itself, in its ir.json order."""
+
+    OP: ClassVar[str]
+    #: The precision classes a `LayerName:` entry may set for a layer of this op.
+    CLASSES: ClassVar[tuple[str, ...]]
+
+    name: str
+    inputs: list[str]
+    output: str
+    reuse_factor: int
+    accum: str
+
+    def constants(self) -> list[Const]:
+        """The op's constant arrays, weights first."""
+        return [c for f in fields(self) if isinstance(c := getattr(self, f.name), Const)]
+
+    def state(self) -> list[str]:
+        """The state tensors the op owns besides its output."""
+        return []
+
+    def products(self) -> int:
+        """Multiplications of one tick (what the reuse factor shares out)."""
+        raise NotImplementedError
+
+    def multipliers(self, products: int | None = None) -> int:
+        """Physical multipliers for `products` (default: all of the op's) at its reuse factor."""
+        return max(1, math.ceil((self.products() if products is None else products) / self.reuse_factor))
+
+    def check(self, ir: IR, n_in: int) -> None:
+        """The op's own rules, after the common ones (names resolve, one input precision)."""
+        raise NotImplementedError
+
+    def check_common(self, ir: IR) -> None:
+        check(
+            1 <= self.reuse_factor <= MAX_REUSE,
+            f"{self.name}: reuse factor {self.reuse_factor} outside [1, {MAX_REUSE}]",
+        )
+        check(bool(self.inputs), f"{self.name}: no inputs")
+        for t in (self.output, *self.state()):
+            check(ir.has_tensor(t), f"{self.name}: {t!r} is not a tensor")
