@@ -246,3 +246,11 @@ def test_ir_package_imports_no_torch_and_no_jinja():
             "'spill_hls.verify') if m in sys.modules]; print(bad); sys.exit(1 if bad else 0)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_reuse_factor_beyond_a_cpp_int_refused_at_convert(capsys, tmp_path):
+    """D9: ReuseFactor 10^21 converted, then the csim did not compile (overflow in a C++ int)."""
+    cfg = tmp_path / "rf.yaml"
+    cfg.write_text("Model:\n  ReuseFactor: 1000000000000000000000\n")
+    line = one_error_line(capsys, "convert", "builtin:gru16", "--config", cfg, "-o", tmp_path / "p")
+    assert "reuse factor" in line and "2147483647" in line

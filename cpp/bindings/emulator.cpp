@@ -1,6 +1,7 @@
 // Python face of the emulator (spill_hls._core.emulator): a program dict (built from ir.json by
 // spill_hls.verify.emulator, formats as (W, I, signed, q, o, N) tuples, constants as raw ints)
-// in; numpy batches in and out.
+// in; numpy batches in and out. Every field an op needs is required: a missing, null or mistyped
+// one is a ValueError naming it, never a default that would compute something else.
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -21,85 +22,122 @@ namespace {
 using FormatTuple = std::tuple<int, int, bool, int, int, int>;
 
 Format to_format(const py::handle& h, const std::string& where) {
-    const auto t = h.cast<FormatTuple>();
+    FormatTuple t;
+    try {
+        t = h.cast<FormatTuple>();
+    } catch (const py::cast_error&) {
+        throw py::value_error(where + ": a format must be (W, I, signed, q, o, N)");
+    }
     Format f{std::get<0>(t), std::get<1>(t), std::get<2>(t), spill_hls::fx::QMode(std::get<3>(t)),
              spill_hls::fx::OMode(std::get<4>(t)), std::get<5>(t)};
     if (const char* e = spill_hls::fx::format_error(f)) throw py::value_error(where + ": " + e);
     return f;
 }
 
+py::dict as_dict(const py::handle& h, const std::string& where) {
+    if (!py::isinstance<py::dict>(h)) throw py::value_error(where + ": expected a mapping");
+    return py::reinterpret_borrow<py::dict>(h);
+}
+
+py::list as_list(const py::handle& h, const std::string& where) {
+    if (!py::isinstance<py::list>(h)) throw py::value_error(where + ": expected a list");
+    return py::reinterpret_borrow<py::list>(h);
+}
+
+/// A required field: missing, null or of another type is refused with the field's name.
 template <class T>
-T get(const py::dict& d, const char* k, T dflt) {
-    return d.contains(k) && !d[k].is_none() ? d[k].cast<T>() : dflt;
+T req(const py::dict& d, const char* k, const std::string& where) {
+    if (!d.contains(k) || d[k].is_none()) throw py::value_error(where + ": missing field '" + k + "'");
+    try {
+        return d[k].cast<T>();
+    } catch (const py::cast_error&) {
+        throw py::value_error(where + ": field '" + k + "' has the wrong type or is out of range");
+    }
+}
+
+/// An optional reference (the output's feedback tensor): null or absent is -1.
+int opt_index(const py::dict& d, const char* k, const std::string& where) {
+    return d.contains(k) && !d[k].is_none() ? req<int>(d, k, where) : -1;
 }
 
 Const to_const(const py::dict& d, const char* k, const std::string& where) {
+    const py::dict cd = as_dict(req<py::object>(d, k, where), where + "." + k);
     Const c;
-    if (!d.contains(k) || d[k].is_none()) return c;
-    const py::dict cd = d[k].cast<py::dict>();
-    c.f = to_format(cd["format"], where + "." + k);
-    c.raw = cd["raw"].cast<std::vector<int64_t>>();
+    c.f = to_format(req<py::object>(cd, "format", where + "." + k), where + "." + k);
+    c.raw = req<std::vector<int64_t>>(cd, "raw", where + "." + k);
     return c;
+}
+
+/// A dense layer's bias may be absent (null): zeros of the weight's format.
+Const opt_const(const py::dict& d, const char* k, const std::string& where) {
+    return d.contains(k) && !d[k].is_none() ? to_const(d, k, where) : Const{};
 }
 
 Program to_program(const py::dict& d) {
     Program p;
-    p.input = to_format(d["input"], "input");
-    for (const auto& th : d["tensors"].cast<py::list>()) {
-        const py::dict t = th.cast<py::dict>();
+    p.input = to_format(req<py::object>(d, "input", "program"), "input");
+    for (const auto& th : as_list(req<py::object>(d, "tensors", "program"), "tensors")) {
+        const py::dict t = as_dict(th, "tensors");
         TensorSpec s;
-        s.name = t["name"].cast<std::string>();
-        s.size = t["size"].cast<int>();
-        s.f = to_format(t["format"], s.name);
-        s.state = t["state"].cast<bool>();
+        s.name = req<std::string>(t, "name", "tensor");
+        s.size = req<int>(t, "size", s.name);
+        s.f = to_format(req<py::object>(t, "format", s.name), s.name);
+        s.state = req<bool>(t, "state", s.name);
         p.tensors.push_back(s);
     }
-    for (const auto& th : d["tables"].cast<py::list>()) {
-        const py::dict t = th.cast<py::dict>();
+    for (const auto& th : as_list(req<py::object>(d, "tables", "program"), "tables")) {
+        const py::dict t = as_dict(th, "tables");
         TableSpec s;
-        s.name = t["name"].cast<std::string>();
-        s.size = t["size"].cast<int>();
-        s.range = t["range"].cast<int>();
-        s.index_f = to_format(t["index_format"], s.name);
+        s.name = req<std::string>(t, "name", "table");
+        s.size = req<int>(t, "size", s.name);
+        s.range = req<int>(t, "range", s.name);
+        s.index_f = to_format(req<py::object>(t, "index_format", s.name), s.name);
         s.values = to_const(t, "values", s.name);
         p.tables.push_back(s);
     }
-    for (const auto& lh : d["layers"].cast<py::list>()) {
-        const py::dict l = lh.cast<py::dict>();
+    for (const auto& lh : as_list(req<py::object>(d, "layers", "program"), "layers")) {
+        const py::dict l = as_dict(lh, "layers");
         LayerSpec s;
-        s.op = l["op"].cast<std::string>();
-        s.name = l["name"].cast<std::string>();
-        s.inputs = l["inputs"].cast<std::vector<int>>();
-        s.output = l["output"].cast<int>();
-        s.accum = to_format(l["accum"], s.name + ".accum");
-        s.relu = get<bool>(l, "relu", false);
-        s.weight = to_const(l, "weight", s.name);
-        s.bias = to_const(l, "bias", s.name);
-        s.hidden = get<int>(l, "hidden", 0);
-        if (l.contains("act")) s.act = to_format(l["act"], s.name + ".act");
-        if (l.contains("table")) s.table = to_format(l["table"], s.name + ".table");
-        s.w_ih = to_const(l, "w_ih", s.name);
-        s.w_hh = to_const(l, "w_hh", s.name);
-        s.b_ih = to_const(l, "b_ih", s.name);
-        s.b_hh = to_const(l, "b_hh", s.name);
-        s.sigmoid = get<int>(l, "sigmoid", -1);
-        s.tanh = get<int>(l, "tanh", -1);
-        s.buffer = get<int>(l, "buffer", -1);
-        s.c_in = get<int>(l, "c_in", 0);
-        s.c_out = get<int>(l, "c_out", 0);
-        s.kernel = get<int>(l, "kernel", 0);
-        s.dilation = get<int>(l, "dilation", 1);
-        s.integral = get<int>(l, "integral", -1);
-        s.prev_error = get<int>(l, "prev_error", -1);
-        s.gains = to_const(l, "gains", s.name);
-        s.limit = to_const(l, "limit", s.name);
+        s.name = req<std::string>(l, "name", "layer");
+        s.op = req<std::string>(l, "op", s.name);
+        s.inputs = req<std::vector<int>>(l, "inputs", s.name);
+        s.output = req<int>(l, "output", s.name);
+        s.accum = to_format(req<py::object>(l, "accum", s.name), s.name + ".accum");
+        // each op's fields are all required: no defaults that could run another computation
+        if (s.op == "dense" || s.op == "conv1d_stream") {
+            s.relu = req<bool>(l, "relu", s.name);
+            s.weight = to_const(l, "weight", s.name);
+            s.bias = s.op == "dense" ? opt_const(l, "bias", s.name) : to_const(l, "bias", s.name);
+        }
+        if (s.op == "conv1d_stream") {
+            s.buffer = req<int>(l, "buffer", s.name);
+            s.c_in = req<int>(l, "c_in", s.name);
+            s.c_out = req<int>(l, "c_out", s.name);
+            s.kernel = req<int>(l, "kernel", s.name);
+            s.dilation = req<int>(l, "dilation", s.name);
+        } else if (s.op == "gru") {
+            s.hidden = req<int>(l, "hidden", s.name);
+            s.act = to_format(req<py::object>(l, "act", s.name), s.name + ".act");
+            s.table = to_format(req<py::object>(l, "table", s.name), s.name + ".table");
+            s.w_ih = to_const(l, "w_ih", s.name);
+            s.w_hh = to_const(l, "w_hh", s.name);
+            s.b_ih = to_const(l, "b_ih", s.name);
+            s.b_hh = to_const(l, "b_hh", s.name);
+            s.sigmoid = req<int>(l, "sigmoid", s.name);
+            s.tanh = req<int>(l, "tanh", s.name);
+        } else if (s.op == "pid") {
+            s.integral = req<int>(l, "integral", s.name);
+            s.prev_error = req<int>(l, "prev_error", s.name);
+            s.gains = to_const(l, "gains", s.name);
+            s.limit = to_const(l, "limit", s.name);
+        }
         p.layers.push_back(s);
     }
-    const py::dict o = d["output"].cast<py::dict>();
-    p.output.source = o["source"].cast<int>();
-    p.output.f = to_format(o["format"], "output");
-    p.output.bound_raw = o["bound_raw"].cast<int64_t>();
-    p.output.feedback = get<int>(o, "feedback", -1);
+    const py::dict o = as_dict(req<py::object>(d, "output", "program"), "output");
+    p.output.source = req<int>(o, "source", "output");
+    p.output.f = to_format(req<py::object>(o, "format", "output"), "output");
+    p.output.bound_raw = req<int64_t>(o, "bound_raw", "output");
+    p.output.feedback = opt_index(o, "feedback", "output");
     return p;
 }
 

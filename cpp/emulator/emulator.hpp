@@ -288,7 +288,7 @@ class Emulator {
             throw std::invalid_argument("tensor e must hold the input precision");
         for (const auto& tb : p_.tables) {
             if (int(tb.values.raw.size()) != tb.size) throw std::invalid_argument("table " + tb.name + ": size");
-            if (tb.index_f.S || (1 << tb.index_f.W) != tb.size)
+            if (tb.size < 2 || tb.index_f.S || tb.index_f.W > 30 || (int64_t(1) << tb.index_f.W) != tb.size)
                 throw std::invalid_argument("table " + tb.name + ": index format");
         }
         for (const auto& ly : p_.layers) build(ly);
@@ -389,7 +389,7 @@ class Emulator {
         } else if (ly.op == "conv1d_stream") {
             chk(ly.buffer, ly.name);
             if (ly.c_in != L.n_in || ly.c_out != n_out || ly.kernel < 1 || ly.dilation < 1 ||
-                p_.tensors[ly.buffer].size != ly.c_in * ((ly.kernel - 1) * ly.dilation + 1))
+                p_.tensors[ly.buffer].size != int64_t(ly.c_in) * ((int64_t(ly.kernel) - 1) * ly.dilation + 1))
                 throw std::invalid_argument(ly.name + ": conv shapes");
             L.mac = Mac(ly.weight, ly.bias, ly.accum, xf, n_out, ly.c_in * ly.kernel, L.c_acc, ly.name);
         } else if (ly.op == "gru") {
@@ -418,7 +418,9 @@ class Emulator {
 
     int64_t lookup(const TableSpec& tb, const Val& x, const Quantiser& q) const {
         const i128 idx = q(tb.index_f, add(x, Val{tb.range, 0}), -1);
-        return tb.values.raw[size_t(idx)];
+        // the index type holds [0, size - 1] by construction (checked in the constructor); .at() keeps
+        // a violated invariant an exception rather than an out-of-bounds read
+        return tb.values.raw.at(size_t(idx));
     }
 
     void run(int b0, int b1, const double* s, double* action, int64_t* raw, Counters& counters) {
