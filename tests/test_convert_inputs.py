@@ -113,3 +113,19 @@ def test_malformed_config_is_one_line(capsys, tmp_path, content, needle):
 def test_config_folder_refused(capsys, tmp_path):
     line = one_error_line(capsys, "convert", "builtin:pid", "--config", tmp_path, "-o", tmp_path / "x")
     assert "folder" in line
+
+
+@pytest.mark.parametrize("how", ["option", "config"])
+def test_pid_takes_its_reuse_factor(capsys, tmp_path, how):
+    """The PID ignored --reuse-factor and LayerName.pid.ReuseFactor silently ('reuse 1')."""
+    if how == "option":
+        args = ["--reuse-factor", "4"]
+    else:
+        cfg = tmp_path / "c.yaml"
+        cfg.write_text("LayerName:\n  pid: {ReuseFactor: 4}\n")
+        args = ["--config", str(cfg)]
+    code, out, err = run_cli(capsys, "convert", "builtin:pid", *args, "-o", tmp_path / "p")
+    assert code == 0, err
+    assert "reuse 4" in out
+    assert "static const int reuse_factor = 4;" in (tmp_path / "p/firmware/parameters.h").read_text()
+    assert load_ir(tmp_path / "p").layers[0].reuse_factor == 4

@@ -376,7 +376,7 @@ def _pid(c: _Ctx, ly: PID) -> LayerEstimate:
     path.comb(t_add(a.width))
     path.comb(t_add(out.width))
     path.comb(t_add(out.width))
-    acc.notes.append("three gain products at reuse factor 1")
+    acc.notes.append(f"three gain products, one multiplier each, pipelined at II = {ly.reuse_factor}")
     return _finish(ly.name, ly.op, acc, path)
 
 

@@ -27,7 +27,7 @@ class PID(Op):
     accum: str
     gains: Const  # (gp, gi, gd), weight precision
     integral_limit: Const  # (1,), the integrator's precision
-    reuse_factor: int = 1
+    reuse_factor: int  # the kernel's pipeline interval
     op: Literal["pid"] = "pid"
 
     def state(self) -> list[str]:
