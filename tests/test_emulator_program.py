@@ -7,6 +7,7 @@ from __future__ import annotations
 import copy
 
 import pytest
+from _tamper import set_path
 from spill_hls._core import emulator as _emu
 
 from spill_hls.convert.api import convert
@@ -59,10 +60,7 @@ def test_every_required_layer_field_is_named_when_missing(programs):
 )
 def test_mistyped_fields_refused(programs, path, value, needle):
     p = copy.deepcopy(programs["gru16"])
-    node = p
-    for k in path[:-1]:
-        node = node[k]
-    node[path[-1]] = value
+    set_path(p, path, value)
     _refused(p, needle)
 
 

@@ -9,6 +9,7 @@ import shutil
 
 import pytest
 from _cli import one_error_line, run_cli
+from _tamper import set_path
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -104,10 +105,7 @@ def test_table_size_must_match_its_values(projects):
 )
 def test_tampered_field_is_one_line(projects, path, value, needle):
     d = _ir_dict(projects)
-    node = d
-    for k in path[:-1]:
-        node = node[k]
-    node[path[-1]] = value
+    set_path(d, path, value)
     _refused(d, needle)
 
 
