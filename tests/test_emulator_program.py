@@ -12,7 +12,7 @@ from spill_hls._core import emulator as _emu
 
 from spill_hls.convert.api import convert
 from spill_hls.convert.precision import HLSConfig
-from spill_hls.verify.emulator import program
+from spill_hls.ir.program import program
 
 
 @pytest.fixture(scope="module")

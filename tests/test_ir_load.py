@@ -252,3 +252,14 @@ def test_reuse_factor_beyond_a_cpp_int_refused_at_convert(capsys, tmp_path):
     cfg.write_text("Model:\n  ReuseFactor: 1000000000000000000000\n")
     line = one_error_line(capsys, "convert", "builtin:gru16", "--config", cfg, "-o", tmp_path / "p")
     assert "reuse factor" in line and "2147483647" in line
+
+
+def test_emulator_limits_refused_at_convert(capsys, tmp_path):
+    """D9: what only the emulator's rule knows (a 154-bit intermediate in `head`) is refused by
+    convert with that rule, not left to verify."""
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("LayerName:\n  cell: {Precision: {state: 'ap_fixed<64,4>'}}\n"
+                   "  head: {Precision: {weight: 'ap_fixed<53,-7>', accum: 'ap_fixed<64,32>'}}\n")
+    line = one_error_line(capsys, "convert", "builtin:gru16", "--config", cfg, "-o", tmp_path / "p")
+    assert "IR: emulator: head: an intermediate result needs" in line and "126" in line
+    assert not (tmp_path / "p").exists()

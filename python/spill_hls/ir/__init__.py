@@ -4,6 +4,7 @@ emulator (spec: IR.md beside the converter). It imports no torch and no Jinja.
 - precision.py: the one typed Precision (canonical spelling, compared by value, bounded);
 - core.py: constants, tensors, tables, output, target, and the typed loader of ir.json;
 - ops/: one module per op (fields, checks, precision classes, product counts);
+- program.py: the IR as the C++ emulator reads it, and the emulator's own check of it;
 - ir.py: the IR container, its JSON form, `load_ir` and `validate`.
 """
 

@@ -32,6 +32,7 @@ from spill_hls.ir.core import (
 )
 from spill_hls.ir.ops import OPS, Layer
 from spill_hls.ir.precision import MAX_LITERAL_WIDTH, Precision
+from spill_hls.ir.program import emulator, program
 
 IR_FORMAT = "spill-hls-ir"
 IR_VERSION = 1
@@ -193,3 +194,4 @@ def validate(ir: IR) -> None:
         fb = ir.tensor(out.feedback)
         check(fb.role == "state" and fb.precision == out.precision and fb.size == 1, "output feedback tensor")
     check(ir.target.clock_period_ns > 0, "clock period must be > 0")
+    emulator(program(ir), 1)  # what only the emulator knows (its 126-bit intermediates), by its own rule

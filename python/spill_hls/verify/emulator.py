@@ -14,55 +14,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from spill_hls._core import emulator as _emu
-from spill_hls.errors import SpillHlsError
-from spill_hls.fixed import parse_format
-from spill_hls.ir import GRU, IR, PID, Const, Conv1DStream, Dense, load_ir
-
-
-def _fmt(precision: str) -> tuple[int, int, bool, int, int, int]:
-    return parse_format(precision).spec
-
-
-def _const(c: Const | None) -> dict[str, Any] | None:
-    return None if c is None else {"format": _fmt(c.precision), "raw": [int(r) for r in c.raw]}
-
-
-def program(ir: IR) -> dict[str, Any]:
-    """The IR as the C++ emulator reads it: tensor and table references by index, formats parsed."""
-    tix = {t.name: i for i, t in enumerate(ir.tensors)}
-    bix = {t.name: i for i, t in enumerate(ir.tables)}
-    layers: list[dict[str, Any]] = []
-    for ly in ir.layers:
-        d: dict[str, Any] = {"op": ly.op, "name": ly.name, "inputs": [tix[i] for i in ly.inputs],
-                             "output": tix[ly.output], "accum": _fmt(ly.accum)}
-        if isinstance(ly, Dense):
-            d.update(relu=ly.activation == "relu", weight=_const(ly.weight), bias=_const(ly.bias))
-        elif isinstance(ly, Conv1DStream):
-            d.update(relu=ly.activation == "relu", weight=_const(ly.weight), bias=_const(ly.bias),
-                     buffer=tix[ly.buffer], c_in=ly.c_in, c_out=ly.c_out, kernel=ly.kernel_size,
-                     dilation=ly.dilation)
-        elif isinstance(ly, GRU):
-            d.update(hidden=ly.hidden, act=_fmt(ly.activation), table=_fmt(ly.table), w_ih=_const(ly.w_ih),
-                     w_hh=_const(ly.w_hh), b_ih=_const(ly.b_ih), b_hh=_const(ly.b_hh),
-                     sigmoid=bix[ly.sigmoid], tanh=bix[ly.tanh])
-        elif isinstance(ly, PID):
-            d.update(integral=tix[ly.integral], prev_error=tix[ly.prev_error], gains=_const(ly.gains),
-                     limit=_const(ly.integral_limit))
-        else:  # pragma: no cover - validate() admits no other op
-            raise TypeError(f"no emulation of layer op {ly.op!r}")
-        layers.append(d)
-    out = ir.output
-    return {
-        "input": _fmt(ir.input_precision),
-        "tensors": [{"name": t.name, "size": t.size, "format": _fmt(t.precision), "state": t.role == "state"}
-                    for t in ir.tensors],
-        "tables": [{"name": t.name, "size": t.size, "range": int(t.range),
-                    "index_format": _fmt(t.index_precision), "values": _const(t.values)} for t in ir.tables],
-        "layers": layers,
-        "output": {"source": tix[out.source], "format": _fmt(out.precision), "bound_raw": int(out.bound_raw),
-                   "feedback": tix[out.feedback] if out.feedback else None},
-    }
+from spill_hls.ir import IR, load_ir
+from spill_hls.ir.program import emulator, program
 
 
 class Emulator:
@@ -71,12 +24,8 @@ class Emulator:
     def __init__(self, ir: IR | str | Path, batch: int, threads: int = 1, misround: bool = False) -> None:
         self.ir = ir if isinstance(ir, IR) else load_ir(ir)
         self._program = program(self.ir)
-        try:
-            self._em = _emu.Emulator(self._program, int(batch), int(threads))
-        except ValueError as exc:  # the C++ side's own refusal of the program: one line, never a traceback
-            raise SpillHlsError(f"IR: {exc}") from None
+        self._em = emulator(self._program, int(batch), int(threads))
         self._em.misround = bool(misround)
-        self.output_frac_bits = parse_format(self.ir.output.precision).F
 
     @property
     def batch(self) -> int:
