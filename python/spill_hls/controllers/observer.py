@@ -264,10 +264,11 @@ class HarmonicObserver(TorchController):
         shift = torch.where(eq, -pred, -sd * lam)                      # E[h | data] - pred
         keep = torch.where(eq, torch.zeros_like(var), 1.0 - lam * (lam + beta))  # Var ratio
         loglik = torch.where(eq, -0.5 * beta * beta - torch.log(sd) - _LOG_SQRT_2PI, log_cdf)
-        gain = ph / var[..., None]
-        self._x = self._x + gain * shift[..., None]
-        self._p = self._p - (1.0 - keep)[..., None, None] * gain[..., :, None] * ph[..., None, :]
-        self._p = 0.5 * (self._p + self._p.transpose(-1, -2))
+        self._x = self._x + ph * (shift / var)[..., None]
+        # P -= (1 - keep) / var * ph ph^T, in place: the outer product of ph with itself is exactly
+        # symmetric, so P stays symmetric without a correction (and one temporary, not five)
+        outer = ph[..., :, None] * ph[..., None, :]
+        self._p.sub_(outer.mul_(((1.0 - keep) / var)[..., None, None]))
         self._p.diagonal(dim1=-2, dim2=-1).add_(self._q)
         self._loglik = p.forget * self._loglik + loglik
 
