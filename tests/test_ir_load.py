@@ -87,6 +87,10 @@ def test_table_size_must_match_its_values(projects):
         (("layers", 0, "reuse_factor"), 10**21, "layers[0].reuse_factor: expected a 64-bit integer"),
         (("layers", 0, "reuse_factor"), 1 << 40, "reuse factor"),
         (("target", "clock_period_ns"), "5", "target.clock_period_ns: expected a finite number"),
+        # D5 (3.42) through ir.json: a 1e-300 ns clock passed with a 10^300-cycle latency
+        (("target", "clock_period_ns"), 1e-300, "clock period 1e-300 ns outside [0.5, 1000)"),
+        (("target", "clock_period_ns"), 0.49, "clock period"),
+        (("target", "clock_period_ns"), 1000.0, "clock period"),
         (("output", "feedback"), "nope", "output feedback 'nope' is not a tensor"),
         (("output", "precision"), "ap_fixed<99999999999,8>", "out of range"),
         (("output", "precision"), "ap_fixed<020,8>", "octal"),

@@ -82,6 +82,23 @@ def test_octal_precision_refused_by_convert(capsys, tmp_path):
     assert "ASCII" in line
 
 
+@pytest.mark.parametrize("text", ["ap_fixed<16,99999999999>", "ap_fixed<" + "9" * 5000 + ",6>",
+                                  "ap_fixed<16,6,AP_RND,AP_SAT,99999999999>"])
+def test_huge_literals_are_one_line_at_convert_and_in_quantize(capsys, tmp_path, text):
+    """D15/D23: convert --precision gave a pybind TypeError or an int-digits ValueError traceback,
+    and quantize() raised TypeError/ValueError instead of FixedFormatError."""
+    from spill_hls.fixed import quantize
+
+    line = one_error_line(capsys, "convert", "builtin:pid", "--precision", text, "-o", tmp_path / "x")
+    assert "out of range" in line and len(line) < 300
+    cfg = tmp_path / "p.yaml"
+    cfg.write_text(f'Model:\n  Precision: "{text}"\n')
+    line = one_error_line(capsys, "convert", "builtin:pid", "--config", cfg, "-o", tmp_path / "y")
+    assert "out of range" in line
+    with pytest.raises(FixedFormatError, match="out of range"):
+        quantize([1.0], text)
+
+
 @pytest.mark.parametrize(
     "yaml, needle",
     [

@@ -134,6 +134,15 @@ def test_project_folder_with_a_non_utf8_name(capsys, pid_project, tmp_path):
     assert code == 2 and err.startswith("error: csim build failed")
 
 
+def test_report_of_a_project_folder_with_a_non_utf8_name(capsys, pid_project, tmp_path):
+    """D24: the report's markdown names the folder; a \xff byte in it raised UnicodeEncodeError
+    (exit 1, traceback) after the whole verification had run."""
+    p = _copy(pid_project, tmp_path / os.fsdecode(b"bad\xffproj"))
+    code, out, err = run_cli(capsys, "verify", p, "--spills", "2", "--csim-spills", "0")
+    assert code == 0 and err == "", err
+    assert "PASS" in out and "bad?proj" in (p / "verify_report.md").read_text(encoding="utf-8")
+
+
 @pytest.mark.parametrize("expected, rc", [
     ("# kind float\n# tolerance nan\n12345.0\n12345.0\n12345.0\n", 2),   # D21: PASS, rc 0
     ("# kind float\n# tolerance inf\n0.0\n0.0\n0.0\n", 2),

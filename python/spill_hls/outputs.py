@@ -75,7 +75,9 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
 
 
 def write_text_atomic(path: str | Path, text: str) -> None:
-    """Write `text` (UTF-8) to `path` through a temporary file and a rename."""
+    """Write `text` (UTF-8) to `path` through a temporary file and a rename. A character UTF-8
+    cannot encode (a lone surrogate: the non-UTF-8 byte of a file name, as Python keeps it) is
+    written as '?' (D24)."""
     with atomic_path(path) as tmp:
-        with open(tmp, "x", encoding="utf-8") as f:
+        with open(tmp, "x", encoding="utf-8", errors="replace") as f:
             f.write(text)

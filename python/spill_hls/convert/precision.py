@@ -28,6 +28,7 @@ from spill_hls.convert.parts import checked_part_name
 from spill_hls.convert.yaml_input import read_yaml, shown
 from spill_hls.errors import SpillHlsError
 from spill_hls.ir import INDEXING, OPS
+from spill_hls.ir.core import CLOCK_MAX_NS, CLOCK_MIN_NS
 from spill_hls.ir.precision import Precision, canonical
 
 CLASSES = ("default", "input", "weight", "bias", "accum", "activation", "table", "state", "output")
@@ -257,11 +258,6 @@ def _table_range(r: Any, where: str) -> float:
     if not ok:
         raise SpillHlsError(f"config: {where} must be a power of two >= 1, got {shown(r)}")
     return float(r)
-
-
-#: The clock period's bounds in ns: 0.5 ns (2 GHz) is beyond any FPGA fabric, and the estimator's
-#: cost grows with the number of cycles an operation spans.
-CLOCK_MIN_NS, CLOCK_MAX_NS = 0.5, 1000.0
 
 
 def _clock(v: Any, where: str) -> float:

@@ -147,6 +147,11 @@ class Output(Part):
     feedback: str | None = None  # state tensor that receives the action (GRU's previous action)
 
 
+#: The clock period's bounds in ns: 0.5 ns (2 GHz) is beyond any FPGA fabric, and the estimator's
+#: cost grows with the number of cycles an operation spans. convert and the IR loader share them.
+CLOCK_MIN_NS, CLOCK_MAX_NS = 0.5, 1000.0
+
+
 @dataclass(kw_only=True)
 class Target:
     part: str

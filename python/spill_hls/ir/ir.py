@@ -19,6 +19,8 @@ from typing import Any
 
 from spill_hls.errors import SpillHlsError
 from spill_hls.ir.core import (
+    CLOCK_MAX_NS,
+    CLOCK_MIN_NS,
     MAX_SIZE,
     ROLES,
     IRError,
@@ -193,5 +195,7 @@ def validate(ir: IR) -> None:
         check(ir.has_tensor(out.feedback), f"output feedback {out.feedback!r} is not a tensor")
         fb = ir.tensor(out.feedback)
         check(fb.role == "state" and fb.precision == out.precision and fb.size == 1, "output feedback tensor")
-    check(ir.target.clock_period_ns > 0, "clock period must be > 0")
+    clock = ir.target.clock_period_ns
+    check(CLOCK_MIN_NS <= clock < CLOCK_MAX_NS,
+          f"clock period {clock:g} ns outside [{CLOCK_MIN_NS:g}, {CLOCK_MAX_NS:g})")
     emulator(program(ir), 1)  # what only the emulator knows (its 126-bit intermediates), by its own rule
