@@ -189,12 +189,14 @@ class SpillModel:
         return ActuatorState(cycle=0, i_f=torch.zeros(1, batch, device=self.device, dtype=self.dtype),
                              current=zeros, pending=[zeros] * (self.config.latency - 1))
 
-    def actuate(self, state: ActuatorState, action: torch.Tensor) -> torch.Tensor:
+    def actuate(self, state: ActuatorState, action: torch.Tensor,
+                base: torch.Tensor | None = None) -> torch.Tensor:
         """The cycle's control part of z = delta / delta0 from the newest action; updates `state`.
 
         Clip, latency, slew limit, rail and screening, exactly as the plant applies them: returns
         (M+1, B), rows 0..M-1 = -I_f / I_span per sub-step, row M = I_f / I_span at the cycle's
-        end. Does not advance `state.cycle`.
+        end, plus `base` if given (the plant passes its drive, whose row M is 0, in one addmm).
+        Does not advance `state.cycle`.
         """
         cfg, k = self.config, state.cycle
         if k >= cfg.cycles:
@@ -210,9 +212,10 @@ class SpillModel:
             cmd_end = state.current + torch.clamp(target - state.current, -cfg.slew, cfg.slew)
             a = cmd_end - self.ramp_cycle[k]
         cmd = torch.clamp(self._ramp_col[k] + a, 0.0, cfg.current_max)                  # (M, B)
-        zc = self.wf_t @ torch.cat([state.i_f, cmd])                                     # (M+1, B)
-        state.i_f, state.current = zc[cfg.substeps:], cmd[cfg.substeps - 1]
-        return zc
+        u = torch.cat([state.i_f, cmd])
+        z = self.wf_t @ u if base is None else torch.addmm(base, self.wf_t, u)          # (M+1, B)
+        state.i_f, state.current = z[cfg.substeps:], cmd[cfg.substeps - 1]
+        return z
 
     def step(self, state: SpillState, action: torch.Tensor) -> torch.Tensor:
         """Advance one cycle with the controller's newest action (A, shape (B,)); return s (B,).
@@ -221,7 +224,7 @@ class SpillModel:
         latency 1 it is applied, held, during this cycle.
         """
         cfg, k, m = self.config, state.cycle, self.config.substeps
-        z = state.drive[k] + self.actuate(state, action)                                # (M+1, B)
+        z = self.actuate(state, action, base=state.drive[k])                           # (M+1, B)
         x = torch.clamp(torch.minimum(torch.cummin(z[:m], 0).values, state.x), min=0.0)
         e = torch.exp(x.square() * -cfg.c0)
         v = self.wt_t @ torch.cat([state.e, e, state.comp])                             # (1+nc, B)
