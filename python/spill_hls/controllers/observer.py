@@ -35,23 +35,24 @@ _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 class ObserverParams:
     """The observer's tunable constants (what `spill-hls train observer` searches).
 
-    The defaults are builtin:observer's: tuned on 1000 training spills (models/README.md).
+    The defaults are builtin:observer's: two rounds of search on 1000 training spills
+    (models/README.md).
     """
 
     bank: int = 9                  #: mains-frequency hypotheses (odd: the nominal is one of them)
     bank_span: float = 0.012       #: the outermost hypotheses, relative to the nominal frequency
-    release_std: float = 0.156     #: prior std of one cycle's release, R_nom units
+    release_std: float = 0.195     #: prior std of one cycle's release, R_nom units
     gate: float = 0.0108           #: release (R_nom) above which a cycle counts as extracting
-    noise_scale: float = 6.4       #: inflation of the released-beam variance (its errors are coloured)
+    noise_scale: float = 8.0       #: inflation of the released-beam variance (its errors are coloured)
     noise_floor: float = 0.1       #: current-domain measurement noise floor, A
-    drift: float = 0.006           #: random walk of a harmonic coefficient per tick, x its prior std
-    bias_std: float = 0.045        #: prior std of the slow disturbance (bias), A
-    bias_drift: float = 0.00108    #: its random walk per tick, A
+    drift: float = 0.0036          #: random walk of a harmonic coefficient per tick, x its prior std
+    bias_std: float = 0.072        #: prior std of the slow disturbance (bias), A
+    bias_drift: float = 0.000864   #: its random walk per tick, A
     e0_mean: float = 0.0488        #: prior of the beam fraction outside the separatrix at the start
     e0_std: float = 0.0100
     forget: float = 1.0            #: per-tick forgetting of the hypotheses' log-likelihoods
     bias_gain: float = 0.5         #: share of the estimated bias the action cancels
-    nowcast: float = 0.42          #: share of the newest (lag-0) residual current the action cancels
+    nowcast: float = 0.336         #: share of the newest (lag-0) residual current the action cancels
 
     def __post_init__(self) -> None:
         def need(ok: bool, what: str) -> None:
