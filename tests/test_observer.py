@@ -76,7 +76,7 @@ def test_observer_far_ahead_of_the_pid() -> None:
 def test_observer_refuses_spills_of_another_config_unless_asked() -> None:
     spills = SpillBatch.draw(training_seeds(2), replace(CFG, latency=3))
     obs = HarmonicObserver(CFG)
-    with pytest.raises(ValueError, match="another SpillConfig"):
+    with pytest.raises(ValueError, match=r"another SpillConfig.*\(latency differ\)"):
         obs.reset(spills)
     obs.strict = False
     with torch.no_grad():
@@ -154,3 +154,10 @@ def test_cli_train_evaluate_simulate_observer(tmp_path) -> None:
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "no built-in model" in r.stderr
     r = cli("train", "observer", "--train-spills", "3", "--rounds", "0", "-o", str(tmp_path / "x.pt"))
     assert r.returncode == 2 and "--rounds" in r.stderr
+
+
+def test_cli_evaluate_of_an_observer_built_for_another_config_is_one_line(tmp_path) -> None:
+    path = save_model(tmp_path / "l3.pt", HarmonicObserver(replace(CFG, latency=3)))
+    r = subprocess.run([sys.executable, "-m", "spill_hls", "evaluate", str(path), "--spills", "2"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "latency differ" in r.stderr, r.stderr

@@ -3,3 +3,7 @@
 
 class SpillHlsError(Exception):
     """Bad input from the user (argument, file, configuration); never a bug in spill-hls."""
+
+
+class ConfigMismatchError(SpillHlsError, ValueError):
+    """A model-based controller met spills of another SpillConfig than it was built for."""

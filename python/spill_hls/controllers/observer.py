@@ -25,6 +25,7 @@ import numpy as np
 import torch
 
 from spill_hls.controllers.base import TorchController, limit_action
+from spill_hls.errors import ConfigMismatchError
 from spill_hls.sim.config import SpillConfig
 from spill_hls.sim.model import SpillModel, transit_cycle_system
 
@@ -120,10 +121,13 @@ class HarmonicObserver(TorchController):
 
     # --- the loop ------------------------------------------------------------------------------
     def reset(self, spills: Any) -> None:
-        if self.strict and getattr(spills, "config", self.config) != self.config:
-            raise ValueError("the spills were drawn for another SpillConfig than the observer was "
-                             "built for; build it for that config, or set strict = False to study "
-                             "the mismatch")
+        theirs = getattr(spills, "config", self.config)
+        if self.strict and theirs != self.config:
+            differ = [f for f in SpillConfig.field_names() if getattr(theirs, f) != getattr(self.config, f)]
+            raise ConfigMismatchError(
+                f"the spills were drawn for another SpillConfig than the observer was built for "
+                f"({', '.join(differ)} differ); build it for that config, or set strict = False to "
+                f"study the mismatch")
         self._out_dtype = getattr(spills, "dtype", torch.float32)
         self.reset_state(int(spills.size), torch.device(getattr(spills, "device", "cpu")),
                          torch.float64)
