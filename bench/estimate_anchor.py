@@ -18,13 +18,13 @@ import sys
 from pathlib import Path
 
 import torch
+from anchor import ANCHOR, gru_layer_ir  # bench/anchor.py
 
+import spill_hls.estimate.estimate as E
 from spill_hls.controllers import GRUController, PIDController, TCNController
-from spill_hls.convert import estimate as E
-from spill_hls.convert.anchor import ANCHOR, gru_layer_ir
 from spill_hls.convert.frontend import build_ir
-from spill_hls.convert.parts import ULTRASCALE_PLUS
 from spill_hls.convert.precision import config_from_dict
+from spill_hls.estimate.parts import ULTRASCALE_PLUS
 
 
 def _machine() -> str:
@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
         "",
         "Anchor (DESIGN.md): hls4ml GRU, 64 inputs, H = 64, ap_fixed<16,8>, reuse factor 64, Resource",
         "strategy, xcu50 at 5 ns, Vitis HLS estimate. Estimate: spill-hls's own GRU kernel",
-        "(`spill_hls.convert.anchor.gru_layer_ir()`: the same sizes, all types ap_fixed<16,8> including",
+        "(`bench/anchor.py: gru_layer_ir()`: the same sizes, all types ap_fixed<16,8> including",
         "the accumulator as in hls4ml, tables 1024 x ap_fixed<18,8>), the GRU layer's row.",
         "",
         "| figure | anchor | estimate | error | model |",

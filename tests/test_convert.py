@@ -16,7 +16,7 @@ from spill_hls.cli import main
 from spill_hls.controllers import GRUController, PIDController, TCNController
 from spill_hls.convert.api import convert
 from spill_hls.convert.precision import HLSConfig, apply_overrides
-from spill_hls.convert.vectors import float_actions
+from spill_hls.hls.vectors import float_actions
 from spill_hls.ir import load_ir
 from spill_hls.ir.precision import Precision
 

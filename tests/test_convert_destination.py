@@ -12,8 +12,8 @@ from _cli import one_error_line, run_cli
 
 from spill_hls.artifact import save_model
 from spill_hls.controllers import PIDController
-from spill_hls.convert import destination, project
-from spill_hls.convert.destination import is_project
+from spill_hls.hls import destination, project
+from spill_hls.hls.destination import is_project
 
 
 def _pid_model(path: Path) -> Path:

@@ -11,7 +11,7 @@ import time
 import pytest
 from _cli import one_error_line, run_cli
 
-from spill_hls.convert.estimate import estimate
+from spill_hls.estimate.estimate import estimate
 from spill_hls.ir import load_ir
 
 

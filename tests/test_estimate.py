@@ -7,20 +7,20 @@ import json
 
 import pytest
 import torch
+from anchor import ANCHOR, gru_layer_ir  # bench/anchor.py
 
 from spill_hls.controllers import GRUController, PIDController, TCNController
-from spill_hls.convert.anchor import ANCHOR, gru_layer_ir
-from spill_hls.convert.estimate import (
+from spill_hls.convert.frontend import build_ir
+from spill_hls.convert.precision import config_from_dict
+from spill_hls.errors import SpillHlsError
+from spill_hls.estimate.estimate import (
     dsp_tiles,
     estimate,
     estimate_to_dict,
     format_estimate,
     mult_cost,
 )
-from spill_hls.convert.frontend import build_ir
-from spill_hls.convert.parts import ARRIA10, SERIES7, ULTRASCALE_PLUS, lookup_part
-from spill_hls.convert.precision import config_from_dict
-from spill_hls.errors import SpillHlsError
+from spill_hls.estimate.parts import ARRIA10, SERIES7, ULTRASCALE_PLUS, lookup_part
 
 #: Error bounds against the anchor (bench/results/estimate.md has the achieved figures).
 BOUNDS = {"dsp": 0.15, "latency_cycles": 0.10, "ff": 0.15, "lut": 0.15}

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from spill_hls.convert.destination import check_destination
 from spill_hls.convert.frontend import build_ir, load_for_convert
-from spill_hls.convert.parts import checked_part_name, lookup_part
 from spill_hls.convert.precision import HLSConfig
-from spill_hls.convert.project import write_project
+from spill_hls.estimate.parts import checked_part_name, lookup_part
+from spill_hls.hls.destination import check_destination
+from spill_hls.hls.project import write_project
 from spill_hls.ir import IR
 
 #: Converted when no model is named: the shipped Tiny GRU.

@@ -25,11 +25,11 @@ from spill_hls.controllers import (
 )
 from spill_hls.controllers.tcn import WINDOW
 from spill_hls.convert.precision import HLSConfig, resolve_accum
-from spill_hls.convert.tables import build_table
 from spill_hls.errors import SpillHlsError
 from spill_hls.ir import GRU, IR, PID, Const, Conv1DStream, Dense, Output, Target, Tensor, validate
 from spill_hls.ir.ops.conv1d_stream import buffer_length
 from spill_hls.ir.precision import Precision
+from spill_hls.ir.tables import build_table
 
 
 class _Builder:

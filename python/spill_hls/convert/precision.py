@@ -24,9 +24,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from spill_hls.convert.parts import checked_part_name
 from spill_hls.convert.yaml_input import read_yaml, shown
 from spill_hls.errors import SpillHlsError
+from spill_hls.estimate.parts import checked_part_name
 from spill_hls.ir import INDEXING, OPS
 from spill_hls.ir.core import CLOCK_MAX_NS, CLOCK_MIN_NS
 from spill_hls.ir.precision import Precision, canonical

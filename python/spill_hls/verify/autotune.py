@@ -20,9 +20,9 @@ import yaml
 
 from spill_hls.artifact import load_model
 from spill_hls.controllers import TorchController
-from spill_hls.convert.estimate import estimate
 from spill_hls.convert.frontend import build_ir
 from spill_hls.convert.precision import config_from_dict
+from spill_hls.estimate.estimate import estimate
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillBatch
 from spill_hls.sim.sets import validation_seeds

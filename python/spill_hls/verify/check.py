@@ -15,8 +15,8 @@ import torch
 
 from spill_hls.artifact import load_model, resolve_model_path
 from spill_hls.controllers import TorchController
-from spill_hls.convert.project import MODEL_FILE
 from spill_hls.errors import SpillHlsError
+from spill_hls.hls.project import MODEL_FILE
 from spill_hls.ir import IR, load_ir
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillBatch, summarize
@@ -140,8 +140,8 @@ def verify_project(project: str | Path, spills: int = 1000, tolerance: float = 0
         bit = check_bit_accuracy(project, emu.inputs[:n], emu.raw[:n])
     est = None
     if estimate:
-        from spill_hls.convert.estimate import estimate as _estimate
-        from spill_hls.convert.estimate import estimate_to_dict
+        from spill_hls.estimate.estimate import estimate as _estimate
+        from spill_hls.estimate.estimate import estimate_to_dict
 
         est = estimate_to_dict(_estimate(ir))
     return VerifyResult(

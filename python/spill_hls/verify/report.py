@@ -51,7 +51,7 @@ def summary_lines(r: VerifyResult) -> list[str]:
 def _markdown(r: VerifyResult) -> str:
     out = ["# spill-hls verify", "", "```", *summary_lines(r), "```", ""]
     if r.estimate is not None:
-        from spill_hls.convert.estimate import Estimate, LayerEstimate, format_estimate
+        from spill_hls.estimate.estimate import Estimate, LayerEstimate, format_estimate
 
         e = dict(r.estimate)
         e.pop("fits", None)

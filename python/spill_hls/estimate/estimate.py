@@ -21,8 +21,8 @@ import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from spill_hls.convert.parts import Family, Part, lookup_part
 from spill_hls.errors import SpillHlsError
+from spill_hls.estimate.parts import Family, Part, lookup_part
 from spill_hls.ir import GRU, IR, PID, Conv1DStream, Dense, Op, Table
 from spill_hls.ir.precision import Precision
 

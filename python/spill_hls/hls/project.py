@@ -9,11 +9,11 @@ from pathlib import Path
 
 from spill_hls.artifact import resolve_model_path
 from spill_hls.controllers import TorchController
-from spill_hls.convert.destination import check_destination, staged_project
-from spill_hls.convert.paths import include_dir
-from spill_hls.convert.render import render_project, write_rendered
-from spill_hls.convert.vectors import Vectors, make_vectors
 from spill_hls.errors import SpillHlsError
+from spill_hls.hls.destination import check_destination, staged_project
+from spill_hls.hls.paths import include_dir
+from spill_hls.hls.render import render_project, write_rendered
+from spill_hls.hls.vectors import Vectors, make_vectors
 from spill_hls.ir import IR
 
 #: The copy of the source model kept in every project (verified against ir.json's sha256).
@@ -53,7 +53,7 @@ def _source_bytes(ir: IR) -> bytes | None:
 def write_project(ir: IR, controller: TorchController, out: str | Path, force: bool = False) -> Path:
     """Render everything into `out` and return it.
 
-    The project is written beside `out` and swapped in whole (convert/destination.py): `out`
+    The project is written beside `out` and swapped in whole (hls/destination.py): `out`
     holds the old project or the new one, never a mix, whatever happens meanwhile.
     """
     root = Path(out)

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import math
 
-from spill_hls.convert.tables import build_table
 from spill_hls.ir import GRU, IR, Const, Output, Target, Tensor, validate
 from spill_hls.ir.precision import Precision, canonical
+from spill_hls.ir.tables import build_table
 
 #: The published figures (cycles: the middle of "74 to 75").
 ANCHOR = {"latency_cycles": 74.5, "dsp": 576, "lut": 56_000, "ff": 31_000, "bram": 268}

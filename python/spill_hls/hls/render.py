@@ -8,7 +8,7 @@ from pathlib import Path
 import jinja2
 
 from spill_hls import __version__
-from spill_hls.convert.paths import templates_dir
+from spill_hls.hls.paths import templates_dir
 from spill_hls.ir import IR, Const, Op
 from spill_hls.ir.precision import Precision
 

@@ -1,0 +1,9 @@
+"""The HLS backend: renders an IR (spill_hls.ir) into a project folder with Jinja (hls_templates/):
+firmware, weights, testbench and its vectors, a CMake build of the csim, a Vitis HLS script.
+
+- render.py: the templates -> file texts;
+- project.py: the project folder (sources, ap_types headers, test vectors, ir.json, model copy);
+- destination.py: where a project may be written, and the atomic swap of a new one into place;
+- paths.py: where the templates and headers live (source tree or installed wheel);
+- vectors.py: the testbench's inputs, the float model's actions and the csim's error bound.
+"""
