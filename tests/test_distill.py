@@ -71,3 +71,26 @@ def test_cli_distil_then_fine_tune(tmp_path) -> None:
     assert r.returncode == 2 and "has size 4" in r.stderr
     r = cli("--teacher", "builtin:pid", "-o", str(tmp_path / "h.pt"))
     assert r.returncode == 2 and r.stderr.count("\n") == 1
+
+
+def test_truncated_loop_keeps_the_forward_and_cuts_the_gradient() -> None:
+    """run_loop(truncate=K): the same traces; the loss's gradient wrt an early action sees only K cycles."""
+    from spill_hls.sim import SpillConfig
+    from spill_hls.training.losses import sdf_loss
+
+    torch.manual_seed(0)
+    cfg = SpillConfig(cycles=40)
+    spills = draw([1, 2, 3], cfg)
+    student = GRUController(hidden=4)
+    full = run_loop(student, spills)
+    cut = run_loop(student, spills, truncate=8)
+    assert torch.equal(full.intensity, cut.intensity) and torch.equal(full.action, cut.action)
+    # gradients: finite and different from the full backpropagation
+    grads = []
+    for trunc in (None, 8):
+        student.zero_grad()
+        sdf_loss(run_loop(student, spills, truncate=trunc).intensity).backward()
+        grads.append(student.head.weight.grad.clone())
+    assert all(torch.isfinite(g).all() for g in grads) and not torch.allclose(grads[0], grads[1])
+    with pytest.raises(ValueError, match="truncate"):
+        run_loop(student, spills, truncate=0)

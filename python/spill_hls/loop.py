@@ -27,15 +27,27 @@ class LoopResult:
 
 
 def run_loop(
-    controller: Controller, spills: SpillBatch, model: SpillModel | None = None
+    controller: Controller, spills: SpillBatch, model: SpillModel | None = None, *,
+    truncate: int | None = None,
 ) -> LoopResult:
-    """Run all cycles of `controller` against `spills`; differentiable when grad is enabled."""
+    """Run all cycles of `controller` against `spills`; differentiable when grad is enabled.
+
+    `truncate` K: every K cycles the plant's and the controller's state are detached, so
+    gradients reach back at most K cycles (truncated backpropagation through time; the forward
+    values are unchanged). The controller needs `detach_state()` (every TorchController has it).
+    """
+    if truncate is not None and not (isinstance(truncate, int) and truncate >= 1):
+        raise ValueError(f"truncate must be a positive number of cycles or None, got {truncate!r}")
     model = model or SpillModel.for_spills(spills)
     state = model.initial_state(spills)
     controller.reset(spills)
     action = torch.zeros(spills.size, device=spills.device, dtype=spills.dtype)
     s_list, a_list, c_list = [], [], []
-    for _ in range(model.config.cycles):
+    for k in range(model.config.cycles):
+        if truncate is not None and k and k % truncate == 0:
+            state.detach_()
+            controller.detach_state()  # type: ignore[attr-defined]
+            action = action.detach()
         s = model.step(state, action)
         action = controller.step(s)
         if action.dim() != 1:

@@ -42,6 +42,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "backpropagation through the loop")
     p.add_argument("--init", default=None, metavar="MODEL",
                    help="gru/tcn/observer-gru: start from this model's weights (fine-tuning)")
+    p.add_argument("--truncate", type=int, default=None, metavar="K",
+                   help="gru/tcn/observer-gru through the loop: backpropagate at most K cycles "
+                        "(truncated BPTT; default: all 430)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
     p.add_argument("-o", "--output", required=True, help="model file to write (model.pt)")
@@ -68,6 +71,8 @@ def command_line(args: argparse.Namespace) -> str:
             parts += [flag, f"{value:g}" if isinstance(value, float) else str(value)]
     if args.method in ("gru", "tcn", "observer-gru") and args.teacher is None:
         parts += ["--loss", args.loss, "--schedule", args.schedule]
+        if args.truncate is not None:
+            parts += ["--truncate", str(args.truncate)]
     if args.method == "observer":
         parts += ["--rounds", str(args.rounds), "--val-spills", str(args.val_spills)]
     elif args.method != "pid-grid":
@@ -93,6 +98,11 @@ def _check(args: argparse.Namespace) -> None:
         raise SpillHlsError(f"--rounds must be in [1, 20], got {args.rounds}")
     if args.lr is not None and not 0 < args.lr < math.inf:
         raise SpillHlsError(f"--lr must be finite and > 0, got {args.lr:g}")
+    if args.truncate is not None:
+        if args.truncate < 1:
+            raise SpillHlsError(f"--truncate must be >= 1 cycles, got {args.truncate}")
+        if args.method not in ("gru", "tcn", "observer-gru") or args.teacher is not None:
+            raise SpillHlsError("--truncate is for gru, tcn or observer-gru trained through the loop")
     if not 0 <= args.seed < 2**63:  # torch.manual_seed takes a 64-bit integer
         raise SpillHlsError(f"--seed must be in [0, 2^63), got {str(args.seed)[:30]}")
     _check_models(args)
@@ -154,7 +164,8 @@ def run(args: argparse.Namespace) -> int:
                        clip=args.clip, epochs=args.epochs, steps=args.steps or SLConfig.steps,
                        batch=args.batch, lr=args.lr or SLConfig.lr, seed=args.seed,
                        loss=args.loss, schedule=args.schedule,
-                       base=args.base if args.method == "observer-gru" else None, init=args.init)
+                       base=args.base if args.method == "observer-gru" else None, init=args.init,
+                       truncate=args.truncate)
         result = train_supervised(cfg, device=device, progress=progress)
     prov = dict(result.provenance, command=command_line(args))
     path = save_model(args.output, result.controller, prov, force=args.force)

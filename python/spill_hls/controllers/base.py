@@ -64,6 +64,16 @@ class TorchController(nn.Module):
     def hyperparameters(self) -> dict[str, Any]:
         raise NotImplementedError
 
+    def detach_state(self) -> None:
+        """Cut the autograd history of the recurrent state (its tensors and lists of tensors),
+        of this controller and of the controllers inside it: truncated backpropagation."""
+        for module in self.modules():
+            for name, value in list(vars(module).items()):
+                if isinstance(value, torch.Tensor) and not isinstance(value, nn.Parameter):
+                    setattr(module, name, value.detach())
+                elif isinstance(value, list) and value and all(isinstance(v, torch.Tensor) for v in value):
+                    setattr(module, name, [v.detach() for v in value])
+
     def parameter_count(self) -> int:
         return sum(p.numel() for p in self.parameters())
 

@@ -126,6 +126,14 @@ class ActuatorState:
     current: torch.Tensor        #: (B,) commanded current at the end of the last cycle
     pending: list[torch.Tensor] = field(default_factory=list)   #: actions still in the latency
 
+    def detach_(self) -> None:
+        """Cut the autograd history of every tensor of the state (truncated backpropagation)."""
+        for name, value in vars(self).items():
+            if isinstance(value, torch.Tensor):
+                setattr(self, name, value.detach())
+            elif isinstance(value, list):
+                setattr(self, name, [v.detach() if isinstance(v, torch.Tensor) else v for v in value])
+
 
 @dataclass(kw_only=True)
 class SpillState(ActuatorState):

@@ -55,12 +55,15 @@ class SLConfig:
     loss: str = "sl"               #: sl: the paper's L_SL; sdf: 1 - mean SDF (see LOSSES)
     base: str | None = None        #: observer-gru: the observer model it corrects (builtin:observer)
     init: str | None = None        #: a model of the same kind whose weights training starts from
+    truncate: int | None = None    #: backpropagate at most this many cycles (None: all of them)
 
     def __post_init__(self) -> None:
         if self.loss not in LOSSES:
             raise ValueError(f"loss must be one of {sorted(LOSSES)}, got {self.loss!r}")
         if self.schedule not in ("constant", "cosine"):
             raise ValueError(f"schedule must be constant or cosine, got {self.schedule!r}")
+        if self.truncate is not None and self.truncate < 1:
+            raise ValueError(f"truncate must be >= 1 cycles or None, got {self.truncate}")
 
     def total_steps(self) -> int:
         per_epoch = math.ceil(self.train_spills / min(self.batch, self.train_spills))
@@ -123,7 +126,7 @@ def train_supervised(cfg: SLConfig, spill_config: SpillConfig | None = None, *,
             order += torch.randperm(cfg.train_spills, generator=gen).tolist()
         idx, order = order[:batch], order[batch:]
         ctrl.train()
-        res = run_loop(ctrl, subset(train, idx))
+        res = run_loop(ctrl, subset(train, idx), truncate=cfg.truncate)
         loss = loss_fn(res.intensity)
         opt.zero_grad(set_to_none=True)
         loss.backward()
