@@ -7,7 +7,6 @@ cell, head, conv0.., pid), so `LayerName:` overrides use the names a user sees i
 from __future__ import annotations
 
 import hashlib
-import math
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +24,7 @@ from spill_hls.controllers import (
 )
 from spill_hls.controllers.tcn import WINDOW
 from spill_hls.convert.precision import HLSConfig, resolve_accum
+from spill_hls.convert.rules import difference_precision, integrator_precision
 from spill_hls.errors import SpillHlsError
 from spill_hls.ir import GRU, IR, PID, Const, Conv1DStream, Dense, Output, Target, Tensor, validate
 from spill_hls.ir.ops.conv1d_stream import buffer_length
@@ -201,13 +201,10 @@ def _pid(c: PIDController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
     cfg = b.cfg
     w_p, st_p = cfg.precision_for("pid", "weight"), cfg.precision_for("pid", "state")
     if cfg.explicit("pid", "state") is None:  # the default integrator holds its limit
-        f = Precision.parse(st_p)
-        need = max(f.integer, math.ceil(math.log2(c.integral_limit + 1.0)) + 1)
-        st_p = f"ap_fixed<{f.frac + need},{need},{f.quant},{f.overflow}>"
+        st_p = str(integrator_precision(st_p, c.integral_limit))
     integral = b.tensor("integral", 1, st_p, "state")
     prev_e = b.tensor("prev_e", 1, b.input, "state")
-    fi = Precision.parse(b.input)
-    de_p = f"ap_fixed<{fi.width + 1},{fi.integer + 1}>"
+    de_p = str(difference_precision(b.input))
     accum = resolve_accum(
         cfg, "pid", [([(w_p, b.input, 1), (w_p, st_p, 1), (w_p, de_p, 1)], None)], b.warnings
     )

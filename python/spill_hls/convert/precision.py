@@ -12,9 +12,8 @@ An hls4ml-shaped YAML file::
     ClockPeriod: 5
 
 Classes: input, weight, bias, accum, activation (a layer's result / a table's input), table,
-state, output. Unset classes derive from the default: accum gets the exact width (cannot
-overflow, cannot round), table keeps the default's width with 2 integer bits, output keeps its
-fraction bits with at least 8 integer bits (the 80 A rail). Anything unknown is refused.
+state, output. Unset classes derive from the default by the rules of rules.py (accum exact, table
+2 integer bits, output at least 8). Anything unknown is refused.
 """
 
 from __future__ import annotations
@@ -24,19 +23,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from spill_hls.convert.rules import (
+    CLASSES,
+    DEFAULT_CLOCK_NS,
+    DEFAULT_PART,
+    DEFAULT_PRECISION,
+    DEFAULT_TABLES,
+    accum_precision,
+    class_precision,
+)
 from spill_hls.convert.yaml_input import read_yaml, shown
 from spill_hls.errors import SpillHlsError
 from spill_hls.estimate.parts import checked_part_name
 from spill_hls.ir import INDEXING, OPS
 from spill_hls.ir.core import CLOCK_MAX_NS, CLOCK_MIN_NS
-from spill_hls.ir.precision import Precision, canonical
-
-CLASSES = ("default", "input", "weight", "bias", "accum", "activation", "table", "state", "output")
-DEFAULT_PRECISION = "ap_fixed<16,6,AP_RND,AP_SAT>"
-DEFAULT_PART = "xcu50-fsvh2104-2-e"
-DEFAULT_CLOCK_NS = 5.0
-DEFAULT_TABLES = {"sigmoid": (1024, 8.0), "tanh": (1024, 4.0)}
-MAX_ACCUM_WIDTH = 64
+from spill_hls.ir.precision import canonical
 
 
 @dataclass
@@ -80,13 +81,7 @@ class HLSConfig:
         chosen = self.explicit(layer, cls)
         if chosen is not None:
             return chosen
-        d = Precision.parse(self.default)
-        if cls == "table":
-            return _fmt(True, d.width, 2, d)
-        if cls == "output":
-            integer = max(d.integer, 8)
-            return _fmt(True, d.frac + integer, integer, d)
-        return str(d)
+        return str(class_precision(cls, self.default))
 
     def reuse_for(self, layer: str) -> int:
         lc = self.layers.get(layer)
@@ -106,51 +101,11 @@ class HLSConfig:
                     )
 
 
-def _fmt(signed: bool, width: int, integer: int, like: Precision) -> str:
-    return str(Precision.of(signed, width, integer, like.quant, like.overflow))
-
-
-# ----- accumulators
-def exact_accum(products: list[tuple[str, str, int]], bias: str | None) -> tuple[int, int]:
-    """(width, integer bits) of a sum that holds `n` products a*b of each (a, b, n), plus a bias, exactly."""
-    frac, integer, terms = 0, 1, 0
-    for a, b, n in products:
-        fa, fb = Precision.parse(a), Precision.parse(b)
-        frac = max(frac, fa.frac + fb.frac)
-        integer = max(integer, fa.integer + fb.integer)
-        terms += n
-    if bias is not None:
-        fb = Precision.parse(bias)
-        frac, integer, terms = max(frac, fb.frac), max(integer, fb.integer), terms + 1
-    integer += math.ceil(math.log2(max(terms, 1))) if terms > 1 else 0
-    return frac + integer, integer
-
-
 def resolve_accum(
     cfg: HLSConfig, layer: str, sums: list[tuple[list[tuple[str, str, int]], str | None]], warnings: list[str]
 ) -> str:
-    """The layer's accumulator: the configured one (warning if it can overflow) or the exact width.
-
-    `sums` lists every sum the accumulator holds (its products and bias); exact covers them all.
-    """
-    exact = [exact_accum(p, b) for p, b in sums]
-    integer = max(i for _, i in exact)
-    frac = max(w - i for w, i in exact)
-    width = frac + integer
-    exact_text = f"ap_fixed<{width},{integer}>"
-    chosen = cfg.explicit(layer, "accum")
-    if chosen is not None:
-        f = Precision.parse(chosen)
-        if f.integer < integer or not f.signed:
-            warnings.append(f"{layer}: accum {f} can overflow (the exact width is {exact_text})")
-        return str(f)
-    if width > MAX_ACCUM_WIDTH:
-        capped = f"ap_fixed<{MAX_ACCUM_WIDTH},{integer}>"
-        warnings.append(
-            f"{layer}: exact accum {exact_text} exceeds {MAX_ACCUM_WIDTH} bits; using {capped}, which rounds"
-        )
-        return canonical(capped)
-    return canonical(exact_text)
+    """The layer's accumulator under `cfg` (rules.accum_precision: the configured one or the exact width)."""
+    return accum_precision(cfg.explicit(layer, "accum"), layer, sums, warnings)
 
 
 # ----- YAML

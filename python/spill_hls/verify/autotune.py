@@ -1,11 +1,12 @@
 """Precision autotune: the cheapest design, by the resource estimate, whose emulated closed-loop SDF
 loss (float minus fixed, mean over spills) stays within a tolerance.
 
-Greedy coordinate descent from the converter's defaults: for each tensor class in turn, drop
-fraction bits while the loss holds, then halve the activation tables while it holds. Integer
-bits and modes stay at the defaults (AP_RND, AP_SAT); accumulators stay exact (derived from
-their operands, so they shrink with them). Each trial is one IR and one emulated closed loop,
-seconds rather than a compile. Tuning runs on validation spills, never on the evaluation set.
+Greedy coordinate descent from the converter's defaults (convert/rules.py): for each tensor class
+the model's ops take, in turn, drop fraction bits while the loss holds, then halve the activation
+tables while it holds (down to rules.min_table_size). Integer bits and modes stay at the
+defaults'; accumulators stay exact (derived from their operands, so they shrink with them). Each
+trial is one IR and one emulated closed loop, seconds rather than a compile. Tuning runs on
+validation spills, never on the evaluation set.
 """
 
 from __future__ import annotations
@@ -21,20 +22,26 @@ import yaml
 from spill_hls.artifact import load_model
 from spill_hls.controllers import TorchController
 from spill_hls.convert.frontend import build_ir
-from spill_hls.convert.precision import config_from_dict
+from spill_hls.convert.precision import HLSConfig, config_from_dict
+from spill_hls.convert.rules import DEFAULT_PRECISION, class_precision, min_table_size
 from spill_hls.estimate.estimate import estimate
+from spill_hls.ir import IR, OPS, Precision
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillBatch
 from spill_hls.sim.sets import validation_seeds
 from spill_hls.verify.emulator import EmulatedController
 
-#: (integer bits, starting fraction bits) per class: the converter's defaults.
-START = {"input": (6, 10), "weight": (6, 10), "bias": (6, 10), "activation": (6, 10), "state": (6, 10),
-         "table": (2, 14), "output": (8, 10)}
-CLASSES = {"gru": ("weight", "bias", "activation", "state", "table", "input", "output"),
-           "tcn": ("weight", "bias", "activation", "input", "output"),
-           "pid": ("weight", "state", "input", "output")}
-TABLE_MIN = {"sigmoid": 16, "tanh": 8}  # size >= 2 * range (ranges 8 and 4)
+
+def start(cls: str) -> Precision:
+    """A class's starting precision: the converter's own (rules.class_precision of its default)."""
+    return class_precision(cls, DEFAULT_PRECISION)
+
+
+def classes(ir: IR) -> list[str]:
+    """The classes to tune, in search order: those the IR's ops take (accumulators stay exact, so
+    they follow their operands), then the input and the output."""
+    found = [c for ly in ir.layers for c in OPS[ly.op].CLASSES if c != "accum"]
+    return [*dict.fromkeys(found), "input", "output"]
 
 
 @dataclass
@@ -43,8 +50,11 @@ class Design:
     tables: dict[str, int]
 
     def config(self) -> dict[str, Any]:
-        """The converter's hls4ml-shaped config of this design."""
-        prec = {c: f"ap_fixed<{START[c][0] + f},{START[c][0]},AP_RND,AP_SAT>" for c, f in self.frac.items()}
+        """The converter's hls4ml-shaped config of this design (integer bits and modes: the start's)."""
+        prec = {}
+        for c, f in self.frac.items():
+            s = start(c)
+            prec[c] = str(Precision.of(s.signed, s.integer + f, s.integer, s.quant, s.overflow))
         model: dict[str, Any] = {"Precision": prec}
         if self.tables:
             model["Tables"] = {fn: {"Size": n} for fn, n in self.tables.items()}
@@ -110,9 +120,9 @@ def autotune(model: str, tolerance: float = 0.002, spills: int = 200, step: int 
              threads: int = 1, progress: bool = False) -> TuneResult:
     """Search per-class fraction bits and table sizes of `model` (a model.pt or builtin:NAME)."""
     controller = load_model(model).eval()
-    kind = controller.kind
-    design = Design({c: START[c][1] for c in CLASSES[kind]},
-                    {"sigmoid": 1024, "tanh": 1024} if kind == "gru" else {})
+    base = build_ir(controller, HLSConfig(), "autotune", {})  # the converter's defaults
+    design = Design({c: start(c).frac for c in classes(base)}, {t.function: t.size for t in base.tables})
+    table_min = {t.function: min_table_size(t.range) for t in base.tables}
     ev = _Evaluator(controller, "autotune", spills, threads)
     result = TuneResult(design, tolerance=tolerance, spills=spills)
 
@@ -126,7 +136,7 @@ def autotune(model: str, tolerance: float = 0.002, spills: int = 200, step: int 
     first.accepted = True
     log(first)
     best_cost = first.cost
-    for cls in CLASSES[kind]:
+    for cls in design.frac:
         while design.frac[cls] - step >= min_frac:
             trial = copy.deepcopy(design)
             trial.frac[cls] -= step
@@ -136,7 +146,7 @@ def autotune(model: str, tolerance: float = 0.002, spills: int = 200, step: int 
                 break
             design, best_cost = trial, t.cost
     for fn in list(design.tables):
-        while design.tables[fn] // 2 >= TABLE_MIN[fn]:
+        while design.tables[fn] // 2 >= table_min[fn]:
             trial = copy.deepcopy(design)
             trial.tables[fn] //= 2
             t = ev(f"{fn} table {design.tables[fn]} -> {trial.tables[fn]}", trial, tolerance, best_cost)

@@ -15,7 +15,7 @@ if TYPE_CHECKING:
 @dataclass(kw_only=True)
 class GRU(Op):
     OP = "gru"
-    CLASSES = ("weight", "bias", "accum", "activation", "table", "state")
+    CLASSES = ("weight", "bias", "accum", "activation", "state", "table")
     PRECISIONS = ("accum", "activation", "table")
 
     name: str
