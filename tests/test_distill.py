@@ -6,10 +6,10 @@ import pytest
 import torch
 
 from spill_hls.artifact import save_model
-from spill_hls.controllers import GRUController, HarmonicObserver, ObserverParams
+from spill_hls.controllers import GRUController, HarmonicObserver, ObserverParams, TCNController
 from spill_hls.loop import run_loop
 from spill_hls.sim.sets import training_seeds
-from spill_hls.training.distill import DistillConfig, distill_gru, sequence_actions, shadow_rollout
+from spill_hls.training.distill import DistillConfig, distill, sequence_actions, shadow_rollout
 from spill_hls.training.spills import draw
 
 torch.set_num_threads(1)
@@ -27,6 +27,17 @@ def test_sequence_actions_equal_the_step_by_step_controller() -> None:
     assert torch.equal(prev[:, 1:], loop.action[:, :-1]) and torch.all(prev[:, 0] == 0)
 
 
+def test_tcn_sequence_actions_equal_the_step_by_step_controller() -> None:
+    torch.manual_seed(0)
+    student = TCNController(channels=5, dilations=(1, 2, 4))
+    spills = draw(training_seeds(3))
+    errors, prev, _ = shadow_rollout(student, HarmonicObserver(params=ObserverParams(bank=1)), spills, 0.0)
+    with torch.no_grad():
+        loop = run_loop(student, spills)
+        seq = sequence_actions(student, errors, prev)
+    assert torch.allclose(loop.action, seq, atol=1e-5)
+
+
 def test_teacher_labels_equal_the_teacher_alone_when_it_acts() -> None:
     """beta = 1: the applied action is the teacher's, so its labels are its own closed loop."""
     spills = draw(training_seeds(3))
@@ -39,13 +50,16 @@ def test_teacher_labels_equal_the_teacher_alone_when_it_acts() -> None:
 
 def test_distill_runs_and_records(tmp_path) -> None:
     teacher = save_model(tmp_path / "t.pt", HarmonicObserver(params=ObserverParams(bank=1)))
-    res = distill_gru(DistillConfig(hidden=4, train_spills=4, rounds=2, spills_per_round=2, epochs=1,
+    res = distill(DistillConfig(hidden=4, train_spills=4, rounds=2, spills_per_round=2, epochs=1,
                                     val_spills=2, teacher=str(teacher)), progress=False)
     assert [h["round"] for h in res.history] == [1, 2] and res.history[-1]["beta"] == 0.0
     assert res.provenance["method"] == "gru-distill" and 0 < res.provenance["validation_sdf"] <= 1
+    tcn = distill(DistillConfig(kind="tcn", hidden=3, train_spills=4, rounds=1, spills_per_round=2,
+                                epochs=1, val_spills=2, teacher=str(teacher)), progress=False)
+    assert tcn.provenance["method"] == "tcn-distill" and tcn.controller.kind == "tcn"
     with pytest.raises(ValueError, match="teacher"):
-        distill_gru(DistillConfig(teacher="builtin:pid", rounds=1, train_spills=2, val_spills=2),
-                    progress=False)
+        distill(DistillConfig(teacher="builtin:pid", rounds=1, train_spills=2, val_spills=2),
+                progress=False)
     with pytest.raises(ValueError, match="beta"):
         DistillConfig(beta=2.0)
 

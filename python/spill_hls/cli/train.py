@@ -32,13 +32,25 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="gru/tcn learning rate: constant (default) or cosine decay to lr/10")
     p.add_argument("--rounds", type=int, default=2,
                    help="observer: passes of the coordinate search over its constants; "
-                        "gru --teacher: DAgger rounds (2)")
+                        "gru/tcn --teacher: DAgger rounds (2)")
     p.add_argument("--val-spills", type=int, default=200,
                    help="observer: validation spills that score the tuned constants (200)")
+    p.add_argument("--hypotheses", default=None, metavar="SPEC",
+                   help="observer: carry what is not known exactly as hypotheses mixed by likelihood "
+                        "(the self-calibrating observer), e.g. 'latency=0,1 slow_fraction=0.7,1,1.3 "
+                        "machine_temper=0.03': latency offsets in cycles, factors on f_screen, "
+                        "slow_fraction, slow_mean (default: none, the fixed observer)")
+    p.add_argument("--randomize", default=None, metavar="SPEC",
+                   help="observer: tune over a distribution of machines (domain randomisation), "
+                        "e.g. 'latency=2|3 slow_fraction=0.7:1.3 f_screen=0.7:1.5': FIELD=LO:HI "
+                        "multiplies the nominal value by U(LO, HI), FIELD=A|B picks a value")
+    p.add_argument("--machines", type=int, default=8,
+                   help="observer --randomize: machines drawn; the training spills are split "
+                        "among them (8)")
     p.add_argument("--base", default="builtin:observer",
                    help="observer-gru: the observer model the GRU corrects (builtin:observer)")
     p.add_argument("--teacher", default=None, metavar="MODEL",
-                   help="gru: distil from this observer (DAgger, --rounds rounds) instead of "
+                   help="gru/tcn: distil from this observer (DAgger, --rounds rounds) instead of "
                         "backpropagation through the loop")
     p.add_argument("--init", default=None, metavar="MODEL",
                    help="gru/tcn/observer-gru: start from this model's weights (fine-tuning)")
@@ -75,6 +87,10 @@ def command_line(args: argparse.Namespace) -> str:
             parts += ["--truncate", str(args.truncate)]
     if args.method == "observer":
         parts += ["--rounds", str(args.rounds), "--val-spills", str(args.val_spills)]
+        if args.hypotheses is not None:
+            parts += ["--hypotheses", args.hypotheses]
+        if args.randomize is not None:
+            parts += ["--randomize", args.randomize, "--machines", str(args.machines)]
     elif args.method != "pid-grid":
         parts += ["--batch", str(args.batch), "--seed", str(args.seed)]
     parts += ["-o", str(args.output)]
@@ -105,8 +121,84 @@ def _check(args: argparse.Namespace) -> None:
             raise SpillHlsError("--truncate is for gru, tcn or observer-gru trained through the loop")
     if not 0 <= args.seed < 2**63:  # torch.manual_seed takes a 64-bit integer
         raise SpillHlsError(f"--seed must be in [0, 2^63), got {str(args.seed)[:30]}")
+    if args.method != "observer" and (args.hypotheses is not None or args.randomize is not None):
+        raise SpillHlsError("--hypotheses and --randomize are for train observer")
+    if args.method == "observer":
+        parse_hypotheses(args.hypotheses)
+        parse_randomize(args.randomize, args.machines, args.train_spills)
     _check_models(args)
     check_output_file(args.output, args.force, (".pt",), parents=True)  # before the training, not after it
+
+
+def _spec_items(spec: str, flag: str) -> list[tuple[str, str]]:
+    items = []
+    for token in spec.replace(";", " ").split():
+        name, eq, value = token.partition("=")
+        if not eq or not name or not value:
+            raise SpillHlsError(f"{flag}: expected FIELD=VALUES, got {token!r}")
+        items.append((name, value))
+    if not items:
+        raise SpillHlsError(f"{flag}: empty specification")
+    return items
+
+
+def _number(text: str, flag: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise SpillHlsError(f"{flag}: {text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise SpillHlsError(f"{flag}: {text!r} is not finite")
+    return value
+
+
+def parse_hypotheses(spec: str | None):  # -> ObserverHypotheses
+    """--hypotheses 'latency=0,1 slow_fraction=0.7,1,1.3 machine_temper=0.03'."""
+    from spill_hls.controllers.observer import ObserverHypotheses
+
+    if spec is None:
+        return ObserverHypotheses()
+    fields = {"latency", "f_screen", "slow_fraction", "slow_mean", "machine_temper"}
+    kw: dict = {}
+    for name, value in _spec_items(spec, "--hypotheses"):
+        if name not in fields:
+            raise SpillHlsError(f"--hypotheses: unknown field {name!r} (one of: {', '.join(sorted(fields))})")
+        if name == "machine_temper":
+            kw[name] = _number(value, "--hypotheses")
+            continue
+        values = [_number(v, "--hypotheses") for v in value.split(",")]
+        if name == "latency":
+            if any(v != int(v) for v in values):
+                raise SpillHlsError("--hypotheses: latency offsets are whole cycles")
+            values = [int(v) for v in values]
+        kw[name] = tuple(values)
+    try:
+        return ObserverHypotheses(**kw)
+    except ValueError as exc:
+        raise SpillHlsError(f"--hypotheses: {exc}") from None
+
+
+def parse_randomize(spec: str | None, machines: int, train_spills: int):  # -> Randomization
+    """--randomize 'latency=2|3 slow_fraction=0.7:1.3'."""
+    from spill_hls.training.observer_tune import Randomization
+
+    if spec is None:
+        return Randomization()
+    factors, choices = [], []
+    for name, value in _spec_items(spec, "--randomize"):
+        if ":" in value:
+            lo, _, hi = value.partition(":")
+            factors.append((name, (_number(lo, "--randomize"), _number(hi, "--randomize"))))
+        else:
+            choices.append((name, tuple(_number(v, "--randomize") for v in value.split("|"))))
+    if not 1 <= machines <= 256:
+        raise SpillHlsError(f"--machines must be in [1, 256], got {machines}")
+    if machines > train_spills:
+        raise SpillHlsError(f"--machines {machines} is more than --train-spills {train_spills}")
+    try:
+        return Randomization(factors=tuple(factors), choices=tuple(choices), configs=machines)
+    except ValueError as exc:
+        raise SpillHlsError(f"--randomize: {exc}") from None
 
 
 def _check_models(args: argparse.Namespace) -> None:
@@ -116,8 +208,8 @@ def _check_models(args: argparse.Namespace) -> None:
     if args.method == "observer-gru" and read_artifact(args.base)["kind"] != "observer":
         raise SpillHlsError(f"--base must be an observer model, {args.base} is not")
     if args.teacher is not None:
-        if args.method != "gru":
-            raise SpillHlsError("--teacher is for gru (distillation from an observer)")
+        if args.method not in ("gru", "tcn"):
+            raise SpillHlsError("--teacher is for gru or tcn (distillation from an observer)")
         if read_artifact(args.teacher)["kind"] != "observer":
             raise SpillHlsError(f"--teacher must be an observer model, {args.teacher} is not")
     if args.init is not None:
@@ -148,15 +240,18 @@ def run(args: argparse.Namespace) -> int:
                           lr=args.lr or PIDGDConfig.lr)
         result = train_pid_gd(cfg, device=device, progress=progress)
     elif args.teacher is not None:
-        from spill_hls.training.distill import DistillConfig, distill_gru
-        dcfg = DistillConfig(hidden=args.hidden, train_spills=args.train_spills, rounds=args.rounds,
+        from spill_hls.training.distill import DistillConfig, distill
+        dcfg = DistillConfig(kind=args.method, hidden=args.hidden, train_spills=args.train_spills, rounds=args.rounds,
                              batch=args.batch, lr=args.lr or DistillConfig.lr, teacher=args.teacher,
                              clip=args.clip, seed=args.seed)
-        result = distill_gru(dcfg, device=device, progress=progress)
+        result = distill(dcfg, device=device, progress=progress)
     elif args.method == "observer":
         from spill_hls.training.observer_tune import ObserverTuneConfig, train_observer
         tune = ObserverTuneConfig(train_spills=args.train_spills, rounds=args.rounds,
-                                  val_spills=args.val_spills, clip=args.clip)
+                                  val_spills=args.val_spills, clip=args.clip,
+                                  hypotheses=parse_hypotheses(args.hypotheses),
+                                  randomize=parse_randomize(args.randomize, args.machines,
+                                                            args.train_spills))
         result = train_observer(tune, device=device, progress=progress)
     else:
         from spill_hls.training.supervised import SLConfig, train_supervised

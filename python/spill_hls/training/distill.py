@@ -1,4 +1,4 @@
-"""Distilling the harmonic observer into a GRU: DAgger with the observer as teacher.
+"""Distilling the harmonic observer into a GRU or a TCN: DAgger with the observer as teacher.
 
 Each round rolls the current policy out in the closed loop on training spills (a mix of teacher
 and student: beta of the teacher's action, decaying to 0, so later rounds are the student's own
@@ -6,7 +6,8 @@ trajectories) while the teacher shadows it: it reads the same samples and replay
 actually applied, so its label is what the observer would do from *this* history. The student
 is then fitted to all labels gathered so far with its whole 430-tick sequence at once
 (teacher-forced: the inputs are the recorded errors and applied actions), which runs the GRU as
-one fused torch.nn.GRU call instead of 430 cells and a spill model. The previous-action input
+one fused torch.nn.GRU call (the TCN as one causal convolution per layer) instead of 430 steps
+and a spill model. The previous-action input
 gets noise during fitting, so the student cannot just copy it (the failure of plain behaviour
 cloning in the review). The result can be fine-tuned through the loop on 1 - SDF (`train gru
 --init`).
@@ -24,7 +25,8 @@ from torch import nn
 from torch.func import functional_call
 from tqdm import tqdm
 
-from spill_hls.controllers import GRUController, HarmonicObserver, limit_action
+from spill_hls.controllers import GRUController, HarmonicObserver, TCNController, limit_action
+from spill_hls.controllers.base import TorchController
 from spill_hls.sim import SpillBatch, SpillConfig, SpillModel
 from spill_hls.sim.sets import training_seeds, validation_seeds
 from spill_hls.training.common import TrainResult, seed_everything, tune_threads
@@ -32,11 +34,17 @@ from spill_hls.training.evaluate import per_spill_sdf
 from spill_hls.training.spills import draw, subset
 
 
+#: The students a teacher can be distilled into, by kind, from their size.
+STUDENTS = {"gru": lambda size, clip: GRUController(hidden=size, clip=clip),
+            "tcn": lambda size, clip: TCNController(channels=size, clip=clip)}
+
+
 @dataclass(frozen=True)
 class DistillConfig:
     """How a GRU is distilled from an observer (recorded in the model's provenance)."""
 
-    hidden: int = 64
+    kind: str = "gru"               #: the student: gru or tcn
+    hidden: int = 64                #: GRU hidden size (TCN: channels)
     train_spills: int = 1000
     rounds: int = 6                 #: DAgger rounds (rollout + fit)
     spills_per_round: int = 250     #: rollout spills per round, cycling through the training set
@@ -45,6 +53,8 @@ class DistillConfig:
     batch: int = 64
     lr: float = 3e-3
     action_noise: float = 0.5       #: std (A) of the noise on the previous-action input while fitting
+    smooth: float = 10.0            #: weight of the tick-to-tick action increments in the fit loss
+    lr_decay: float = 0.8           #: learning rate factor from one round to the next
     teacher: str = "builtin:observer"
     clip: float | None = None
     seed: int = 0
@@ -55,14 +65,33 @@ class DistillConfig:
                      "val_spills"):
             if getattr(self, name) < 1:
                 raise ValueError(f"DistillConfig.{name} must be >= 1")
+        if self.kind not in STUDENTS:
+            raise ValueError(f"DistillConfig.kind must be one of {sorted(STUDENTS)}, got {self.kind!r}")
         if not 0.0 <= self.beta <= 1.0:
             raise ValueError(f"DistillConfig.beta must be in [0, 1], got {self.beta}")
         if not (self.lr > 0 and math.isfinite(self.lr)) or not self.action_noise >= 0:
             raise ValueError("DistillConfig.lr must be > 0 and action_noise >= 0")
+        if not (self.smooth >= 0 and math.isfinite(self.smooth)) or not 0 < self.lr_decay <= 1:
+            raise ValueError("DistillConfig.smooth must be >= 0 and lr_decay in (0, 1]")
+
+
+def fit_loss(actions: torch.Tensor, labels: torch.Tensor, smooth: float) -> torch.Tensor:
+    """Mean squared action error plus `smooth` times that of the tick-to-tick increments.
+
+    The plant answers the *change* of the screened current, so a student whose error is a
+    high-frequency jitter around the teacher's action (what plain MSE leaves: most of its error
+    power lies above 200 Hz, bench/results/observer.md) spoils the spill far more than its
+    rms says; weighting the increments fits what the intensity sees.
+    """
+    err = actions - labels
+    loss = err.square().mean()
+    if smooth > 0 and err.shape[-1] > 1:
+        loss = loss + smooth * err.diff(dim=-1).square().mean()
+    return loss
 
 
 @torch.no_grad()
-def shadow_rollout(student: GRUController, teacher: HarmonicObserver, spills: SpillBatch,
+def shadow_rollout(student: TorchController, teacher: HarmonicObserver, spills: SpillBatch,
                    beta: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Run beta * teacher + (1 - beta) * student in the loop; the teacher labels every tick.
 
@@ -82,31 +111,56 @@ def shadow_rollout(student: GRUController, teacher: HarmonicObserver, spills: Sp
         own = student.step(s)
         applied = limit_action(beta * label + (1.0 - beta) * own, student.clip)
         teacher.commit(applied)
-        student._prev_action = applied.unsqueeze(-1)     # its input is what was applied
+        if isinstance(student, GRUController):
+            student._prev_action = applied.unsqueeze(-1)  # its input is what was applied
         errors.append(s - 1.0)
         labels.append(label)
     return torch.stack(errors, 1), torch.stack(prev, 1), torch.stack(labels, 1)
 
 
-def sequence_actions(student: GRUController, errors: torch.Tensor, prev: torch.Tensor) -> torch.Tensor:
-    """The student's actions over whole recorded sequences (B, T), in one fused GRU call.
+def sequence_actions(student: TorchController, errors: torch.Tensor, prev: torch.Tensor) -> torch.Tensor:
+    """The student's actions over whole recorded sequences (B, T), before the output limiter."""
+    if isinstance(student, TCNController):
+        return tcn_sequence_actions(student, errors)
+    if isinstance(student, GRUController):
+        return gru_sequence_actions(student, errors, prev)
+    raise TypeError(f"no sequence form for a {student.kind} student")
+
+
+def tcn_sequence_actions(student: TCNController, errors: torch.Tensor) -> torch.Tensor:
+    """The TCN over whole sequences: each layer a causal (left zero-padded) dilated convolution,
+    which is what its line buffers compute one sample at a time."""
+    x = errors.unsqueeze(1)                                                  # (B, 1, T)
+    last = len(student.convs) - 1
+    for i, (conv, d) in enumerate(zip(student.convs, student.dilations, strict=True)):
+        x = conv(nn.functional.pad(x, ((student.kernel_size - 1) * d, 0)))
+        if i < last:
+            x = torch.relu(x)
+    return student.head(torch.relu(x).transpose(1, 2)).squeeze(-1)
+
+
+def gru_sequence_actions(student: GRUController, errors: torch.Tensor, prev: torch.Tensor) -> torch.Tensor:
+    """The GRU's actions over whole recorded sequences (B, T), in one fused GRU call.
 
     The same computation as T calls of `GRUController.step_error` with these inputs (the cell's
     own parameters run through torch.nn.GRU, which shares GRUCell's equations and gate order).
+    The two bias-free embeddings and the cell's input weights are folded into one (3H, 2) matrix
+    first (the same linear map, equal to float rounding): two thirds fewer multiplications.
     """
-    x = torch.cat([student.embed_error(errors.unsqueeze(-1)),
-                   student.embed_action(prev.unsqueeze(-1))], -1)          # (B, T, 2H)
-    gru = nn.GRU(x.shape[-1], student.hidden, batch_first=True).to(x)
-    cell = student.cell
-    params = {"weight_ih_l0": cell.weight_ih, "weight_hh_l0": cell.weight_hh,
+    cell, hid = student.cell, student.hidden
+    w_in = torch.cat([cell.weight_ih[:, :hid] @ student.embed_error.weight,
+                      cell.weight_ih[:, hid:] @ student.embed_action.weight], 1)   # (3H, 2)
+    x = torch.stack([errors, prev], -1)                                          # (B, T, 2)
+    gru = nn.GRU(2, hid, batch_first=True).to(x)
+    params = {"weight_ih_l0": w_in, "weight_hh_l0": cell.weight_hh,
               "bias_ih_l0": cell.bias_ih, "bias_hh_l0": cell.bias_hh}
     out, _ = functional_call(gru, params, (x,))
     return student.head(out).squeeze(-1)
 
 
-def distill_gru(cfg: DistillConfig, spill_config: SpillConfig | None = None, *,
-                device: str | torch.device = "cpu", progress: bool = True) -> TrainResult:
-    """DAgger from the observer `cfg.teacher` into a GRU-H; the best validated student."""
+def distill(cfg: DistillConfig, spill_config: SpillConfig | None = None, *,
+            device: str | torch.device = "cpu", progress: bool = True) -> TrainResult:
+    """DAgger from the observer `cfg.teacher` into a GRU-H or TCN; the best validated student."""
     from spill_hls.artifact import load_model_with_payload
 
     tune_threads()
@@ -115,7 +169,7 @@ def distill_gru(cfg: DistillConfig, spill_config: SpillConfig | None = None, *,
     teacher = load_model_with_payload(cfg.teacher)[0]
     if not isinstance(teacher, HarmonicObserver):
         raise ValueError(f"the teacher must be an observer model, {cfg.teacher} is a {teacher.kind}")
-    student = GRUController(hidden=cfg.hidden, clip=cfg.clip).to(device)
+    student = STUDENTS[cfg.kind](cfg.hidden, cfg.clip).to(device)
     seeds = training_seeds(cfg.train_spills)
     val_seeds = validation_seeds(cfg.val_spills)
     train = draw(seeds, spill_config, device=device)
@@ -124,7 +178,7 @@ def distill_gru(cfg: DistillConfig, spill_config: SpillConfig | None = None, *,
     history: list[dict[str, float]] = []
     best_sdf, best_state = -math.inf, None
     start, cursor = time.perf_counter(), 0
-    bar = tqdm(total=cfg.rounds, desc=f"distil gru{cfg.hidden}", disable=not progress, leave=False)
+    bar = tqdm(total=cfg.rounds, desc=f"distil {cfg.kind}{cfg.hidden}", disable=not progress, leave=False)
     for rnd in range(cfg.rounds):
         idx = [(cursor + i) % cfg.train_spills for i in range(min(cfg.spills_per_round, cfg.train_spills))]
         cursor += len(idx)
@@ -135,26 +189,28 @@ def distill_gru(cfg: DistillConfig, spill_config: SpillConfig | None = None, *,
         for _ in range(cfg.epochs):
             for piece in torch.randperm(errors.shape[0], generator=gen).split(cfg.batch):
                 noisy = prev[piece] + cfg.action_noise * torch.randn(prev[piece].shape, generator=gen)
-                loss = (sequence_actions(student, errors[piece], noisy) - labels[piece]).square().mean()
+                loss = fit_loss(sequence_actions(student, errors[piece], noisy), labels[piece], cfg.smooth)
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 torch.nn.utils.clip_grad_norm_(student.parameters(), 1.0)
                 opt.step()
+        for group in opt.param_groups:
+            group["lr"] *= cfg.lr_decay
         val = float(per_spill_sdf(student, val_seeds, spill_config, device=device).mean())
-        history.append({"round": rnd + 1, "beta": beta, "fit_mse": float(loss.detach()),
+        history.append({"round": rnd + 1, "beta": beta, "fit_loss": float(loss.detach()),
                         "samples": int(errors.shape[0]), "val_sdf": val})
         if val > best_sdf:
             best_sdf, best_state = val, copy.deepcopy(student.state_dict())
-        bar.set_postfix(mse=f"{float(loss.detach()):.3f}", val_sdf=f"{val:.4f}")
+        bar.set_postfix(loss=f"{float(loss.detach()):.3f}", val_sdf=f"{val:.4f}")
         bar.update(1)
     bar.close()
     if best_state is not None:
         student.load_state_dict(best_state)
     wall = time.perf_counter() - start
     prov = {
-        "method": "gru-distill", "training": asdict(cfg), "train_spills": cfg.train_spills,
+        "method": f"{cfg.kind}-distill", "training": asdict(cfg), "train_spills": cfg.train_spills,
         "training_seeds": [seeds[0], seeds[-1] + 1], "teacher": cfg.teacher,
-        "loss": "mean squared difference to the teacher's action (DAgger)",
+        "loss": "mean squared difference to the teacher's action + smooth x that of its increments (DAgger)",
         "validation_seeds": [val_seeds[0], val_seeds[-1] + 1], "validation_spills": cfg.val_spills,
         "validation_sdf": best_sdf, "rounds": history, "wall_s": round(wall, 2), "device": str(device),
     }
