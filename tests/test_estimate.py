@@ -7,12 +7,14 @@ import json
 
 import pytest
 import torch
+from _cli import one_error_line
 from anchor import ANCHOR, gru_layer_ir  # bench/anchor.py
 
 from spill_hls.controllers import GRUController, PIDController, TCNController
 from spill_hls.convert.frontend import build_ir
 from spill_hls.convert.precision import config_from_dict
 from spill_hls.errors import SpillHlsError
+from spill_hls.estimate.csd import classify, csd_digits
 from spill_hls.estimate.estimate import (
     dsp_tiles,
     estimate,
@@ -104,7 +106,7 @@ def test_budget_flags_an_over_budget_design():
 
 
 def test_too_many_dsps_do_not_fit_a_small_part():
-    e = estimate(gru_layer_ir(reuse_factor=1), part="xc7z020clg400-1")
+    e = estimate(_ir("gru", ReuseFactor=1), part="xc7z020clg400-1")  # real weights: most need a DSP
     assert e.fits_latency and not e.fits_resources and e.share["dsp"] > 1.0
     assert "Does not fit" in format_estimate(e)
 
@@ -144,3 +146,54 @@ def test_clock_changes_time_not_cycles_at_equal_schedule():
     assert slow.latency_cycles <= fast.latency_cycles  # more logic chains into a longer cycle
     assert slow.latency_us > fast.latency_us * 1.2
     assert slow.dsp == fast.dsp
+
+
+# ----- separate reuse factors for the GRU's W_ih and W_hh (issue 15)
+def test_gru_takes_a_reuse_factor_per_matrix():
+    ir = _ir("gru")  # H = 8: W_ih 24 x 16, W_hh 24 x 8
+    cfg = config_from_dict({"LayerName": {"cell": {"ReuseFactor": 4, "RecurrentReuseFactor": 8}}})
+    torch.manual_seed(0)
+    ir = build_ir(GRUController(8), cfg, "gru")
+    cell = next(ly for ly in ir.layers if ly.op == "gru")
+    assert (cell.reuse_factor, cell.reuse_hh, cell.interval()) == (4, 8, 8)
+    assert (cell.multipliers_ih(), cell.multipliers_hh()) == (24 * 16 // 4, 24 * 8 // 8)
+    notes = " ".join(next(ly for ly in estimate(ir).layers if ly.op == "gru").notes)
+    assert "384 products on 96 multipliers x 4 cycles" in notes
+    assert "192 products on 24 multipliers x 8" in notes
+    same = build_ir(GRUController(8), config_from_dict({"Model": {"ReuseFactor": 4}}), "gru")
+    assert next(ly for ly in same.layers if ly.op == "gru").recurrent_reuse_factor is None
+    model_level = config_from_dict({"Model": {"ReuseFactor": 2, "RecurrentReuseFactor": 16}})
+    assert model_level.recurrent_reuse_for("cell") == 16 and model_level.reuse_for("cell") == 2
+
+
+def test_recurrent_reuse_factor_refused_where_it_means_nothing(capsys, tmp_path):
+    with pytest.raises(SpillHlsError, match="only a gru layer has a recurrent matrix"):
+        config_from_dict({"LayerName": {"head": {"RecurrentReuseFactor": 2}}}).check_layers({"head": "dense"})
+    with pytest.raises(SpillHlsError, match="RecurrentReuseFactor"):
+        config_from_dict({"LayerName": {"cell": {"RecurrentReuseFactor": 0}}})
+    line = one_error_line(
+        capsys, "convert", "builtin:gru16", "-o", tmp_path / "p", "--recurrent-reuse-factor", "-3"
+    )
+    assert "--recurrent-reuse-factor" in line
+
+
+# ----- value-aware constant multiplication at reuse factor 1 (issue 15)
+def test_csd_digits_and_the_dsp_rule():
+    values = (0, 1, 2, 3, 5, 7, 11, 15, 23, -7, 85)
+    assert [csd_digits(v) for v in values] == [0, 1, 1, 2, 2, 2, 3, 2, 3, 2, 4]
+    for v in range(-5000, 5000):  # CSD: no two adjacent non-zero digits, never more digits than binary
+        assert csd_digits(v) <= bin(abs(v)).count("1")
+    cp = classify([0, 1, 3, 11, 0, 0, 23, 85], 2, 4)
+    assert (cp.zeros, cp.shifts, cp.shift_adds, cp.dsp, cp.terms_per_row) == (3, 1, 1, 3, (3, 2))
+
+
+def test_reuse_factor_1_costs_constants_by_value():
+    ir = _ir("gru", ReuseFactor=1)
+    e = estimate(ir)
+    cell = next(ly for ly in ir.layers if ly.op == "gru")
+    expected = sum(csd_digits(r) >= 3 for r in cell.w_ih.raw + cell.w_hh.raw)
+    est_cell = next(ly for ly in e.layers if ly.op == "gru")
+    assert est_cell.multipliers == expected + 2 * 8  # + the 2H gate products
+    assert est_cell.lutram == 0  # constants: no ROM
+    zero = estimate(gru_layer_ir(reuse_factor=1))  # all-zero weights: no matrix products at all
+    assert zero.layers[0].multipliers == 2 * 64

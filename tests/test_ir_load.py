@@ -134,7 +134,8 @@ def test_every_required_key_is_named_when_missing(projects):
         _refused(d, f"missing field '{k}'" if k != "layers" else "layers")
     for i, ly in enumerate(d0["layers"]):
         for k in ly:
-            if k in ("op", "reuse_factor", "sigmoid", "tanh"):  # op: dispatch; the others default
+            # op: dispatch; the others default
+            if k in ("op", "reuse_factor", "recurrent_reuse_factor", "sigmoid", "tanh"):
                 continue
             d = copy.deepcopy(d0)
             del d["layers"][i][k]

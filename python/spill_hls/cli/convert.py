@@ -17,6 +17,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--precision", metavar="TYPE", help='default precision, e.g. "ap_fixed<16,6,AP_RND,AP_SAT>"'
     )
     p.add_argument("--reuse-factor", type=int, metavar="N", help="reuse factor of every layer")
+    p.add_argument("--recurrent-reuse-factor", type=int, metavar="N",
+                   help="reuse factor of a GRU's recurrent matrix W_hh (default: its --reuse-factor)")
     p.add_argument("--part", help="FPGA part for Vitis HLS")
     p.add_argument("--clock-period", type=float, metavar="NS", help="clock period in ns")
     p.add_argument("--table-size", type=int, metavar="N", help="entries of the sigmoid and tanh tables")
@@ -36,6 +38,7 @@ def run(args: argparse.Namespace) -> int:
         args.table_size,
         args.part,
         args.clock_period,
+        args.recurrent_reuse_factor,
     )
     args.model = args.model or DEFAULT_MODEL
     ir = convert(args.model, args.output, cfg, force=args.force)
@@ -50,7 +53,8 @@ def run(args: argparse.Namespace) -> int:
         res = ir.tensor(ly.output)
         print(
             f"  {ly.name:<13} {ly.op:<14} -> {res.name}[{res.size}] {res.precision}  accum {ly.accum}  "
-            f"reuse {ly.reuse_factor}"
+            f"reuse {ly.reuse_factor}" + (f" (W_hh {ly.reuse_hh})" if getattr(ly, "reuse_hh", ly.reuse_factor)
+                                         != ly.reuse_factor else "")
         )
     for tb in ir.tables:
         print(

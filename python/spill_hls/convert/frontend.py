@@ -141,6 +141,7 @@ def _gru(c: GRUController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
         n_in=2 * h,
         hidden=h,
         reuse_factor=cfg.reuse_for("cell"),
+        recurrent_reuse_factor=cfg.recurrent_reuse_for("cell"),
         accum=accum,
         activation=act_p,
         table=tab_p,

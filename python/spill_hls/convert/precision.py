@@ -7,7 +7,7 @@ An hls4ml-shaped YAML file::
       ReuseFactor: 1
       Tables: {sigmoid: {Size: 1024, Range: 8, Indexing: round}, tanh: {Size: 1024, Range: 4}}
     LayerName:
-      cell: {Precision: {accum: "ap_fixed<40,16>"}, ReuseFactor: 4}
+      cell: {Precision: {accum: "ap_fixed<40,16>"}, ReuseFactor: 4, RecurrentReuseFactor: 8}
     Part: xcu50-fsvh2104-2-e
     ClockPeriod: 5
 
@@ -51,6 +51,7 @@ class TableConfig:
 class LayerConfig:
     precision: dict[str, str] = field(default_factory=dict)
     reuse_factor: int | None = None
+    recurrent_reuse_factor: int | None = None  # a GRU's W_hh (hls4ml's RecurrentReuseFactor)
 
 
 @dataclass
@@ -59,6 +60,7 @@ class HLSConfig:
 
     model: dict[str, str] = field(default_factory=dict)
     reuse_factor: int = 1
+    recurrent_reuse_factor: int | None = None  # every GRU's W_hh (None: its ReuseFactor)
     layers: dict[str, LayerConfig] = field(default_factory=dict)
     tables: dict[str, TableConfig] = field(
         default_factory=lambda: {k: TableConfig(*v) for k, v in DEFAULT_TABLES.items()}
@@ -87,12 +89,25 @@ class HLSConfig:
         lc = self.layers.get(layer)
         return lc.reuse_factor if lc and lc.reuse_factor else self.reuse_factor
 
+    def recurrent_reuse_for(self, layer: str) -> int | None:
+        """A GRU's W_hh reuse factor: RecurrentReuseFactor (layer, then model), else None (= ReuseFactor)."""
+        lc = self.layers.get(layer)
+        if lc and lc.recurrent_reuse_factor:
+            return lc.recurrent_reuse_factor
+        if lc and lc.reuse_factor and self.recurrent_reuse_factor is None:
+            return None  # the layer's own ReuseFactor then covers both matrices
+        return self.recurrent_reuse_factor
+
     def check_layers(self, known: dict[str, str]) -> None:
         """Refuse LayerName entries that name no layer, or classes the layer does not have."""
         for name, lc in self.layers.items():
             if name not in known:
                 raise SpillHlsError(f"config: LayerName.{name}: no such layer (layers: {', '.join(known)})")
             allowed = OPS[known[name]].CLASSES  # the classes the op takes
+            if lc.recurrent_reuse_factor is not None and known[name] != "gru":
+                raise SpillHlsError(
+                    f"config: LayerName.{name}.RecurrentReuseFactor: only a gru layer has a recurrent matrix"
+                )
             for cls in lc.precision:
                 if cls not in allowed:
                     raise SpillHlsError(
@@ -110,8 +125,8 @@ def resolve_accum(
 
 # ----- YAML
 _TOP_KEYS = {"Model", "LayerName", "Part", "ClockPeriod"}
-_MODEL_KEYS = {"Precision", "ReuseFactor", "Tables"}
-_LAYER_KEYS = {"Precision", "ReuseFactor"}
+_MODEL_KEYS = {"Precision", "ReuseFactor", "RecurrentReuseFactor", "Tables"}
+_LAYER_KEYS = {"Precision", "ReuseFactor", "RecurrentReuseFactor"}
 _TABLE_KEYS = {"Size", "Range", "Indexing"}
 
 
@@ -163,6 +178,8 @@ def config_from_dict(d: Any, where: str = "config") -> HLSConfig:
         cfg.model = _precisions(model["Precision"], "Model.Precision", CLASSES)
     if "ReuseFactor" in model:
         cfg.reuse_factor = _posint(model["ReuseFactor"], "Model.ReuseFactor")
+    if "RecurrentReuseFactor" in model:
+        cfg.recurrent_reuse_factor = _posint(model["RecurrentReuseFactor"], "Model.RecurrentReuseFactor")
     for fn, td in _mapping(model.get("Tables", {}) or {}, "Model.Tables").items():
         if fn not in DEFAULT_TABLES:
             raise SpillHlsError(f"config: Model.Tables: unknown table {shown(fn)} (known: sigmoid, tanh)")
@@ -189,6 +206,10 @@ def config_from_dict(d: Any, where: str = "config") -> HLSConfig:
                 raise SpillHlsError(f"config: LayerName.{name}.Precision must map classes to precisions")
         if "ReuseFactor" in ld:
             lc.reuse_factor = _posint(ld["ReuseFactor"], f"LayerName.{name}.ReuseFactor")
+        if "RecurrentReuseFactor" in ld:
+            lc.recurrent_reuse_factor = _posint(
+                ld["RecurrentReuseFactor"], f"LayerName.{name}.RecurrentReuseFactor"
+            )
         cfg.layers[str(name)] = lc
     if "Part" in d:
         try:
@@ -241,12 +262,15 @@ def apply_overrides(
     table_size: int | None = None,
     part: str | None = None,
     clock_period_ns: float | None = None,
+    recurrent_reuse_factor: int | None = None,
 ) -> HLSConfig:
     """Command-line options override the file's Model-level settings."""
     if precision is not None:
         cfg.model["default"] = canonical(precision)
     if reuse_factor is not None:
         cfg.reuse_factor = _posint(reuse_factor, "--reuse-factor")
+    if recurrent_reuse_factor is not None:
+        cfg.recurrent_reuse_factor = _posint(recurrent_reuse_factor, "--recurrent-reuse-factor")
     if table_size is not None:
         for t in cfg.tables.values():
             t.size = _table_size(table_size, "--table-size")

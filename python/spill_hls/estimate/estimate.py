@@ -22,8 +22,9 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from spill_hls.errors import SpillHlsError
+from spill_hls.estimate.csd import CSD_DSP_DIGITS, classify
 from spill_hls.estimate.parts import Family, Part, lookup_part
-from spill_hls.ir import GRU, IR, PID, Conv1DStream, Dense, Op, Table
+from spill_hls.ir import GRU, IR, PID, Conv1DStream, Dense, Table
 from spill_hls.ir.precision import Precision
 
 BUDGET_US = 100.0
@@ -243,15 +244,19 @@ def _matvec(
     products: int,
     n_in: int,
     n_out: int,
-    op: Op,
+    m: int,
     w_w: int,
     w_x: int,
     w_acc: int,
     label: str,
+    raw: list[int] | None = None,
 ) -> int:
-    """A product of a weight ROM with an input vector into n_out accumulators; returns its cycles."""
-    m = op.multipliers(products)
+    """A product of a weight ROM with an input vector into n_out accumulators on m multipliers;
+    returns its cycles. One-word banks (m = products: reuse factor 1) hold constants: with the
+    weights' raw words they are costed by value (`_constant_matvec`)."""
     issue = math.ceil(products / m)  # uses of each multiplier per tick
+    if issue == 1 and raw is not None:
+        return _constant_matvec(c, acc, raw, n_in, n_out, w_w, w_x, w_acc, label)
     acc.multipliers_of(m, w_w, w_x, c.fam)
     acc.rom(m, issue, w_w, c.fam)
     # accumulators: one register per output; a fabric adder per multiplier unless the DSP's own
@@ -270,6 +275,38 @@ def _matvec(
     path.clocked(issue - 1)  # the remaining products, one per cycle (II = 1)
     per_out = max(1, math.ceil(n_in / issue))  # products of one output summed in the same cycle
     for _ in range(max(1, math.ceil(math.log2(per_out + 1)))):
+        path.comb(t_add(w_acc))
+    return path.total()
+
+
+def _constant_matvec(
+    c: _Ctx, acc: _Acc, raw: list[int], n_in: int, n_out: int, w_w: int, w_x: int, w_acc: int, label: str
+) -> int:
+    """Constant weights (reuse factor 1): each product by its CSD digits (csd.py); the sums are fabric
+    adder trees (one accumulator-wide adder per non-zero term, bias included), registered once at the
+    layer's result; no ROM, so no read cycle. The published reuse-factor-1 modules show this: about
+    accumulator-width LUTs per product (D3: 27050 LUT for 1280 products at 18 bit) and no register per
+    product in the Resource strategy."""
+    cp = classify(raw, n_out, n_in)
+    dsp_each, _ = mult_cost(w_w, w_x, c.fam)
+    acc.multipliers += cp.dsp
+    if dsp_each > 0:
+        acc.dsp += cp.dsp * dsp_each
+    else:  # a narrow operand: even a 3-digit constant is cheaper as adders
+        acc.lut += cp.dsp * 2 * w_acc
+    acc.lut += cp.shift_adds * w_acc + sum(cp.terms_per_row) * w_acc
+    acc.ff += n_out * w_acc
+    acc.notes.append(
+        f"{label}: {n_in * n_out} constant products: {cp.dsp} on DSPs (>= {CSD_DSP_DIGITS} CSD digits), "
+        f"{cp.shift_adds} shift-adds, {cp.shifts} shifts, {cp.zeros} zeros; fabric adder trees"
+    )
+    path = _Path(c.usable)
+    if cp.dsp and dsp_each > 0:
+        c.mult(path, w_w, w_x)
+    elif cp.nonzero:
+        path.comb(t_add(w_acc))  # a shift-add
+    deepest = max(cp.terms_per_row, default=0)
+    for _ in range(math.ceil(math.log2(deepest + 1)) if deepest else 0):  # the tree, bias included
         path.comb(t_add(w_acc))
     return path.total()
 
@@ -301,7 +338,8 @@ def _dense(c: _Ctx, ly: Dense | Conv1DStream) -> LayerEstimate:
     else:
         n_in, n_out = ly.c_in * ly.kernel_size, ly.c_out
         acc.ff += ly.c_in * ly.buffer_length * x.width  # the line buffer: complete partition -> registers
-    cycles = _matvec(c, acc, ly.products(), n_in, n_out, ly, w.width, x.width, a.width, ly.name)
+    cycles = _matvec(c, acc, ly.products(), n_in, n_out, ly.multipliers(), w.width, x.width, a.width, ly.name,
+                     ly.weight.raw)
     path = _Path(c.usable)
     path.cycles = cycles
     if ly.activation == "relu":
@@ -321,8 +359,10 @@ def _gru(c: _Ctx, ly: GRU) -> LayerEstimate:
     act = Precision.parse(ly.activation)
     tab = Precision.parse(ly.table)
     # the two matrix-vector products run side by side (independent)
-    cyc_ih = _matvec(c, acc, ly.products_ih(), ly.n_in, 3 * h, ly, w.width, x.width, a.width, "W_ih x")
-    cyc_hh = _matvec(c, acc, ly.products_hh(), h, 3 * h, ly, w.width, st.width, a.width, "W_hh h")
+    cyc_ih = _matvec(c, acc, ly.products_ih(), ly.n_in, 3 * h, ly.multipliers_ih(), w.width, x.width, a.width,
+                     "W_ih x", ly.w_ih.raw)
+    cyc_hh = _matvec(c, acc, ly.products_hh(), h, 3 * h, ly.multipliers_hh(), w.width, st.width, a.width,
+                     "W_hh h", ly.w_hh.raw)
     path = _Path(c.usable)
     path.cycles = max(cyc_ih, cyc_hh)
     # r, z: pre-activation adds (2H), sigmoid lookups (2H)

@@ -1,11 +1,17 @@
-"""gru: PyTorch GRUCell, gate order (r, z, n), reset-after (kernels.h `gru`, IR.md section 4)."""
+"""gru: PyTorch GRUCell, gate order (r, z, n), reset-after (kernels.h `gru`, IR.md section 4).
+
+W_ih and W_hh have their own reuse factors, as hls4ml gives them (`ReuseFactor`,
+`RecurrentReuseFactor`): `reuse_factor` is W_ih's, `recurrent_reuse_factor` W_hh's (None: the same).
+The kernel is one pipelined function, so its interval is the larger of the two.
+"""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
-from spill_hls.ir.core import Const, check
+from spill_hls.ir.core import MAX_REUSE, Const, check
 from spill_hls.ir.ops.base import Op
 
 if TYPE_CHECKING:
@@ -23,7 +29,7 @@ class GRU(Op):
     output: str  # the hidden-state tensor (role "state")
     n_in: int
     hidden: int
-    reuse_factor: int
+    reuse_factor: int  # W_ih's
     accum: str
     activation: str  # gate pre-activations = table inputs
     table: str  # gate values r, z, n (table outputs)
@@ -33,7 +39,22 @@ class GRU(Op):
     b_hh: Const
     sigmoid: str = "sigmoid"
     tanh: str = "tanh"
+    recurrent_reuse_factor: int | None = None  # W_hh's; None: reuse_factor
     op: Literal["gru"] = "gru"
+
+    @property
+    def reuse_hh(self) -> int:
+        return self.reuse_factor if self.recurrent_reuse_factor is None else self.recurrent_reuse_factor
+
+    def interval(self) -> int:
+        """The kernel's initiation interval: the slower of the two matrix-vector products."""
+        return max(self.reuse_factor, self.reuse_hh)
+
+    def multipliers_ih(self) -> int:
+        return max(1, math.ceil(self.products_ih() / self.reuse_factor))
+
+    def multipliers_hh(self) -> int:
+        return max(1, math.ceil(self.products_hh() / self.reuse_hh))
 
     def products(self) -> int:
         return self.products_ih() + self.products_hh()
@@ -46,6 +67,9 @@ class GRU(Op):
 
     def check(self, ir: IR, n_in: int) -> None:
         h = self.hidden
+        rr = self.recurrent_reuse_factor
+        check(rr is None or 1 <= rr <= MAX_REUSE,
+              f"{self.name}: recurrent reuse factor {rr} outside [1, {MAX_REUSE}]")
         check(n_in == self.n_in and ir.tensor(self.output).size == h, f"{self.name}: sizes")
         check(ir.tensor(self.output).role == "state", f"{self.name}: hidden state must be a state tensor")
         for k, shape in (
