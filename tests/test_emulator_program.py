@@ -1,6 +1,7 @@
-"""The C++ emulator checks what it reads even where Python's validation is bypassed: a missing or
-mistyped required field is refused by name (no defaults), sizes do not overflow, and a table index
-can never read outside its table (D1 at the C++ boundary)."""
+"""The C++ emulator reads ir.json's own mapping (IR.to_dict(), one schema) and checks it even where
+Python's validation is bypassed: a missing or mistyped required field is refused by name (no
+defaults), sizes do not overflow, and a table index can never read outside its table (D1 at the
+C++ boundary)."""
 
 from __future__ import annotations
 
@@ -12,13 +13,12 @@ from spill_hls._core import emulator as _emu
 
 from spill_hls.convert.api import convert
 from spill_hls.convert.precision import HLSConfig
-from spill_hls.ir.program import program
 
 
 @pytest.fixture(scope="module")
 def programs(tmp_path_factory):
     root = tmp_path_factory.mktemp("prog")
-    return {name: program(convert(f"builtin:{name}", root / name, HLSConfig())) for name in ("gru16", "pid")}
+    return {name: convert(f"builtin:{name}", root / name, HLSConfig()).to_dict() for name in ("gru16", "pid")}
 
 
 def _refused(prog, needle):
@@ -30,16 +30,16 @@ def _refused(prog, needle):
 def test_every_required_layer_field_is_named_when_missing(programs):
     for prog in programs.values():
         for i, ly in enumerate(prog["layers"]):
-            for k in ly:
-                if k == "bias" and ly["op"] == "dense":
-                    continue  # a dense layer without bias is valid (zeros)
+            for k in ly:  # every field of every op is read, and required (a null bias too) ...
+                if k.endswith("reuse_factor"):
+                    continue  # ... but reuse factors: pragmas and the estimate only, never a value
                 p = copy.deepcopy(prog)
                 del p["layers"][i][k]
                 _refused(p, f"missing field '{k}'")
     p = copy.deepcopy(programs["gru16"])
     del p["layers"][2]["w_hh"]["raw"]
     _refused(p, "missing field 'raw'")
-    for k in ("source", "format", "bound_raw"):
+    for k in ("source", "precision", "bound_raw", "feedback"):
         p = copy.deepcopy(programs["pid"])
         del p["output"][k]
         _refused(p, f"missing field '{k}'")
@@ -52,9 +52,15 @@ def test_every_required_layer_field_is_named_when_missing(programs):
         (("tensors", 1, "size"), "16", "field 'size'"),
         (("layers", 0, "inputs"), "e", "field 'inputs'"),
         (("layers", 0, "weight"), [1, 2], "expected a mapping"),
-        (("tables", 0, "index_format"), (42, 4, False, 0, 0, 0), "index format"),
-        (("tables", 0, "index_format"), (32, 4, False, 0, 0, 0), "index format"),
-        (("tables", 0, "index_format"), "ap_ufixed<10,4>", "a format must be"),
+        (("tables", 0, "index_precision"), "ap_ufixed<42,4>", "index format"),
+        (("tables", 0, "index_precision"), "ap_ufixed<32,4>", "index format"),
+        (("tables", 0, "index_precision"), [10, 4], "a precision must be a string"),
+        (("tables", 0, "index_precision"), "ap_ufixed<10,4,AP_BAD>", "field 'index_precision': "),
+        (("layers", 0, "output"), "nonesuch", "no tensor named 'nonesuch'"),
+        (("layers", 2, "sigmoid"), "tanh_", "no table named 'tanh_'"),
+        (("layers", 0, "activation"), "gelu", "is not linear or relu"),
+        (("layers", 0, "op"), "lstm", "unknown op 'lstm'"),
+        (("layers", 0, "n_in"), True, "field 'n_in' has the wrong type"),
         (("layers",), {}, "expected a list"),
     ],
 )
@@ -72,7 +78,7 @@ def test_conv_buffer_size_check_does_not_overflow(tmp_path):
 
     torch.manual_seed(0)
     save_model(tmp_path / "tcn.pt", TCNController(4, 3, (1, 2, 4), clip=20.0).eval())
-    prog = program(convert(tmp_path / "tcn.pt", tmp_path / "p", HLSConfig()))
+    prog = convert(tmp_path / "tcn.pt", tmp_path / "p", HLSConfig()).to_dict()
     ly = next(ly for ly in prog["layers"] if ly["op"] == "conv1d_stream")
     ly["dilation"] = 1 << 30  # (k - 1) * d in 32 bits would wrap
     _refused(prog, "conv shapes")

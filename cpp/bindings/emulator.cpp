@@ -1,11 +1,15 @@
-// Python face of the emulator (spill_hls._core.emulator): a program dict (built from ir.json by
-// spill_hls.verify.emulator, formats as (W, I, signed, q, o, N) tuples, constants as raw ints)
-// in; numpy batches in and out. Every field an op needs is required: a missing, null or mistyped
-// one is a ValueError naming it, never a default that would compute something else.
+// Python face of the emulator (spill_hls._core.emulator): ir.json's own mapping in
+// (IR.to_dict(), the schema of python/spill_hls/convert/IR.md, with its field names: tensors and
+// tables named, precisions as strings, constants with their raw words); numpy batches in and out.
+// Every field that takes part in the arithmetic is required: a missing, null or mistyped one is a
+// ValueError naming it, never a default that would compute something else. Reuse factors set
+// pragmas and the estimate only (IR.md: they never change a value) and are not read. Precision strings are parsed by
+// the one parser, spill_hls.fixed.parse_format; each op reads its own fields (emulator/ops/<op>.hpp).
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <map>
 #include <memory>
 #include <string>
 #include <tuple>
@@ -20,132 +24,176 @@ using namespace spill_hls::emu;
 namespace {
 
 using FormatTuple = std::tuple<int, int, bool, int, int, int>;
+using Names = std::map<std::string, int>;
 
-Format to_format(const py::handle& h, const std::string& where) {
-    FormatTuple t;
-    try {
-        t = h.cast<FormatTuple>();
-    } catch (const py::cast_error&) {
-        throw py::value_error(where + ": a format must be (W, I, signed, q, o, N)");
+/// The fields of one ir.json object, read by name; `where` names the object in every refusal.
+class Fields {
+  public:
+    Fields(const py::handle& h, std::string where, const Names* tensors = nullptr, const Names* tables = nullptr)
+        : where_(std::move(where)), tensors_(tensors), tables_(tables) {
+        if (!py::isinstance<py::dict>(h)) throw py::value_error(where_ + ": expected a mapping");
+        d_ = py::reinterpret_borrow<py::dict>(h);
     }
-    Format f{std::get<0>(t), std::get<1>(t), std::get<2>(t), spill_hls::fx::QMode(std::get<3>(t)),
-             spill_hls::fx::OMode(std::get<4>(t)), std::get<5>(t)};
-    if (const char* e = spill_hls::fx::format_error(f)) throw py::value_error(where + ": " + e);
-    return f;
-}
 
-py::dict as_dict(const py::handle& h, const std::string& where) {
-    if (!py::isinstance<py::dict>(h)) throw py::value_error(where + ": expected a mapping");
-    return py::reinterpret_borrow<py::dict>(h);
-}
-
-py::list as_list(const py::handle& h, const std::string& where) {
-    if (!py::isinstance<py::list>(h)) throw py::value_error(where + ": expected a list");
-    return py::reinterpret_borrow<py::list>(h);
-}
-
-/// A required field: missing, null or of another type is refused with the field's name.
-template <class T>
-T req(const py::dict& d, const char* k, const std::string& where) {
-    if (!d.contains(k) || d[k].is_none()) throw py::value_error(where + ": missing field '" + k + "'");
-    try {
-        return d[k].cast<T>();
-    } catch (const py::cast_error&) {
-        throw py::value_error(where + ": field '" + k + "' has the wrong type or is out of range");
+    [[noreturn]] void fail(const char* k, const std::string& why) const {
+        throw py::value_error(where_ + ": field '" + k + "': " + why);
     }
-}
 
-/// An optional reference (the output's feedback tensor): null or absent is -1.
-int opt_index(const py::dict& d, const char* k, const std::string& where) {
-    return d.contains(k) && !d[k].is_none() ? req<int>(d, k, where) : -1;
-}
+    /// Present and not null.
+    bool has(const char* k) const { return d_.contains(k) && !d_[k].is_none(); }
 
-Const to_const(const py::dict& d, const char* k, const std::string& where) {
-    const py::dict cd = as_dict(req<py::object>(d, k, where), where + "." + k);
-    Const c;
-    c.f = to_format(req<py::object>(cd, "format", where + "." + k), where + "." + k);
-    c.raw = req<std::vector<int64_t>>(cd, "raw", where + "." + k);
-    return c;
-}
+    /// A field that may be null (a dense layer's bias, the output's feedback), but not absent.
+    bool is_null(const char* k) const {
+        if (!d_.contains(k)) throw py::value_error(where_ + ": missing field '" + k + "'");
+        return d_[k].is_none();
+    }
 
-/// A dense layer's bias may be absent (null): zeros of the weight's format.
-Const opt_const(const py::dict& d, const char* k, const std::string& where) {
-    return d.contains(k) && !d[k].is_none() ? to_const(d, k, where) : Const{};
-}
+    py::object get(const char* k) const {
+        if (!has(k)) throw py::value_error(where_ + ": missing field '" + k + "'");
+        return d_[k];
+    }
 
-Program to_program(const py::dict& d) {
+    template <class T>
+    T as(const char* k) const {
+        const py::object v = get(k);
+        // a bool is not a number here, and a string is not a list of anything
+        if constexpr (!std::is_same_v<T, bool>)
+            if (py::isinstance<py::bool_>(v)) wrong(k);
+        if constexpr (!std::is_same_v<T, std::string>)
+            if (py::isinstance<py::str>(v)) wrong(k);
+        try {
+            return v.cast<T>();
+        } catch (const py::cast_error&) {
+            wrong(k);
+        }
+    }
+
+    int integer(const char* k) const { return as<int>(k); }
+    int64_t int64(const char* k) const { return as<int64_t>(k); }
+    double number(const char* k) const { return as<double>(k); }
+    std::string text(const char* k) const { return as<std::string>(k); }
+
+    /// A precision string, parsed by spill_hls.fixed.parse_format and checked by the core.
+    Format precision(const char* k) const {
+        const py::object v = get(k);
+        if (!py::isinstance<py::str>(v)) fail(k, "a precision must be a string like 'ap_fixed<16,6>'");
+        FormatTuple t;
+        try {
+            t = py::module_::import("spill_hls.fixed").attr("parse_format")(v).attr("spec").cast<FormatTuple>();
+        } catch (py::error_already_set& e) {
+            fail(k, py::str(e.value()).cast<std::string>());
+        }
+        Format f{std::get<0>(t), std::get<1>(t), std::get<2>(t), spill_hls::fx::QMode(std::get<3>(t)),
+                 spill_hls::fx::OMode(std::get<4>(t)), std::get<5>(t)};
+        if (const char* e = spill_hls::fx::format_error(f)) fail(k, e);
+        return f;
+    }
+
+    /// A Const {shape, precision, source, raw}: the emulator reads shape, precision and raw.
+    Const constant(const char* k) const {
+        const Fields c(get(k), where_ + "." + k);
+        Const out;
+        out.shape = c.as<std::vector<int64_t>>("shape");
+        out.precision = c.precision("precision");
+        out.raw = c.as<std::vector<int64_t>>("raw");
+        int64_t n = 1;
+        for (int64_t s : out.shape) {
+            if (s < 0 || s > (int64_t(1) << 40)) c.fail("shape", "a dimension outside [0, 2^40]");
+            n *= s;
+            if (n > (int64_t(1) << 40)) c.fail("shape", "too many values");
+        }
+        if (n != int64_t(out.raw.size())) c.fail("raw", "its length does not match the shape");
+        return out;
+    }
+
+    int tensor(const char* k) const { return ref(k, tensors_, "tensor"); }
+    int table(const char* k) const { return ref(k, tables_, "table"); }
+    std::vector<int> tensor_list(const char* k) const {
+        std::vector<int> out;
+        for (const std::string& n : as<std::vector<std::string>>(k)) out.push_back(lookup(k, tensors_, "tensor", n));
+        return out;
+    }
+
+    py::list list(const char* k) const {
+        const py::object v = get(k);
+        if (!py::isinstance<py::list>(v)) fail(k, "expected a list");
+        return py::reinterpret_borrow<py::list>(v);
+    }
+
+  private:
+    py::dict d_;
+    std::string where_;
+    const Names* tensors_;
+    const Names* tables_;
+
+    [[noreturn]] void wrong(const char* k) const {
+        throw py::value_error(where_ + ": field '" + k + "' has the wrong type or is out of range");
+    }
+    int ref(const char* k, const Names* names, const char* what) const {
+        return lookup(k, names, what, text(k));
+    }
+    int lookup(const char* k, const Names* names, const char* what, const std::string& n) const {
+        if (names != nullptr) {
+            const auto it = names->find(n);
+            if (it != names->end()) return it->second;
+        }
+        fail(k, std::string("no ") + what + " named '" + n.substr(0, 40) + "'");
+    }
+};
+
+Program to_program(const py::handle& h) {
+    const Fields top(h, "ir");
     Program p;
-    p.input = to_format(req<py::object>(d, "input", "program"), "input");
-    for (const auto& th : as_list(req<py::object>(d, "tensors", "program"), "tensors")) {
-        const py::dict t = as_dict(th, "tensors");
+    p.input_precision = top.precision("input_precision");
+    Names tensors, tables;
+    for (const auto& th : top.list("tensors")) {
         TensorSpec s;
-        s.name = req<std::string>(t, "name", "tensor");
-        s.size = req<int>(t, "size", s.name);
-        s.f = to_format(req<py::object>(t, "format", s.name), s.name);
-        s.state = req<bool>(t, "state", s.name);
+        s.name = Fields(th, "tensors").text("name");
+        const Fields t(th, "tensor " + s.name);
+        s.size = t.integer("size");
+        s.precision = t.precision("precision");
+        s.role = t.text("role");
+        if (!tensors.emplace(s.name, int(p.tensors.size())).second) t.fail("name", "a second tensor of this name");
         p.tensors.push_back(s);
     }
-    for (const auto& th : as_list(req<py::object>(d, "tables", "program"), "tables")) {
-        const py::dict t = as_dict(th, "tables");
+    for (const auto& th : top.list("tables")) {
         TableSpec s;
-        s.name = req<std::string>(t, "name", "table");
-        s.size = req<int>(t, "size", s.name);
-        s.range = req<int>(t, "range", s.name);
-        s.index_f = to_format(req<py::object>(t, "index_format", s.name), s.name);
-        s.values = to_const(t, "values", s.name);
+        s.name = Fields(th, "tables").text("name");
+        const Fields t(th, "table " + s.name);
+        s.size = t.integer("size");
+        const double r = t.number("range");
+        if (!(r >= 1 && r <= double(1 << 30) && double(int(r)) == r)) t.fail("range", "not an integer in [1, 2^30]");
+        s.range = int(r);
+        s.index_precision = t.precision("index_precision");
+        s.values = t.constant("values");
+        if (!tables.emplace(s.name, int(p.tables.size())).second) t.fail("name", "a second table of this name");
         p.tables.push_back(s);
     }
-    for (const auto& lh : as_list(req<py::object>(d, "layers", "program"), "layers")) {
-        const py::dict l = as_dict(lh, "layers");
+    for (const auto& lh : top.list("layers")) {
+        const std::string name = Fields(lh, "layers").text("name");
+        const Fields l(lh, name, &tensors, &tables);
         LayerSpec s;
-        s.name = req<std::string>(l, "name", "layer");
-        s.op = req<std::string>(l, "op", s.name);
-        s.inputs = req<std::vector<int>>(l, "inputs", s.name);
-        s.output = req<int>(l, "output", s.name);
-        s.accum = to_format(req<py::object>(l, "accum", s.name), s.name + ".accum");
-        // each op's fields are all required: no defaults that could run another computation
-        if (s.op == "dense" || s.op == "conv1d_stream") {
-            s.relu = req<bool>(l, "relu", s.name);
-            s.weight = to_const(l, "weight", s.name);
-            s.bias = s.op == "dense" ? opt_const(l, "bias", s.name) : to_const(l, "bias", s.name);
-        }
-        if (s.op == "conv1d_stream") {
-            s.buffer = req<int>(l, "buffer", s.name);
-            s.c_in = req<int>(l, "c_in", s.name);
-            s.c_out = req<int>(l, "c_out", s.name);
-            s.kernel = req<int>(l, "kernel", s.name);
-            s.dilation = req<int>(l, "dilation", s.name);
-        } else if (s.op == "gru") {
-            s.hidden = req<int>(l, "hidden", s.name);
-            s.act = to_format(req<py::object>(l, "act", s.name), s.name + ".act");
-            s.table = to_format(req<py::object>(l, "table", s.name), s.name + ".table");
-            s.w_ih = to_const(l, "w_ih", s.name);
-            s.w_hh = to_const(l, "w_hh", s.name);
-            s.b_ih = to_const(l, "b_ih", s.name);
-            s.b_hh = to_const(l, "b_hh", s.name);
-            s.sigmoid = req<int>(l, "sigmoid", s.name);
-            s.tanh = req<int>(l, "tanh", s.name);
-        } else if (s.op == "pid") {
-            s.integral = req<int>(l, "integral", s.name);
-            s.prev_error = req<int>(l, "prev_error", s.name);
-            s.gains = to_const(l, "gains", s.name);
-            s.limit = to_const(l, "limit", s.name);
-        }
+        s.name = name;
+        s.op = l.text("op");
+        s.inputs = l.tensor_list("inputs");
+        s.output = l.tensor("output");
+        s.accum = l.precision("accum");
+        s.fields = read_op(s.op, l);  // each op's fields are all required: no defaults
         p.layers.push_back(s);
     }
-    const py::dict o = as_dict(req<py::object>(d, "output", "program"), "output");
-    p.output.source = req<int>(o, "source", "output");
-    p.output.f = to_format(req<py::object>(o, "format", "output"), "output");
-    p.output.bound_raw = req<int64_t>(o, "bound_raw", "output");
-    p.output.feedback = opt_index(o, "feedback", "output");
+    const Fields o(top.get("output"), "output", &tensors);
+    p.output.source = o.tensor("source");
+    p.output.precision = o.precision("precision");
+    p.output.bound_raw = o.int64("bound_raw");
+    p.output.feedback = o.is_null("feedback") ? -1 : o.tensor("feedback");  // null: no feedback
     return p;
 }
 
 using InD = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
-std::unique_ptr<Emulator> make(const py::dict& program, int batch, int threads) {
+std::unique_ptr<Emulator> make(const py::dict& ir, int batch, int threads) {
     try {
-        return std::make_unique<Emulator>(to_program(program), batch, threads);
+        return std::make_unique<Emulator>(to_program(ir), batch, threads);
     } catch (const std::invalid_argument& e) {
         throw py::value_error(std::string("emulator: ") + e.what());
     }
@@ -169,8 +217,7 @@ py::tuple step(Emulator& em, InD s) {
 py::dict counters(Emulator& em) {
     py::dict d;
     const Counters& c = em.counters();
-    for (size_t i = 0; i < c.names.size(); ++i)
-        d[py::str(c.names[i])] = py::make_tuple(c.saturations[i], c.wraps[i]);
+    for (size_t i = 0; i < c.names.size(); ++i) d[py::str(c.names[i])] = py::make_tuple(c.saturations[i], c.wraps[i]);
     return d;
 }
 
@@ -188,11 +235,11 @@ namespace spill_hls {
 void bind_emulator(pybind11::module_& m) {
     auto e = m.def_submodule("emulator", "fixed-point emulator of a controller IR");
     py::class_<Emulator>(e, "Emulator")
-        .def(py::init(&make), py::arg("program"), py::arg("batch"), py::arg("threads") = 1)
+        .def(py::init(&make), py::arg("ir"), py::arg("batch"), py::arg("threads") = 1,
+             "The emulator of an IR's mapping (spill_hls.ir.IR.to_dict(), the ir.json schema).")
         .def_property_readonly("batch", &Emulator::batch)
         .def("reset", &Emulator::reset, py::arg("spills"), "Clear the state of the listed spills.")
-        .def("step", &step, py::arg("s"),
-             "Advance every spill one tick: s (batch,) -> (action float64, raw int64).")
+        .def("step", &step, py::arg("s"), "Advance every spill one tick: s (batch,) -> (action float64, raw int64).")
         .def("counters", &counters, "{variable: (saturations, wraps)} since the last clear.")
         .def("clear_counters", [](Emulator& em) { em.counters().clear(); })
         .def_property("misround", &Emulator::misround, &Emulator::set_misround,

@@ -34,7 +34,7 @@ from spill_hls.ir.core import (
 )
 from spill_hls.ir.ops import OPS, Layer
 from spill_hls.ir.precision import MAX_LITERAL_WIDTH, Precision
-from spill_hls.ir.program import emulator, program
+from spill_hls.ir.program import emulator
 
 IR_FORMAT = "spill-hls-ir"
 IR_VERSION = 1
@@ -198,4 +198,4 @@ def validate(ir: IR) -> None:
     clock = ir.target.clock_period_ns
     check(CLOCK_MIN_NS <= clock < CLOCK_MAX_NS,
           f"clock period {clock:g} ns outside [{CLOCK_MIN_NS:g}, {CLOCK_MAX_NS:g})")
-    emulator(program(ir), 1)  # what only the emulator knows (its 126-bit intermediates), by its own rule
+    emulator(ir.to_dict(), 1)  # what only the emulator knows (its 126-bit intermediates), by its own rule

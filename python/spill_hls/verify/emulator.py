@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from spill_hls.ir import IR, load_ir
-from spill_hls.ir.program import emulator, program
+from spill_hls.ir.program import emulator
 
 
 class Emulator:
@@ -23,8 +23,7 @@ class Emulator:
 
     def __init__(self, ir: IR | str | Path, batch: int, threads: int = 1, misround: bool = False) -> None:
         self.ir = ir if isinstance(ir, IR) else load_ir(ir)
-        self._program = program(self.ir)
-        self._em = emulator(self._program, int(batch), int(threads))
+        self._em = emulator(self.ir.to_dict(), int(batch), int(threads))  # ir.json's schema
         self._em.misround = bool(misround)
 
     @property
