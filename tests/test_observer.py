@@ -13,11 +13,18 @@ import torch
 
 from spill_hls.artifact import load_model_with_payload, save_model
 from spill_hls.controllers import HarmonicObserver, ObserverParams, ObserverResidual, PIDController
+from spill_hls.controllers.observer import ObserverHypotheses
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillBatch, SpillConfig, SpillModel
 from spill_hls.sim.model import transit_cycle_system
 from spill_hls.sim.sets import evaluation_seeds, training_seeds
-from spill_hls.training.observer_tune import coordinate_search, initial_e_prior
+from spill_hls.training.observer_tune import (
+    ObserverTuneConfig,
+    Randomization,
+    coordinate_search,
+    initial_e_prior,
+    train_observer,
+)
 
 CFG = SpillConfig()
 torch.set_num_threads(1)   # the loop is small ops: threads only add synchronisation (tune_threads)
@@ -62,7 +69,7 @@ def test_observer_replays_the_plants_actuator_exactly() -> None:
         s = model.step(state, action)
         assert torch.equal(obs._act.i_f, state.i_f) if obs._k else True
         action = obs.step(s)
-        assert torch.equal(obs._i_f_end, state.i_f[0])
+        assert torch.equal(obs._i_f_end[:, 0], state.i_f[0])
 
 
 def test_observer_far_ahead_of_the_pid() -> None:
@@ -161,3 +168,108 @@ def test_cli_evaluate_of_an_observer_built_for_another_config_is_one_line(tmp_pa
     r = subprocess.run([sys.executable, "-m", "spill_hls", "evaluate", str(path), "--spills", "2"],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "latency differ" in r.stderr, r.stderr
+
+
+# --- the self-calibrating observer (machine hypotheses) ----------------------------------------
+
+def test_hypotheses_are_validated_and_fixed_by_default() -> None:
+    assert ObserverHypotheses().fixed and ObserverHypotheses(latency=[0]).fixed
+    assert not ObserverHypotheses(latency=(0, 1)).fixed
+    assert ObserverHypotheses(latency=(0, 1), slow_fraction=(0.7, 1.0, 1.3)).count == 6
+    with pytest.raises(ValueError, match="latency"):
+        ObserverHypotheses(latency=(0, 0))
+    with pytest.raises(ValueError, match="slow_fraction"):
+        ObserverHypotheses(slow_fraction=(0.0, 1.0))
+    with pytest.raises(ValueError, match="machine_temper"):
+        ObserverHypotheses(machine_temper=-1.0)
+    with pytest.raises(ValueError, match="latency"):     # latency 2 - 2 = 0 is no machine
+        HarmonicObserver(CFG, hypotheses=ObserverHypotheses(latency=(-2, 0)))
+    # a fixed observer's model.pt is what it was before the hypotheses existed
+    assert "hypotheses" not in HarmonicObserver(CFG).hyperparameters()
+
+
+def test_one_machine_hypothesis_is_the_observer_built_for_that_machine() -> None:
+    """Hypotheses go through the model's own functions with changed SpillConfig fields: a single
+    hypothesis 'latency + 1, slow share x 1.3' acts exactly like the observer built for it."""
+    other = replace(CFG, latency=CFG.latency + 1, slow_fraction=CFG.slow_fraction * 1.3)
+    spills = SpillBatch.draw(training_seeds(3), other)
+    one = HarmonicObserver(CFG, ObserverParams(bank=3),
+                           hypotheses=ObserverHypotheses(latency=(1,), slow_fraction=(1.3,)))
+    one.strict = False
+    built = HarmonicObserver(other, ObserverParams(bank=3))
+    with torch.no_grad():
+        assert torch.equal(run_loop(one, spills).action, run_loop(built, spills).action)
+
+
+def test_every_actuator_hypothesis_replays_its_machine_exactly() -> None:
+    """Each latency hypothesis's screened current is its own plant's, bit for bit (float64)."""
+    hyp = ObserverHypotheses(latency=(0, 1), slow_fraction=(1.0, 1.3))
+    obs = HarmonicObserver(CFG, ObserverParams(bank=3), hypotheses=hyp)
+    obs.strict = False
+    runs = []
+    for lat in (CFG.latency, CFG.latency + 1):
+        spills = SpillBatch.draw(training_seeds(2), replace(CFG, latency=lat), dtype=torch.float64)
+        model = SpillModel.for_spills(spills)
+        runs.append((model, model.initial_state(spills)))
+    obs.reset(SpillBatch.draw(training_seeds(2), CFG, dtype=torch.float64))
+    assert len(obs._acts) == 2 and obs._ng == 4 and obs._x.shape[1] == 12
+    action = torch.zeros(2, dtype=torch.float64)
+    for k in range(40):
+        for model, state in runs:
+            s = model.step(state, action)
+        for (_, state), act in zip(runs, obs._acts, strict=True):
+            assert torch.equal(act.i_f, state.i_f) or k == 0
+        action = obs.step(s)
+
+
+def test_self_calibrating_observer_survives_a_longer_latency() -> None:
+    spills = SpillBatch.draw(evaluation_seeds(12), replace(CFG, latency=CFG.latency + 1))
+    fixed = HarmonicObserver(CFG)
+    adaptive = HarmonicObserver(CFG, hypotheses=ObserverHypotheses(latency=(0, 1)))
+    fixed.strict = adaptive.strict = False
+    with torch.no_grad():
+        f = run_loop(fixed, spills).sdf.mean().item()
+        a = run_loop(adaptive, spills).sdf.mean().item()
+    assert a > 0.75 and a > f + 0.2, (a, f)
+
+
+def test_self_calibrating_observer_round_trips_through_model_pt(tmp_path) -> None:
+    hyp = ObserverHypotheses(latency=(0, 1), slow_fraction=(0.7, 1.0), machine_temper=0.05)
+    obs = HarmonicObserver(CFG, ObserverParams(bank=1), hypotheses=hyp)
+    back, payload = load_model_with_payload(save_model(tmp_path / "a.pt", obs, {"method": "test"}))
+    assert payload["hyperparameters"]["hypotheses"]["latency"] == [0, 1]
+    assert back.hypotheses == hyp and "4 machine hypotheses" in back.summary()
+    spills = SpillBatch.draw(training_seeds(2), CFG)
+    with torch.no_grad():
+        assert torch.equal(run_loop(obs, spills).action, run_loop(back, spills).action)
+
+
+def test_randomization_draws_valid_machines_and_the_search_scores_all_of_them() -> None:
+    rnd = Randomization(factors=(("slow_fraction", (0.7, 1.3)), ("f_screen", (0.7, 1.5))),
+                        choices=(("latency", (2, 3)),), configs=4, seed=1)
+    machines = rnd.draw(CFG)
+    assert machines == rnd.draw(CFG) and sorted(m.latency for m in machines) == [2, 2, 3, 3]
+    assert all(0.35 <= m.slow_fraction <= 0.65 and 1400 <= m.f_screen <= 3000 for m in machines)
+    with pytest.raises(ValueError, match="randomise"):
+        Randomization(factors=(("c0", (0.9, 1.1)),))
+    tune = ObserverTuneConfig(train_spills=2, rounds=1, factors=(2.0,), val_spills=1,
+                              start=ObserverParams(bank=1), hypotheses=ObserverHypotheses(latency=(0, 1)),
+                              randomize=Randomization(choices=(("latency", (2, 3)),), configs=2))
+    result = train_observer(tune, progress=False)
+    prov = result.provenance
+    assert prov["machines"] == [{}, {"latency": 3}]
+    assert prov["training"]["randomize"]["choices"] == {"latency": [2.0, 3.0]}
+    assert result.controller.hypotheses.latency == (0, 1) and 0.0 < prov["validation_sdf"] <= 1.0
+
+
+def test_cli_refuses_bad_hypotheses_and_randomisations_in_one_line(tmp_path) -> None:
+    out = str(tmp_path / "x.pt")
+    for args, why in ((("observer", "--hypotheses", "latency=0.5"), "whole cycles"),
+                      (("observer", "--hypotheses", "latency=0,1 colour=2"), "unknown field"),
+                      (("observer", "--randomize", "c0=0.9:1.1"), "cannot randomise"),
+                      (("observer", "--randomize", "latency=2|3", "--machines", "9",
+                        "--train-spills", "4"), "more than --train-spills"),
+                      (("pid-grid", "--hypotheses", "latency=0,1"), "for train observer")):
+        r = subprocess.run([sys.executable, "-m", "spill_hls", "train", *args, "-o", out],
+                           capture_output=True, text=True, timeout=300)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1 and why in r.stderr, (args, r.stderr)

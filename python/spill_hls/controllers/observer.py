@@ -18,7 +18,7 @@ shared review "observer-2026-12-15" and bench/results/observer.md.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -76,6 +76,82 @@ class ObserverParams:
         return ObserverParams(**{**asdict(self), **changes})
 
 
+def _as_tuple(value: Any) -> Any:
+    return tuple(value) if isinstance(value, list) else value
+
+
+@dataclass(frozen=True)
+class ObserverHypotheses:
+    """What the observer does not know exactly about the machine, as sets of hypotheses.
+
+    Each set is relative to the SpillConfig the observer is built for (offsets of the latency,
+    factors on the others); a set of one nominal value is "known exactly". The default, all
+    singletons, is the fixed observer. Every combination is a machine hypothesis: a SpillConfig
+    with those fields changed, whose commanded current is replayed through the model's own
+    actuator (`SpillModel.actuate`) and whose transit is inverted with the model's own
+    `transit_cycle_system`; each carries a full mains bank, so the bank's hypothesis axis becomes
+    (machine x mains frequency) and the harmonic regression's likelihood mixes them all. Each
+    hypothesis predicts for its own latency and screening.
+    """
+
+    latency: tuple[int, ...] = (0,)             #: offsets from config.latency (cycles)
+    f_screen: tuple[float, ...] = (1.0,)        #: factors on config.f_screen
+    slow_fraction: tuple[float, ...] = (1.0,)   #: factors on config.slow_fraction
+    slow_mean: tuple[float, ...] = (1.0,)       #: factors on config.slow_mean
+    machine_temper: float = 1.0                 #: scale of the machine hypotheses' log-likelihoods
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            object.__setattr__(self, f.name, _as_tuple(getattr(self, f.name)))
+        t = self.machine_temper
+        if not (isinstance(t, (int, float)) and not isinstance(t, bool) and math.isfinite(t)
+                and 0.0 <= t <= 10.0):
+            raise ValueError(f"ObserverHypotheses.machine_temper must be in [0, 10], got {t!r}")
+
+        def need(ok: bool, what: str) -> None:
+            if not ok:
+                raise ValueError(f"ObserverHypotheses.{what}")
+        need(isinstance(self.latency, tuple) and 1 <= len(self.latency) <= 8
+             and all(isinstance(v, int) and not isinstance(v, bool) and -8 <= v <= 8
+                     for v in self.latency) and len(set(self.latency)) == len(self.latency),
+             f"latency must be 1 to 8 distinct integer offsets in [-8, 8], got {self.latency!r}")
+        for name in ("f_screen", "slow_fraction", "slow_mean"):
+            v = getattr(self, name)
+            need(isinstance(v, tuple) and 1 <= len(v) <= 16 and len(set(v)) == len(v)
+                 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                         and math.isfinite(x) and 0.0 < x <= 10.0 for x in v),
+                 f"{name} must be 1 to 16 distinct factors in (0, 10], got {v!r}")
+        need(self.count <= 64, f"at most 64 machine hypotheses, got {self.count}")
+
+    @property
+    def count(self) -> int:
+        return len(self.latency) * len(self.f_screen) * len(self.slow_fraction) * len(self.slow_mean)
+
+    @property
+    def fixed(self) -> bool:
+        """True if every set holds only the nominal value (the fixed observer)."""
+        return (self.latency == (0,) and self.f_screen == (1.0,) and self.slow_fraction == (1.0,)
+                and self.slow_mean == (1.0,))
+
+    def machine_configs(self, cfg: SpillConfig) -> list[SpillConfig]:
+        """One SpillConfig per machine hypothesis (latency-major); the nominal one is cfg itself."""
+        out = []
+        for dl in self.latency:
+            for fs in self.f_screen:
+                for fr in self.slow_fraction:
+                    for mt in self.slow_mean:
+                        if (dl, fs, fr, mt) == (0, 1.0, 1.0, 1.0):
+                            out.append(cfg)
+                            continue
+                        out.append(replace(cfg, latency=cfg.latency + dl, f_screen=cfg.f_screen * fs,
+                                           slow_fraction=min(1.0, cfg.slow_fraction * fr),
+                                           slow_mean=cfg.slow_mean * mt))
+        return out
+
+    def replace(self, **changes: Any) -> ObserverHypotheses:
+        return ObserverHypotheses(**{**asdict(self), **changes})
+
+
 def ripple_prior_std(cfg: SpillConfig) -> np.ndarray:
     """Prior std (A) of each cos and sin coefficient of the ripple lines, from the ripple law."""
     f = np.asarray(cfg.harmonics, dtype=np.float64)
@@ -87,20 +163,43 @@ def ripple_prior_std(cfg: SpillConfig) -> np.ndarray:
 
 
 class HarmonicObserver(TorchController):
-    """Model-based ripple observer and feed-forward; a controller like the PID (see module doc)."""
+    """Model-based ripple observer and feed-forward; a controller like the PID (see module doc).
+
+    With `hypotheses` (ObserverHypotheses) it also carries the latency, the screening cutoff and
+    the slow transit channel as hypotheses mixed by likelihood (the self-calibrating observer,
+    builtin:observer-adaptive); without, or with singleton sets, it is the fixed observer.
+    """
 
     kind = "observer"
 
     def __init__(self, config: SpillConfig | dict[str, Any] | None = None,
                  params: ObserverParams | dict[str, Any] | None = None,
-                 clip: float | None = None) -> None:
+                 clip: float | None = None,
+                 hypotheses: ObserverHypotheses | dict[str, Any] | None = None) -> None:
         super().__init__(clip)
         if isinstance(config, dict):
             config = SpillConfig(**config)
         if isinstance(params, dict):
             params = ObserverParams(**params)
+        if isinstance(hypotheses, dict):
+            hypotheses = ObserverHypotheses(**hypotheses)
         self.config = config or SpillConfig()
         self.params = params or ObserverParams()
+        self.hypotheses = hypotheses or ObserverHypotheses()
+        # every hypothesis must be a valid machine (a latency offset below 1 cycle is refused here)
+        self._machine_cfgs = self.hypotheses.machine_configs(self.config)
+        # the distinct actuators (latency, screening) and transits (slow channel) among them
+        act_keys = [(c.latency, c.f_screen) for c in self._machine_cfgs]
+        tr_keys = [(c.slow_fraction, c.slow_mean) for c in self._machine_cfgs]
+        self._act_keys, self._tr_keys = list(dict.fromkeys(act_keys)), list(dict.fromkeys(tr_keys))
+        self._act_index = [self._act_keys.index(k) for k in act_keys]
+        self._tr_index = [self._tr_keys.index(k) for k in tr_keys]
+        self._actuator_cfgs = [self._machine_cfgs[act_keys.index(k)] for k in self._act_keys]
+        self._transit_cfgs = [self._machine_cfgs[tr_keys.index(k)] for k in self._tr_keys]
+        sizes = {transit_cycle_system(c)[0].shape[0] for c in self._transit_cfgs}
+        if len(sizes) != 1:
+            raise ValueError("ObserverHypotheses.slow_fraction: every transit hypothesis must have "
+                             "the same channels (a slow share of 0 removes one)")
         #: refuse spills drawn for another SpillConfig (the robustness study turns this off)
         self.strict = True
 
@@ -108,16 +207,25 @@ class HarmonicObserver(TorchController):
     def hyperparameters(self) -> dict[str, Any]:
         cfg = self.config.to_dict()
         cfg["harmonics"] = list(cfg["harmonics"])
-        return {"config": cfg, "params": asdict(self.params)}
+        out: dict[str, Any] = {"config": cfg, "params": asdict(self.params)}
+        if not self.hypotheses.fixed:                 # a fixed observer's model.pt is unchanged
+            out["hypotheses"] = {k: list(v) if isinstance(v, tuple) else v
+                                 for k, v in asdict(self.hypotheses).items()}
+        return out
 
     def parameter_count(self) -> int:
         return len(fields(ObserverParams))
 
     def summary(self) -> str:
-        p = self.params
-        return (f"OBSERVER({p.bank} mains hypotheses +-{100 * p.bank_span:g} %, "
-                f"{len(self.config.harmonics)} harmonics, latency {self.config.latency}): "
-                f"{self.parameter_count()} constants")
+        p, h = self.params, self.hypotheses
+        text = (f"OBSERVER({p.bank} mains hypotheses +-{100 * p.bank_span:g} %, "
+                f"{len(self.config.harmonics)} harmonics, latency {self.config.latency}")
+        if not h.fixed:
+            lat = "/".join(str(self.config.latency + d) for d in h.latency)
+            text += (f"; self-calibrating: {h.count} machine hypotheses, latency {lat} x "
+                     f"{len(h.f_screen)} screening cutoffs x {len(h.slow_fraction)} slow shares x "
+                     f"{len(h.slow_mean)} slow times")
+        return text + f"): {self.parameter_count()} constants"
 
     # --- the loop ------------------------------------------------------------------------------
     def reset(self, spills: Any) -> None:
@@ -138,41 +246,67 @@ class HarmonicObserver(TorchController):
         self._out_dtype = getattr(self, "_out_dtype", torch.float32)
         opts = {"device": device, "dtype": dtype}
         self._k = 0
-        self._plant = SpillModel(cfg, device=device, dtype=dtype)
-        self._act = self._plant.initial_actuator(batch)
-        self._i_f_end = torch.zeros(batch, **opts)                   # I_f / I_span, end of cycle k-1
-        # transit filter: state [compartments (R_nom units) at the start of cycle k, r_k, r_{k-1}]
-        a, b, h, d = transit_cycle_system(cfg)
-        nc = a.shape[0]
+        # actuator hypotheses (g): one replay of the commanded current each, through the model
+        self._plants = [SpillModel(c, device=device, dtype=dtype) for c in self._actuator_cfgs]
+        self._acts = [plant.initial_actuator(batch) for plant in self._plants]
+        nominal = self._act_keys.index((cfg.latency, cfg.f_screen)) if (
+            (cfg.latency, cfg.f_screen) in self._act_keys) else 0
+        self._plant, self._act = self._plants[nominal], self._acts[nominal]
+        ng = len(self._machine_cfgs)                                  # machine hypotheses
+        self._ng = ng
+        self._act_ix = torch.as_tensor(self._act_index, device=device)
+        self._tr_ix = torch.as_tensor(self._tr_index, device=device)
+        self._i_f_end = torch.zeros(batch, ng, **opts)               # I_f / I_span, end of cycle k-1
+        # transit filters (t): state [compartments (R_nom units) at the start of cycle k, r_k, r_{k-1}]
+        fs, ths = [], []
+        for c in self._transit_cfgs:
+            a, b, h, d = transit_cycle_system(c)
+            nc = a.shape[0]
+            f = np.zeros((nc + 2, nc + 2))
+            f[:nc, :nc], f[:nc, nc] = a, b
+            f[nc + 1, nc] = 1.0                                       # r_k becomes r_{k-1}
+            fs.append(f)
+            ths.append(np.concatenate([h, [float(d)], [0.0]]) * cfg.r_nom)
         self._nc = nc
-        f = np.zeros((nc + 2, nc + 2))
-        f[:nc, :nc], f[:nc, nc] = a, b
-        f[nc + 1, nc] = 1.0                                           # r_k becomes r_{k-1}
-        self._tf = torch.as_tensor(f, **opts)
-        self._th = torch.as_tensor(np.concatenate([h, [float(d)], [0.0]]) * cfg.r_nom, **opts)
+        self._nt = nt = len(fs)
         self._tq = torch.zeros(nc + 2, nc + 2, **opts)
         self._tq[nc, nc] = p.release_std ** 2
-        self._tx = torch.zeros(batch, nc + 2, **opts)
-        self._tx[:, nc] = 1.0
-        self._tp = self._tq.expand(batch, nc + 2, nc + 2).clone()
+        if nt == 1:                       # the fixed observer's filter, shapes (B, n) as always
+            self._tf = torch.as_tensor(fs[0], **opts)
+            self._th = torch.as_tensor(ths[0], **opts)
+            self._tx = torch.zeros(batch, nc + 2, **opts)
+            self._tx[:, nc] = 1.0
+            self._tp = self._tq.expand(batch, nc + 2, nc + 2).clone()
+        else:                             # one filter per transit hypothesis, (B, NT, n)
+            self._tf = torch.as_tensor(np.stack(fs), **opts)
+            self._th = torch.as_tensor(np.stack(ths), **opts)
+            self._tx = torch.zeros(batch, nt, nc + 2, **opts)
+            self._tx[..., nc] = 1.0
+            self._tp = self._tq.expand(batch, nt, nc + 2, nc + 2).clone()
         self._exits = torch.zeros(batch, **opts)                      # sum of s so far (R_nom units)
         self._exit_var = torch.zeros(batch, **opts)
-        # harmonic regression bank: state [cos (H), sin (H), bias, E_0] per mains hypothesis
+        # harmonic regression bank: state [cos (H), sin (H), bias, E_0] per hypothesis
+        # (actuator-major, then mains frequency)
         freqs = torch.as_tensor(cfg.harmonics, **opts)
         nh = freqs.numel()
         scale = (torch.linspace(-p.bank_span, p.bank_span, p.bank, **opts) if p.bank > 1
                  else torch.zeros(1, **opts))
-        self._omega = 2.0 * math.pi * (1.0 + scale)[:, None] * freqs[None, :]    # (NB, H) rad/s
+        omega = 2.0 * math.pi * (1.0 + scale)[:, None] * freqs[None, :]          # (NB, H) rad/s
+        self._omega = omega if ng == 1 else omega.repeat(ng, 1)                   # (NG*NB, H)
+        nk = ng * p.bank
+        self._latency_k = [c.latency for c in self._machine_cfgs for _ in range(p.bank)]
+        self._tau_k = torch.as_tensor([c.tau_screen for c in self._machine_cfgs
+                                       for _ in range(p.bank)], **opts)
         n = 2 * nh + 2
         self._n, self._nh = n, nh
         sd = torch.as_tensor(ripple_prior_std(cfg), **opts)
         prior = torch.cat([sd, sd, torch.tensor([p.bias_std, p.e0_std], **opts)])
         self._q = torch.cat([(p.drift * sd) ** 2, (p.drift * sd) ** 2,
                              torch.tensor([p.bias_drift ** 2, 0.0], **opts)])
-        self._x = torch.zeros(batch, p.bank, n, **opts)
+        self._x = torch.zeros(batch, nk, n, **opts)
         self._x[..., n - 1] = p.e0_mean
-        self._p = torch.diag(prior ** 2).expand(batch, p.bank, n, n).clone()
-        self._loglik = torch.zeros(batch, p.bank, **opts)
+        self._p = torch.diag(prior ** 2).expand(batch, nk, n, n).clone()
+        self._loglik = torch.zeros(batch, nk, **opts)
         self._residual = torch.zeros(batch, **opts)
 
     def step_error(self, e: torch.Tensor) -> torch.Tensor:
@@ -193,52 +327,103 @@ class HarmonicObserver(TorchController):
     @torch.no_grad()
     def commit(self, applied: torch.Tensor) -> None:
         """Replay the commanded-current path of the cycle to come with the action applied."""
-        a = applied.detach().to(torch.float64)
-        self._i_f_end = self._act.i_f[0].clone()                      # end of cycle k
+        a = limit_action(applied.detach().to(torch.float64), self.clip)
+        self._i_f_end = self._screened()                              # end of cycle k
         if self._act.cycle < self.config.cycles:
-            self._plant.actuate(self._act, limit_action(a, self.clip))
-            self._act.cycle += 1
+            for plant, act in zip(self._plants, self._acts, strict=True):
+                plant.actuate(act, a)
+                act.cycle += 1
         self._k += 1
 
     # --- the parts ---------------------------------------------------------------------------
+
+    def _per_hypothesis(self, v: torch.Tensor) -> torch.Tensor:
+        """(B, NG) per machine hypothesis -> (B, NK) per bank hypothesis."""
+        return v if self._ng == 1 else v.repeat_interleave(self.params.bank, dim=1)
+
+    def _screened(self) -> torch.Tensor:
+        """I_f / I_span now, per machine hypothesis, (B, NG)."""
+        i_f = torch.stack([act.i_f[0] for act in self._acts], 1)
+        return i_f if len(self._acts) == self._ng else i_f[:, self._act_ix]
 
     def _observe(self, s: torch.Tensor) -> None:
         """Tick k: the transit filter takes s_k; the bank takes cycle k-1's separatrix (lag 1)."""
         cfg, p, nc = self.config, self.params, self._nc
         if self._k == 0:
-            self._plant.actuate(self._act, torch.zeros_like(s))       # cycle 0 runs on no action
-            self._act.cycle = 1
-        # transit filter update with y_k = s_k
+            for plant, act in zip(self._plants, self._acts, strict=True):
+                plant.actuate(act, torch.zeros_like(s))               # cycle 0 runs on no action
+                act.cycle = 1
+        if self._nt == 1:
+            released_k, released_prev, transit, transit_var, comp_end = self._transit_one(s)
+        else:                                   # (B, NT) -> (B, NG): per machine hypothesis
+            parts = self._transit_each(s)
+            released_k, released_prev, transit, transit_var, comp_end = (
+                None if v is None else v[:, self._tr_ix] for v in parts)
+        exits, exit_var = (self._exits, self._exit_var) if transit.dim() == 1 else (
+            self._exits[:, None], self._exit_var[:, None])
+        if self._k > 0:
+            y = (exits + transit) * cfg.r_nom                         # released by the end of k-1
+            y_var = (exit_var + transit_var) * cfg.r_nom ** 2
+            extracting = (released_prev > p.gate) & (released_k > p.gate)
+            self._update_bank(self._k - 1, y, y_var, extracting)
+        self._exits = self._exits + s
+        if p.nowcast > 0.0 and self._ng == 1:
+            y_now = (self._exits + comp_end) * cfg.r_nom
+            self._residual = torch.where(released_k > p.gate, self._residual_at(self._k, y_now),
+                                         torch.zeros_like(s))
+        elif p.nowcast > 0.0:
+            y_now = ((self._exits if comp_end.dim() == 1 else self._exits[:, None]) + comp_end) * cfg.r_nom
+            now = released_k > p.gate
+            now = now[:, None] if now.dim() == 1 else self._per_hypothesis(now)
+            self._residual = self._residual_at(self._k, y_now, now)
+        self._exit_var = self._exit_var + (cfg.meas_noise * s) ** 2
+        # predict to tick k+1
+        if self._nt == 1:
+            self._tx = self._tx @ self._tf.T
+            self._tx[:, nc] = 1.0
+            self._tp = self._tf @ self._tp @ self._tf.T + self._tq
+        else:
+            self._tx = torch.einsum("tij,btj->bti", self._tf, self._tx)
+            self._tx[..., nc] = 1.0
+            self._tp = self._tf @ self._tp @ self._tf.transpose(-1, -2) + self._tq
+
+    def _transit_one(self, s: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        """The fixed observer's transit filter update with y_k = s_k."""
+        cfg, nc = self.config, self._nc
         ph = torch.einsum("bij,j->bi", self._tp, self._th)
         var_y = torch.einsum("bi,i->b", ph, self._th) + (cfg.meas_noise * s.clamp(min=0.05)) ** 2 + 1e-6
         gain = ph / var_y[:, None]
         self._tx = self._tx + gain * (s - self._tx @ self._th)[:, None]
         self._tp = self._tp - gain[:, :, None] * ph[:, None, :]
-        released_k, released_prev = self._tx[:, nc], self._tx[:, nc + 1]
-        transit = self._tx[:, :nc].sum(1)                              # at the end of cycle k-1
-        transit_var = self._tp[:, :nc, :nc].sum((1, 2))
-        if self._k > 0:
-            y = (self._exits + transit) * cfg.r_nom                   # released by the end of k-1
-            y_var = (self._exit_var + transit_var) * cfg.r_nom ** 2
-            extracting = (released_prev > p.gate) & (released_k > p.gate)
-            self._update_bank(self._k - 1, y, y_var, extracting)
-        self._exits = self._exits + s
-        if p.nowcast > 0.0:
-            comp_end = self._tx[:, :nc] @ self._tf[:nc, :nc].T + self._tx[:, nc:nc + 1] * self._tf[:nc, nc]
-            y_now = (self._exits + comp_end.sum(1)) * cfg.r_nom
-            self._residual = torch.where(released_k > p.gate, self._residual_at(self._k, y_now),
-                                         torch.zeros_like(s))
-        self._exit_var = self._exit_var + (cfg.meas_noise * s) ** 2
-        # predict to tick k+1
-        self._tx = self._tx @ self._tf.T
-        self._tx[:, nc] = 1.0
-        self._tp = self._tf @ self._tp @ self._tf.T + self._tq
+        comp_end = None
+        if self.params.nowcast > 0.0:
+            comp_end = (self._tx[:, :nc] @ self._tf[:nc, :nc].T
+                        + self._tx[:, nc:nc + 1] * self._tf[:nc, nc]).sum(1)
+        return (self._tx[:, nc], self._tx[:, nc + 1], self._tx[:, :nc].sum(1),   # transit: end of k-1
+                self._tp[:, :nc, :nc].sum((1, 2)), comp_end)
 
-    def _features(self, cycle_pos: float) -> tuple[torch.Tensor, torch.Tensor]:
-        """cos/sin of every line at sub-step position `cycle_pos` (in sub-steps from t = 0), and
-        their time derivatives: (NB, 2H) each."""
+    def _transit_each(self, s: torch.Tensor) -> tuple[torch.Tensor | None, ...]:
+        """Every transit hypothesis's filter takes s_k: its estimates, (B, NT) each."""
+        cfg, nc = self.config, self._nc
+        ph = torch.einsum("btij,tj->bti", self._tp, self._th)
+        var_y = (torch.einsum("bti,ti->bt", ph, self._th)
+                 + ((cfg.meas_noise * s.clamp(min=0.05)) ** 2 + 1e-6)[:, None])
+        innov = s[:, None] - torch.einsum("bti,ti->bt", self._tx, self._th)
+        gain = ph / var_y[..., None]
+        self._tx = self._tx + gain * innov[..., None]
+        self._tp = self._tp - gain[..., :, None] * ph[..., None, :]
+        comp_end = None
+        if self.params.nowcast > 0.0:
+            comp_end = (torch.einsum("tij,btj->bti", self._tf[:, :nc, :nc], self._tx[..., :nc])
+                        + self._tx[..., nc:nc + 1] * self._tf[:, :nc, nc]).sum(2)
+        return (self._tx[..., nc], self._tx[..., nc + 1], self._tx[..., :nc].sum(2),
+                self._tp[..., :nc, :nc].sum((2, 3)), comp_end)
+
+    def _features(self, cycle_pos: float | torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """cos/sin of every line at sub-step position `cycle_pos` (in sub-steps from t = 0; a
+        number, or one per bank hypothesis, (NK,)), and their time derivatives: (NK, 2H) each."""
         t = (cycle_pos + 0.5) * self.config.dt_sub
-        ph = self._omega * t
+        ph = self._omega * (t if isinstance(t, float) else t[:, None])
         c, s = torch.cos(ph), torch.sin(ph)
         return torch.cat([c, s], -1), torch.cat([-s, c], -1) * torch.cat([self._omega] * 2, -1)
 
@@ -247,25 +432,27 @@ class HarmonicObserver(TorchController):
         """EKF step of every hypothesis on the separatrix at the end of cycle j."""
         cfg, p, n, nh = self.config, self.params, self._n, self._nh
         m = cfg.substeps
-        phi, _ = self._features(j * m + m - 1)                        # (NB, 2H)
+        phi, _ = self._features(float(j * m + m - 1))                 # (NK, 2H)
         e_lo, e_hi = math.exp(-cfg.c0) * 0.999, 1.0 - 1e-9
-        big_e = (self._x[..., n - 1] + y[:, None]).clamp(e_lo, e_hi)  # (B, NB)
+        y, y_var = (y[:, None], y_var[:, None]) if y.dim() == 1 else (
+            self._per_hypothesis(y), self._per_hypothesis(y_var))
+        big_e = (self._x[..., n - 1] + y).clamp(e_lo, e_hi)           # (B, NK)
         x = torch.sqrt(-torch.log(big_e) / cfg.c0).clamp(min=1e-3)
         dx = -1.0 / (2.0 * cfg.c0 * big_e * x)
         span = cfg.i_span
         pred = (torch.einsum("bkn,kn->bk", self._x[..., : 2 * nh], phi) + self._x[..., 2 * nh]
-                + span * (x + self._i_f_end[:, None] - 1.0))          # h: <= 0 always, = 0 extracting
+                + span * (x + self._per_hypothesis(self._i_f_end) - 1.0))   # <= 0, = 0 extracting
         hvec = torch.cat([phi.expand(y.shape[0], -1, -1), torch.ones_like(x)[..., None],
-                          (span * dx)[..., None]], -1)                 # (B, NB, n)
+                          (span * dx)[..., None]], -1)                 # (B, NK, n)
         ph = torch.einsum("bkij,bkj->bki", self._p, hvec)
-        r = p.noise_scale * (span * dx) ** 2 * y_var[:, None] + p.noise_floor ** 2
+        r = p.noise_scale * (span * dx) ** 2 * y_var + p.noise_floor ** 2
         var = torch.einsum("bki,bki->bk", ph, hvec) + r
         sd = torch.sqrt(var)
         # equality: observe h = 0; censored: observe h <= 0 (truncated-Gaussian moments)
         beta = -pred / sd
         log_cdf = torch.special.log_ndtr(beta)
         lam = torch.exp(-0.5 * beta * beta - _LOG_SQRT_2PI - log_cdf)
-        eq = extracting[:, None]
+        eq = extracting[:, None] if extracting.dim() == 1 else self._per_hypothesis(extracting)
         shift = torch.where(eq, -pred, -sd * lam)                      # E[h | data] - pred
         keep = torch.where(eq, torch.zeros_like(var), 1.0 - lam * (lam + beta))  # Var ratio
         loglik = torch.where(eq, -0.5 * beta * beta - torch.log(sd) - _LOG_SQRT_2PI, log_cdf)
@@ -277,25 +464,48 @@ class HarmonicObserver(TorchController):
         self._p.diagonal(dim1=-2, dim2=-1).add_(self._q)
         self._loglik = p.forget * self._loglik + loglik
 
-    def _residual_at(self, j: int, y: torch.Tensor) -> torch.Tensor:
-        """Measured minus predicted disturbance (A) at the end of cycle j, if it is extracting."""
+    def _residual_at(self, j: int, y: torch.Tensor, gate: torch.Tensor | None = None) -> torch.Tensor:
+        """Measured minus predicted disturbance (A) at the end of cycle j (mixed over the bank;
+        per machine hypothesis, y (B, NG), only where its `gate` (B, NK) says it is extracting)."""
         cfg, n, nh = self.config, self._n, self._nh
-        phi, _ = self._features(j * cfg.substeps + cfg.substeps - 1)
-        big_e = (self._x[..., n - 1] + y[:, None]).clamp(math.exp(-cfg.c0) * 0.999, 1.0 - 1e-9)
+        phi, _ = self._features(float(j * cfg.substeps + cfg.substeps - 1))
+        y = y[:, None] if y.dim() == 1 else self._per_hypothesis(y)
+        big_e = (self._x[..., n - 1] + y).clamp(math.exp(-cfg.c0) * 0.999, 1.0 - 1e-9)
         x = torch.sqrt(-torch.log(big_e) / cfg.c0)
-        measured = cfg.i_span * (1.0 - x - self._act.i_f[0][:, None])
+        measured = cfg.i_span * (1.0 - x - self._per_hypothesis(self._screened()))
         predicted = torch.einsum("bkn,kn->bk", self._x[..., : 2 * nh], phi) + self._x[..., 2 * nh]
-        return (torch.softmax(self._loglik, dim=1) * (measured - predicted)).sum(1)
+        residual = measured - predicted
+        if gate is not None:
+            residual = torch.where(gate, residual, torch.zeros_like(residual))
+        return (self._weights() * residual).sum(1)
+
+    def _weights(self) -> torch.Tensor:
+        """Posterior weight of every bank hypothesis, (B, NK): the likelihood's, with the machine
+        hypotheses' marginal log-likelihoods scaled by `machine_temper`."""
+        temper = self.hypotheses.machine_temper
+        if self._ng == 1 or temper == 1.0:
+            return torch.softmax(self._loglik, dim=1)
+        ll = self._loglik.reshape(self._loglik.shape[0], self._ng, -1)
+        machine = torch.softmax(temper * torch.logsumexp(ll, 2), dim=1)
+        return (torch.softmax(ll, 2) * machine[..., None]).reshape(self._loglik.shape)
 
     def _predict_action(self) -> torch.Tensor:
-        """The oracle's correction on the predicted ripple, mid-cycle where the action acts."""
+        """The oracle's correction on the predicted ripple, mid-cycle where the action acts (for
+        each hypothesis at its own latency and screening)."""
         cfg, p, nh = self.config, self.params, self._nh
         m = cfg.substeps
-        pos = (self._k + cfg.latency) * m + (m - 1) / 2.0
+        if self._ng == 1:                      # the fixed observer: its machine is cfg itself
+            machine = self._machine_cfgs[0]
+            pos: float | torch.Tensor = (self._k + machine.latency) * m + (m - 1) / 2.0
+            tau: float | torch.Tensor = machine.tau_screen
+        else:
+            pos = torch.as_tensor([(self._k + lat) * m + (m - 1) / 2.0 for lat in self._latency_k],
+                                  dtype=self._omega.dtype, device=self._omega.device)
+            tau = self._tau_k
         phi, dphi = self._features(pos)
         coef = self._x[..., : 2 * nh]
         current = torch.einsum("bkn,kn->bk", coef, phi) + p.bias_gain * self._x[..., 2 * nh]
         slope = torch.einsum("bkn,kn->bk", coef, dphi)
-        act = -(current + cfg.tau_screen * slope)
-        w = torch.softmax(self._loglik, dim=1)
+        act = -(current + tau * slope)
+        w = self._weights()
         return (w * act).sum(1) - p.nowcast * self._residual
