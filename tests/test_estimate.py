@@ -197,3 +197,17 @@ def test_reuse_factor_1_costs_constants_by_value():
     assert est_cell.lutram == 0  # constants: no ROM
     zero = estimate(gru_layer_ir(reuse_factor=1))  # all-zero weights: no matrix products at all
     assert zero.layers[0].multipliers == 2 * 64
+
+
+def test_every_figure_is_called_an_estimate_with_its_measured_error():
+    from spill_hls.estimate.bands import ERROR_BANDS
+
+    e = estimate(_ir("gru"))
+    md = format_estimate(e)
+    assert "Latency (estimate)" in md and "estimate, no vendor tool" in md
+    row = next(ln for ln in md.splitlines() if ln.startswith("| error, median / worst"))
+    m, w, _ = ERROR_BANDS["lut"]
+    assert f"{100 * m:.0f} % / {100 * w:.0f} %" in row
+    d = estimate_to_dict(e)
+    assert d["error_bands"]["dsp"] == {"median": ERROR_BANDS["dsp"][0], "worst": ERROR_BANDS["dsp"][1],
+                                       "reports": ERROR_BANDS["dsp"][2]}

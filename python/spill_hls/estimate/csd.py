@@ -5,8 +5,9 @@ A constant c times x is a sum of shifted copies of x, one per non-zero CSD digit
 {-1, 0, 1}, no two adjacent non-zero: the fewest non-zero digits of any signed-digit form). HLS
 folds such products: a zero weight costs nothing, one digit is a shift (wires), two digits one
 adder in LUTs, and from CSD_DSP_DIGITS digits on the product goes to a DSP. The threshold is the one
-that matches all twelve published reuse-factor-1 matrices of the review within 5 % (shared/review/
-estimator-2026-12-15.md, section 5; tests/data/synthesis_reports.json holds their weights).
+that matches each of the ten published reuse-factor-1 matrices of tests/data/synthesis_reports.json
+within 4 % (their weights quantised as the C++ literal becomes ap_fixed, AP_TRN; the review,
+shared/review/estimator-2026-12-15.md section 5, found the same on twelve with rounded weights).
 """
 
 from __future__ import annotations

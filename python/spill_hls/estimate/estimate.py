@@ -11,8 +11,11 @@ The model follows the kernels in hls_templates/firmware/kernels.h as the pragmas
 - layers run one after another in the top function, which is called once per 100 us tick.
 A multiplier whose operands fit one DSP (27x18 signed on a DSP48E2) costs one, wider ones
 cascade several, and a product with an operand narrower than NARROW_BITS is built from LUTs.
-Each constant is either a physical figure (stated) or calibrated to the one public anchor in
-DESIGN.md (said so where it is); bench/estimate_anchor.py states the error against it.
+At reuse factor 1 every weight is a constant of its product and is costed by value (csd.py):
+fabric adder trees, no ROM, no register per product. Each constant is either a physical figure
+(stated) or calibrated to the public anchor in DESIGN.md (said so where it is);
+bench/bench_estimate.py states the error against it and against the public reports of
+tests/data/synthesis_reports.json (bands.py).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from spill_hls.errors import SpillHlsError
+from spill_hls.estimate.bands import ERROR_BANDS
 from spill_hls.estimate.csd import CSD_DSP_DIGITS, classify
 from spill_hls.estimate.parts import Family, Part, lookup_part
 from spill_hls.ir import GRU, IR, PID, Conv1DStream, Dense, Table
@@ -196,11 +200,11 @@ def t_add(width: int) -> float:
 class _Ctx:
     """What every layer estimate needs: the IR, the part and the clock."""
 
-    def __init__(self, ir: IR, part: Part) -> None:
+    def __init__(self, ir: IR, part: Part, clock_uncertainty: float = CLOCK_UNCERTAINTY) -> None:
         self.ir = ir
         self.part = part
         self.fam = part.family
-        self.usable = ir.target.clock_period_ns * (1.0 - CLOCK_UNCERTAINTY)
+        self.usable = ir.target.clock_period_ns * (1.0 - clock_uncertainty)
 
     def mult(self, path: _Path, a: int, b: int) -> None:
         """Append one product to a path: a pipelined DSP (clocked), or a LUT multiplier (combinational)."""
@@ -464,16 +468,40 @@ def _io_stage(c: _Ctx) -> LayerEstimate:
     )
 
 
-def estimate(ir: IR, part: str | None = None, clock_period_ns: float | None = None) -> Estimate:
-    """Estimate cycles per tick and resources of `ir` on its target part (or `part`) and clock."""
+#: The estimator's layouts: spill-hls's own kernels (kernels.h), or hls4ml's (hls4ml.py).
+LAYOUTS = ("spill-hls", "hls4ml")
+
+
+def estimate(
+    ir: IR,
+    part: str | None = None,
+    clock_period_ns: float | None = None,
+    layout: str = "spill-hls",
+    strategy: str = "Resource",
+    clock_uncertainty: float | None = None,
+) -> Estimate:
+    """Estimate cycles per tick and resources of `ir` on its target part (or `part`) and clock.
+
+    layout "hls4ml" estimates the layers as hls4ml 1.0 would build them (its `strategy`, Vivado
+    HLS's 12.5 % clock uncertainty unless `clock_uncertainty` says otherwise), without the top
+    function's input/output stage: for comparing with an hls4ml design and its reports."""
+    if layout not in LAYOUTS:
+        raise SpillHlsError(f"estimate: layout must be one of {', '.join(LAYOUTS)}, got {layout!r}")
     p = lookup_part(part if part is not None else ir.target.part)
     if clock_period_ns is not None and clock_period_ns != ir.target.clock_period_ns:
         from dataclasses import replace
 
         ir = replace(ir, target=replace(ir.target, clock_period_ns=float(clock_period_ns)))
-    c = _Ctx(ir, p)
-    layers = [_LAYERS[ly.op](c, ly) for ly in ir.layers]  # type: ignore[operator]
-    layers.append(_io_stage(c))
+    if layout == "hls4ml":
+        from spill_hls.estimate import hls4ml
+
+        unc = hls4ml.VIVADO_CLOCK_UNCERTAINTY if clock_uncertainty is None else clock_uncertainty
+        c = _Ctx(ir, p, unc)
+        layers = hls4ml.layer_estimates(c, list(ir.layers), strategy)
+    else:
+        c = _Ctx(ir, p, CLOCK_UNCERTAINTY if clock_uncertainty is None else clock_uncertainty)
+        layers = [_LAYERS[ly.op](c, ly) for ly in ir.layers]  # type: ignore[operator]
+        layers.append(_io_stage(c))
     cycles = sum(ly.cycles for ly in layers)
     period = ir.target.clock_period_ns
     latency_us = cycles * period / 1000.0
@@ -511,6 +539,7 @@ def estimate_to_dict(est: Estimate) -> dict[str, Any]:
     d = asdict(est)
     d["fits"] = est.fits
     d["bram18k"] = est.bram18k
+    d["error_bands"] = {k: {"median": m, "worst": w, "reports": n} for k, (m, w, n) in ERROR_BANDS.items()}
     return d
 
 
@@ -523,7 +552,7 @@ def format_estimate(est: Estimate) -> str:
     u = est.units
     ok = "fits" if est.fits_latency else "OVER BUDGET"
     lines = [
-        f"Latency: {est.latency_cycles} cycles per tick at {est.clock_period_ns:g} ns = "
+        f"Latency (estimate): {est.latency_cycles} cycles per tick at {est.clock_period_ns:g} ns = "
         f"{est.latency_us:.3f} us of the {est.budget_us:g} us budget ({ok}).",
         "",
         f"Resources on {est.part} ({est.family}; estimate, no vendor tool):",
@@ -578,6 +607,19 @@ def format_estimate(est: Estimate) -> str:
             ]
         )
     )
+    def band(k: str) -> str:
+        median, worst, _ = ERROR_BANDS[k]
+        return f"{100 * median:.0f} % / {100 * worst:.0f} %"
+
+    figures = [band(k) for k in ("dsp", "lut", "ff", "bram")]
+    lines.append(_row(["error, median / worst", "", "", *figures, "", band("cycles")]))
+    lines += [
+        "",
+        "Every figure above is an estimate. The error row is the estimator's measured |estimate / published",
+        "- 1| on public hls4ml synthesis reports (tests/data/synthesis_reports.json: 9 GRU cells, 13 dense",
+        "layers, estimated in its hls4ml layout; bench/results/estimate.md). No synthesis of spill-hls's own",
+        "kernels is published, so the row covers the estimator's rules, not this kernel's structure.",
+    ]
     if not est.fits_resources:
         over = ", ".join(k for k, v in sh.items() if v > 1.0)
         lines += ["", f"Does not fit {est.part}: {over} over 100 %."]

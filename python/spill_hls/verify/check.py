@@ -89,7 +89,7 @@ class VerifyResult:
         }
         if self.estimate is not None:
             for k in ("latency_cycles", "latency_us", "budget_us", "dsp", "lut", "ff", "bram", "lutram",
-                      "part", "clock_period_ns", "share", "units"):
+                      "part", "clock_period_ns", "share", "units", "error_bands"):
                 if k in self.estimate:
                     d[k] = self.estimate[k]
             d["layers"] = self.estimate.get("layers")

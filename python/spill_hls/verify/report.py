@@ -32,14 +32,21 @@ def summary_lines(r: VerifyResult) -> list[str]:
         "  bit accuracy vs csim: " + (NOT_CHECKED if r.bit is None else r.bit.summary()),
     ]
     if r.estimate is not None:
+        from spill_hls.estimate.bands import ERROR_BANDS
+
         e = r.estimate
         u = e["units"]
+
+        def band(k: str) -> str:
+            median, worst, _ = ERROR_BANDS[k]
+            return f"median {100 * median:.0f} % / worst {100 * worst:.0f} %"
+
         lines.append(f"  latency    {e['latency_cycles']} cycles at {e['clock_period_ns']:g} ns = "
-                     f"{e['latency_us']:.3f} us of {e['budget_us']:g} us")
-        lines.append(f"  resources  {e['dsp']} {u['dsp']} ({100 * e['share']['dsp']:.1f} %), "
-                     f"{e['lut']} {u['lut']} ({100 * e['share']['lut']:.1f} %), "
-                     f"{e['ff']} FF ({100 * e['share']['ff']:.1f} %), "
-                     f"{e['bram']} {u['bram']} ({100 * e['share']['bram']:.1f} %) on {e['part']} (estimate)")
+                     f"{e['latency_us']:.3f} us of {e['budget_us']:g} us (estimate, error {band('cycles')})")
+        lines.append(f"  resources  on {e['part']}, estimates; the rules' error on public hls4ml reports, "
+                     "median / worst:")
+        for k, unit in (("dsp", u["dsp"]), ("lut", u["lut"]), ("ff", "FF"), ("bram", u["bram"])):
+            lines.append(f"    {unit:<8} {e[k]:>8} ({100 * e['share'][k]:4.1f} %)  {band(k)}")
     if r.failures:
         lines.append("  FAIL: " + "; ".join(r.failures))
     else:  # a skipped csim is no evidence of bit accuracy: say so on the verdict line too
@@ -56,6 +63,7 @@ def _markdown(r: VerifyResult) -> str:
         e = dict(r.estimate)
         e.pop("fits", None)
         e.pop("bram18k", None)
+        e.pop("error_bands", None)
         e["layers"] = [LayerEstimate(**ly) for ly in e["layers"]]
         out += ["## Latency and resources", "", format_estimate(Estimate(**e)), ""]
     if r.bit is not None and not r.bit.bit_exact:
