@@ -35,10 +35,6 @@ def literal(v: float) -> str:
     return r if any(ch in r for ch in ".en") else r + ".0"
 
 
-def literals(c: Const) -> list[str]:
-    return [literal(v) for v in Precision.parse(c.precision).raw_to_float(c.raw)]
-
-
 #: The C integer that holds a raw word of up to this many bits (signed, unsigned), narrowest first.
 _C_INTS = [
     (8, "signed char", "unsigned char"),
@@ -92,7 +88,6 @@ def render_project(ir: IR, extra: dict[str, object] | None = None) -> dict[str, 
     ctx = {
         "ir": ir,
         "version": __version__,
-        "literals": literals,
         "raw_literals": raw_literals,
         "raw_type": raw_type,
         "weight_precision": weight_precision,
