@@ -86,11 +86,28 @@ def test_table1_quick_then_resume(tmp_path, capsys):
     assert main(["experiment", "table1", "--quick", "--quiet", "-o", str(out)]) == 0
     md = (out / "table1.md").read_text()
     data = json.loads((out / "table1.json").read_text())
-    assert "not run" not in md and "| PID+GS |" in md and "Oracle" in md
+    assert "not run" not in md and "| PID+GS |" in md and "| Observer |" in md and "Oracle" in md
     assert all(c is not None and 0 < c["sdf_mean"] <= 1 for c in data["cells"])
     for name, mtime in first.items():                # cached cells were not redone
         assert (out / "cells" / name).stat().st_mtime_ns == mtime
-    assert len(list((out / "cells").glob("*.json"))) == 8
+    assert len(list((out / "cells").glob("*.json"))) == 10
+
+
+def test_seeds_train_the_seeded_cells_again_and_the_table_gives_their_range(tmp_path):
+    """--seeds 2: a second GRU/TCN/PID+GD cell per column (the grid and the observer once)."""
+    out = tmp_path / "exp"
+    assert main(["experiment", "table1", "--quick", "--quiet", "-o", str(out)]) == 0
+    one = {p.name for p in (out / "cells").glob("*.json")}
+    assert main(["experiment", "table1", "--quick", "--seeds", "2", "--quiet", "-o", str(out)]) == 0
+    two = {p.name for p in (out / "cells").glob("*.json")}
+    assert one < two and len(two - one) == 6 and all("-s1-" in n for n in two - one)
+    rows: dict[str, str] = {}                        # the first table is ours (then the paper's)
+    for line in (out / "table1.md").read_text().splitlines():
+        if line.startswith("| "):
+            rows.setdefault(line.split("|")[1].strip(), line)
+    assert "(seeds " in rows["GRU+SL"] and "(seeds " not in rows["PID+GS"]
+    assert "2 training seeds per" in (out / "table1.md").read_text()
+    assert main(["experiment", "table1", "--quick", "--seeds", "0", "-o", str(out)]) == 2
 
 
 def test_experiment_bad_arguments(tmp_path, capsys):

@@ -28,6 +28,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
                    help="train the missing cells as Ray tasks: on a local Ray, or on the cluster "
                         "at ADDRESS (needs the extra: pip install \"spill-hls[ray]\")")
+    p.add_argument("--seeds", type=int, default=1, metavar="N",
+                   help="training seeds per GRU/TCN/PID+GD cell (1); the table gives their mean "
+                        "and the range of the seeds' means")
     p.add_argument("--force", action="store_true",
                    help="overwrite DIR/NAME.md/.json/.png even if an earlier run did not write them")
     p.set_defaults(run=run)
@@ -40,6 +43,7 @@ def run(args: argparse.Namespace) -> int:
     written = run_experiment(args.name, args.output, quick=args.quick,
                              device=resolve_device(args.device), eval_spills=args.eval_spills,
                              max_cells=args.max_cells, progress=not args.quiet, force=args.force,
+                             seeds=args.seeds,
                              ray=args.ray)
     for path in written:
         print(f"wrote {path}")

@@ -57,7 +57,10 @@ PAPER = {
         "148.61K": ["0.809 ± 0.139", "0.912 ± 0.110", "0.931 ± 0.091"]}),
 }
 
-METHOD_LABEL = {"pid-grid": "PID+GS", "pid-gd": "PID+GD", "gru": "GRU+SL", "tcn": "TCN+SL"}
+METHOD_LABEL = {"pid-grid": "PID+GS", "pid-gd": "PID+GD", "gru": "GRU+SL", "tcn": "TCN+SL",
+                "observer": "Observer"}
+#: Methods whose result depends on the training seed (the grid and the observer's search do not).
+SEEDED = ("pid-gd", "gru", "tcn")
 
 
 @dataclass(frozen=True)
@@ -85,12 +88,21 @@ class Budget:
     gd_batch: int = 32
     grid: str = "default"          #: default or small
     pid_val_spills: int = 200
+    obs_rounds: int = 1            #: observer: passes of the coordinate search
+    obs_factors: tuple[float, ...] = (0.6, 0.8, 1.25, 1.6)
+    obs_val_spills: int = 200
     eval_spills: int = 1000
+    seeds: int = 1                 #: training seeds per cell of a seeded method (SEEDED)
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.seeds <= 100:
+            raise SpillHlsError(f"--seeds must be in [1, 100], got {self.seeds}")
 
     @classmethod
     def quick(cls) -> Budget:
         return cls(sl_steps=1, sl_batch=2, sl_val_spills=2, sl_val_every=1, gd_steps=1,
-                   gd_batch=2, grid="small", pid_val_spills=2, eval_spills=8)
+                   gd_batch=2, grid="small", pid_val_spills=2, obs_factors=(2.0,),
+                   obs_val_spills=2, eval_spills=8)
 
     def lr_for(self, cell: Cell) -> float:
         """The learning rate of a GRU/TCN+SL cell: sl_lr, scaled down for wide GRUs."""
@@ -100,7 +112,7 @@ class Budget:
 
     def fields_for(self, method: str) -> dict[str, Any]:
         """The budget fields that determine a cell of `method` (its hash covers only these)."""
-        prefix = {"pid-grid": ("grid",), "pid-gd": ("gd_",)}.get(method, ("sl_",))
+        prefix = {"pid-grid": ("grid",), "pid-gd": ("gd_",), "observer": ("obs_",)}.get(method, ("sl_",))
         shared = ("pid_val_spills",) if method.startswith("pid") else ()
         return {k: v for k, v in asdict(self).items()
                 if k.startswith(prefix) or k in shared or k == "eval_spills"}
@@ -120,7 +132,8 @@ class Cell:
     def name(self) -> str:
         h = f"-h{self.hidden}" if self.method in ("gru", "tcn") else ""
         c = "" if self.clip is None else f"-clip{self.clip:g}"
-        return f"{self.method}{h}-n{self.train_spills}{c}"
+        seed = f"-s{self.seed}" if self.seed else ""
+        return f"{self.method}{h}-n{self.train_spills}{c}{seed}"
 
 
 @functools.lru_cache(maxsize=1)
@@ -166,6 +179,13 @@ def train_cell(cell: Cell, budget: Budget, device: torch.device, progress: bool)
         grid = PIDGrid.small() if budget.grid == "small" else PIDGrid()
         return train_pid_grid(cell.train_spills, grid=grid, clip=cell.clip,
                               n_val=budget.pid_val_spills, device=device)
+    if cell.method == "observer":
+        from spill_hls.training.observer_tune import ObserverTuneConfig, train_observer
+
+        tune = ObserverTuneConfig(train_spills=cell.train_spills, rounds=budget.obs_rounds,
+                                  factors=tuple(budget.obs_factors), val_spills=budget.obs_val_spills,
+                                  clip=cell.clip)
+        return train_observer(tune, device=device, progress=progress)
     if cell.method == "pid-gd":
         cfg = PIDGDConfig(train_spills=cell.train_spills, clip=cell.clip, steps=budget.gd_steps,
                           batch=budget.gd_batch, seed=cell.seed, val_spills=budget.pid_val_spills,
@@ -299,8 +319,27 @@ def compute_cell(cell: Cell, budget: Budget, device: torch.device | str, progres
     return record, model
 
 
-def _fmt(rec: dict[str, Any] | None) -> str:
-    return "not run" if rec is None else f"{rec['sdf_mean']:.3f} ± {rec['sdf_std']:.3f}"
+def _fmt(rec: dict[str, Any] | list[dict[str, Any] | None] | None) -> str:
+    """A cell's "mean ± std over spills"; over several seeds the means' mean, the spills' std
+    averaged, and the range of the seeds' means."""
+    recs = rec if isinstance(rec, list) else [rec]
+    done = [r for r in recs if r is not None]
+    if not done:
+        return "not run"
+    mean = sum(r["sdf_mean"] for r in done) / len(done)
+    std = sum(r["sdf_std"] for r in done) / len(done)
+    text = f"{mean:.3f} ± {std:.3f}"
+    if len(recs) > 1:
+        lo, hi = min(r["sdf_mean"] for r in done), max(r["sdf_mean"] for r in done)
+        of = "" if len(done) == len(recs) else f", {len(done)} of {len(recs)} done"
+        text += f" (seeds {lo:.3f}-{hi:.3f}{of})"
+    return text
+
+
+def _seeded(cache: CellCache, cell: Cell) -> list[dict[str, Any] | None]:
+    """The cell's records for every training seed of the run (one for unseeded methods)."""
+    n = cache.budget.seeds if cell.method in SEEDED else 1
+    return [cache.get(replace(cell, seed=seed)) for seed in range(n)]
 
 
 def _table(title: str, head: str, cols: list[str], rows: list[tuple[str, list[Any]]],
@@ -355,9 +394,15 @@ def _write(out: Path, name: str, title: str, md_parts: list[str], cells: list[di
 def _recipe(budget: Budget) -> str:
     """One line on how the learned rows were trained, for every table's caption."""
     loss = {"sl": "L_SL = mean |I - 1| (the paper's)", "sdf": "1 - mean SDF"}[budget.sl_loss]
+    seeds = ("one training seed per cell" if budget.seeds == 1 else
+             f"{budget.seeds} training seeds per GRU/TCN/PID+GD cell (mean over them; the range of "
+             f"the seeds' means in brackets)")
     return (f"GRU/TCN+SL: backpropagation through the loop on {loss}, Adam lr {budget.sl_lr:g} "
             f"(x sqrt({budget.sl_lr_width} / H) for wider GRUs; {budget.sl_schedule}), "
-            f"{budget.sl_steps} steps of {budget.sl_batch} spills at most.")
+            f"{budget.sl_steps} steps of {budget.sl_batch} spills at most. Observer: "
+            f"{budget.obs_rounds} round(s) of coordinate search (x{', x'.join(f'{f:g}' for f in budget.obs_factors)}) "
+            f"on the cell's training spills, from the shipped constants (themselves tuned on the "
+            f"1000 training spills). {seeds[0].upper() + seeds[1:]}.")
 
 
 def _sizes(quick: bool) -> list[int]:
@@ -367,10 +412,10 @@ def _sizes(quick: bool) -> list[int]:
 def table1(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     sizes, hidden, channels = _sizes(quick), (8 if quick else 64), (4 if quick else 16)
     rows, cells = [], []
-    for method in ("pid-grid", "pid-gd", "gru", "tcn"):
-        recs = [cache.get(Cell(method, n, hidden=hidden if method == "gru" else channels))
+    for method in ("pid-grid", "pid-gd", "observer", "gru", "tcn"):
+        recs = [_seeded(cache, Cell(method, n, hidden=hidden if method == "gru" else channels))
                 for n in sizes]
-        cells += recs
+        cells += [r for seeds in recs for r in seeds]
         rows.append((METHOD_LABEL[method], recs))
     rows.append(("Oracle (limit)", _reference(sizes, cache)))
     rows.append(("Open loop", _open_loop(sizes, cache)))
@@ -384,10 +429,10 @@ def table2(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     clips, n, hidden = [3.0, 5.0, 10.0], (4 if quick else 100), (8 if quick else 64)
     channels = 4 if quick else 16
     rows, cells = [], []
-    for method in ("pid-grid", "pid-gd", "gru", "tcn"):
-        recs = [cache.get(Cell(method, n, hidden=hidden if method == "gru" else channels, clip=c))
+    for method in ("pid-grid", "pid-gd", "observer", "gru", "tcn"):
+        recs = [_seeded(cache, Cell(method, n, hidden=hidden if method == "gru" else channels, clip=c))
                 for c in clips]
-        cells += recs
+        cells += [r for seeds in recs for r in seeds]
         rows.append((METHOD_LABEL[method], recs))
     rows.append(("Oracle (limit)", [_reference([0], cache, c)[0] for c in clips]))
     rows.append(("Open loop", _open_loop(clips, cache)))
@@ -402,10 +447,11 @@ def table3(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     hiddens = [4, 8] if quick else [16, 32, 64, 128]
     rows, cells = [], []
     for h in hiddens:
-        recs = [cache.get(Cell("gru", n, hidden=h)) for n in sizes]
-        cells += recs
+        recs = [_seeded(cache, Cell("gru", n, hidden=h)) for n in sizes]
+        cells += [r for seeds in recs for r in seeds]
         rows.append((f"{(9 * h * h + 9 * h + 1) / 1000:.2f}K (H={h})", recs))
     rows.append(("PID+GS", [cache.get(Cell("pid-grid", n)) or "not run" for n in sizes]))
+    rows.append(("Observer", [cache.get(Cell("observer", n)) or "not run" for n in sizes]))
     rows.append(("Oracle (limit)", _reference(sizes, cache)))
     md = _table("Table 3: GRU+SL size", "Params", [f"{n} spills" for n in sizes], rows,
                 f"Mean SDF ± std on {cache.budget.eval_spills} evaluation spills. "
@@ -471,7 +517,7 @@ EXPERIMENTS: dict[str, Callable[[Path, CellCache, bool], list[Path]]] = {
 def run_experiment(name: str, out: str | Path, *, quick: bool = False,
                    device: torch.device | str = "cpu", eval_spills: int | None = None,
                    max_cells: int | None = None, progress: bool = True, force: bool = False,
-                   ray: str | None = None) -> list[Path]:
+                   ray: str | None = None, seeds: int = 1) -> list[Path]:
     """Build one experiment in `out` (reusing cached cells); returns the files written.
 
     ray: None trains the missing cells here, one after another; "" on a local Ray, an address on
@@ -479,7 +525,7 @@ def run_experiment(name: str, out: str | Path, *, quick: bool = False,
     """
     if name not in EXPERIMENTS:
         raise SpillHlsError(f"unknown experiment {name!r} (known: {', '.join(EXPERIMENTS)})")
-    budget = Budget.quick() if quick else Budget()
+    budget = replace(Budget.quick() if quick else Budget(), seeds=seeds)
     if eval_spills is not None:
         if not 1 <= eval_spills <= 1000:
             raise SpillHlsError(f"--eval-spills must be in [1, 1000], got {eval_spills}")
