@@ -94,16 +94,22 @@ def gru_layer_ir(
         b_ih=_zeros([3 * h], p),
         b_hh=_zeros([3 * h], p),
     )
+    return _one_layer_ir(f"gru_{n_in}x{h}", "gru", p, tensors, cell, tables, part, clock_period_ns)
+
+
+def _one_layer_ir(name: str, kind: str, p: str, tensors: list[Tensor], layer: Any, tables: list[Any],
+                  part: str, clock_period_ns: float) -> IR:
+    """An IR of one layer at precision `p`, its output (the layer's) clipped to the 80 A rail."""
     out = Precision.parse(p)
     bound = min(80.0, out.max_value)
     ir = IR(
-        name=f"gru_{n_in}x{h}",
-        kind="gru",
+        name=name,
+        kind=kind,
         input_precision=p,
         tensors=tensors,
-        layers=[cell],
+        layers=[layer],
         tables=tables,
-        output=Output(source="h", precision=p, bound=bound, bound_raw=int(bound / out.lsb)),
+        output=Output(source=layer.output, precision=p, bound=bound, bound_raw=int(bound / out.lsb)),
         target=Target(part=part, clock_period_ns=clock_period_ns),
     )
     validate(ir)
@@ -125,22 +131,10 @@ def dense_layer_ir(
         name="dense", inputs=["x"], output="y", n_in=n_in, n_out=n_out, activation="linear",
         reuse_factor=reuse_factor, accum=p, weight=_words([n_out, n_in], p, w), bias=_zeros([n_out], p),
     )
-    out = Precision.parse(p)
-    bound = min(80.0, out.max_value)
-    ir = IR(
-        name=f"dense_{n_in}x{n_out}",
-        kind="tcn",
-        input_precision=p,
-        tensors=[Tensor(name="e", size=1, precision=p, role="input"),
-                 Tensor(name="x", size=n_in, precision=p, role="input"),
-                 Tensor(name="y", size=n_out, precision=p, role="output")],
-        layers=[layer],
-        tables=[],
-        output=Output(source="y", precision=p, bound=bound, bound_raw=int(bound / out.lsb)),
-        target=Target(part=part, clock_period_ns=clock_period_ns),
-    )
-    validate(ir)
-    return ir
+    tensors = [Tensor(name="e", size=1, precision=p, role="input"),
+               Tensor(name="x", size=n_in, precision=p, role="input"),
+               Tensor(name="y", size=n_out, precision=p, role="output")]
+    return _one_layer_ir(f"dense_{n_in}x{n_out}", "tcn", p, tensors, layer, [], part, clock_period_ns)
 
 
 #: The raw word standing in for a weight a report does not publish: 3 CSD digits, so a DSP product.

@@ -353,13 +353,17 @@ def _dense(c: _Ctx, ly: Dense | Conv1DStream) -> LayerEstimate:
     return _finish(ly.name, ly.op, acc, path)
 
 
+def gru_widths(ir: IR, ly: GRU) -> tuple[Precision, Precision, Precision, Precision]:
+    """A GRU's input, state, weight and accumulator precisions."""
+    texts = (ir.tensor(ly.inputs[0]).precision, ir.tensor(ly.output).precision, ly.w_ih.precision, ly.accum)
+    x, st, w, a = (Precision.parse(t) for t in texts)
+    return x, st, w, a
+
+
 def _gru(c: _Ctx, ly: GRU) -> LayerEstimate:
     acc = _Acc()
     h = ly.hidden
-    x = Precision.parse(c.ir.tensor(ly.inputs[0]).precision)
-    st = Precision.parse(c.ir.tensor(ly.output).precision)
-    w = Precision.parse(ly.w_ih.precision)
-    a = Precision.parse(ly.accum)
+    x, st, w, a = gru_widths(c.ir, ly)
     act = Precision.parse(ly.activation)
     tab = Precision.parse(ly.table)
     # the two matrix-vector products run side by side (independent)

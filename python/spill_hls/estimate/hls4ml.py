@@ -21,6 +21,7 @@ prints the errors. The reports are Vivado HLS 2019.1/2019.2 (12.5 % clock uncert
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from spill_hls.errors import SpillHlsError
 from spill_hls.estimate.csd import classify
@@ -33,6 +34,7 @@ from spill_hls.estimate.estimate import (
     _finish,
     _Path,
     bram_blocks,
+    gru_widths,
     mult_cost,
     rom_cost,
     t_add,
@@ -82,23 +84,26 @@ def _family_key(c: _Ctx) -> str:
     return c.fam.name if c.fam.name in TABLE_CYCLES else "UltraScale+"
 
 
-def _dense_module(
-    c: _Ctx,
-    acc: _Acc,
-    n_in: int,
-    n_out: int,
-    rf: int,
-    w_w: int,
-    w_x: int,
-    w_acc: int,
-    raw: list[int] | None,
-    strategy: str,
-    label: str,
-) -> int:
+@dataclass(frozen=True)
+class _Matvec:
+    """One hls4ml dense call: sizes, reuse factor, operand and accumulator widths, raw weights."""
+
+    label: str
+    n_in: int
+    n_out: int
+    rf: int
+    w_w: int
+    w_x: int
+    w_acc: int
+    raw: list[int] | None
+
+
+def _dense_module(c: _Ctx, acc: _Acc, mv: _Matvec, strategy: str) -> int:
     """One hls4ml dense call (nnet::dense_resource / dense_latency) into `acc`; returns its cycles."""
+    if mv.rf == 1:
+        return _dense_constant(c, acc, mv, strategy)
+    n_in, n_out, rf, w_w, w_x, w_acc, label = mv.n_in, mv.n_out, mv.rf, mv.w_w, mv.w_x, mv.w_acc, mv.label
     products = n_in * n_out
-    if rf == 1:
-        return _dense_constant(c, acc, n_in, n_out, w_w, w_x, w_acc, raw, strategy, label)
     m = math.ceil(products / rf)
     dsp, lut = mult_cost(w_w, w_x, c.fam)
     acc.multipliers += m
@@ -126,19 +131,9 @@ def _dense_module(
     return path.total()
 
 
-def _dense_constant(
-    c: _Ctx,
-    acc: _Acc,
-    n_in: int,
-    n_out: int,
-    w_w: int,
-    w_x: int,
-    w_acc: int,
-    raw: list[int] | None,
-    strategy: str,
-    label: str,
-) -> int:
+def _dense_constant(c: _Ctx, acc: _Acc, mv: _Matvec, strategy: str) -> int:
     """Reuse factor 1: constants by their CSD digits (every product a DSP where the weights are unknown)."""
+    n_in, n_out, w_w, w_x, w_acc, raw, label = mv.n_in, mv.n_out, mv.w_w, mv.w_x, mv.w_acc, mv.raw, mv.label
     if raw is None:
         dsp_products, shift_adds, terms = n_in * n_out, 0, n_in * n_out
     else:
@@ -165,22 +160,19 @@ def _dense(c: _Ctx, ly: Dense, strategy: str) -> LayerEstimate:
     x = Precision.parse(c.ir.tensor(ly.inputs[0]).precision)
     w = Precision.parse(ly.weight.precision)
     a = Precision.parse(ly.accum)
-    cycles = _dense_module(c, acc, ly.n_in, ly.n_out, ly.reuse_factor, w.width, x.width, a.width,
-                           ly.weight.raw, strategy, ly.name)
+    mv = _Matvec(ly.name, ly.n_in, ly.n_out, ly.reuse_factor, w.width, x.width, a.width, ly.weight.raw)
+    cycles = _dense_module(c, acc, mv, strategy)
     return _module(ly.name, ly.op, acc, cycles)
 
 
 def _gru(c: _Ctx, ly: GRU, strategy: str) -> LayerEstimate:
     acc = _Acc()
     h = ly.hidden
-    x = Precision.parse(c.ir.tensor(ly.inputs[0]).precision)
-    st = Precision.parse(c.ir.tensor(ly.output).precision)
-    w = Precision.parse(ly.w_ih.precision)
-    a = Precision.parse(ly.accum)
-    cyc_ih = _dense_module(c, acc, ly.n_in, 3 * h, ly.reuse_factor, w.width, x.width, a.width, ly.w_ih.raw,
-                           strategy, "W_ih x")
-    cyc_hh = _dense_module(c, acc, h, 3 * h, ly.reuse_hh, w.width, st.width, a.width, ly.w_hh.raw, strategy,
-                           "W_hh h")
+    x, st, w, a = gru_widths(c.ir, ly)
+    cyc_ih = _dense_module(c, acc, _Matvec("W_ih x", ly.n_in, 3 * h, ly.reuse_factor, w.width, x.width,
+                                           a.width, ly.w_ih.raw), strategy)
+    cyc_hh = _dense_module(c, acc, _Matvec("W_hh h", h, 3 * h, ly.reuse_hh, w.width, st.width, a.width,
+                                           ly.w_hh.raw), strategy)
     # tables: sigmoid over 2H, tanh over H, a dual-port copy per two lookups
     for tn, n in ((ly.sigmoid, 2 * h), (ly.tanh, h)):
         t = c.ir.table(tn)
