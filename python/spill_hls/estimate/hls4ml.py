@@ -60,7 +60,7 @@ INPUT_MUX_LUT_PER_BIT = 2.5
 LOOKUP_LUT_PER_BIT = 8
 #: The GRU cell's own gate logic beyond its dense and table modules, per hidden unit and accumulator
 #: bit: LUT (adds, 1 - z) and registers (the gate pipeline). Read as the cell's report minus its
-#: modules' in G1, G2, G5, G6 and G8 (LUT 5.1-7.8, FF 11.5-12.1 per unit and bit).
+#: modules' in G1, G2, G5, G6 and G8 (LUT 5.1-7.8, FF 11.6-13.6 per unit and bit).
 GRU_GLUE_LUT_PER_UNIT_BIT = 5
 GRU_GLUE_FF_PER_UNIT_BIT = 12
 #: Control of one module (FSM, loop counters): LUT and FF each.
@@ -69,8 +69,8 @@ MODULE_CONTROL = 100
 #: 5.3-10 in the seven published modules (D3, D4, D5, G2's and G4's two); their median.
 RF1_RESOURCE_FF_PER_DSP = 6.6
 #: Cycles of a table lookup and of a gate product by family, as the module reports give them
-#: (sigmoid/tanh instances: 1 cycle on UltraScale+, 2 on Virtex-7; the gate mixing around them:
-#: 5 cycles on UltraScale+ and 9 on Virtex-7 for three adds and two products).
+#: (sigmoid/tanh instances: 1 cycle on UltraScale+, 2 on Virtex-7; the gate mixing around them,
+#: three adds and two products: 4-6 cycles on UltraScale+ in G1, G2, G4-G8, 9 on Virtex-7 in G3, G9).
 TABLE_CYCLES = {"UltraScale+": 1, "7-series": 2}
 GATE_PRODUCT_CYCLES = {"UltraScale+": 1, "7-series": 3}
 #: A reuse-factor-1 Resource dense is scheduled in one state (all seven published modules: 1 cycle).
