@@ -211,3 +211,9 @@ def test_every_figure_is_called_an_estimate_with_its_measured_error():
     d = estimate_to_dict(e)
     assert d["error_bands"]["dsp"] == {"median": ERROR_BANDS["dsp"][0], "worst": ERROR_BANDS["dsp"][1],
                                        "reports": ERROR_BANDS["dsp"][2]}
+
+
+def test_recurrent_reuse_factor_for_a_model_without_a_gru_is_refused(capsys, tmp_path):
+    line = one_error_line(capsys, "convert", "builtin:pid", "-o", tmp_path / "p", "--recurrent-reuse-factor",
+                          "4")
+    assert "no gru layer" in line

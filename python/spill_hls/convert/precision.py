@@ -100,6 +100,9 @@ class HLSConfig:
 
     def check_layers(self, known: dict[str, str]) -> None:
         """Refuse LayerName entries that name no layer, or classes the layer does not have."""
+        if self.recurrent_reuse_factor is not None and "gru" not in known.values():
+            raise SpillHlsError("config: RecurrentReuseFactor (--recurrent-reuse-factor): the model has no "
+                                "gru layer, so no recurrent matrix")
         for name, lc in self.layers.items():
             if name not in known:
                 raise SpillHlsError(f"config: LayerName.{name}: no such layer (layers: {', '.join(known)})")
