@@ -9,7 +9,8 @@ hls4ml's kernels, as its nnet_utils headers build them (io_parallel, static GRU)
   1 Kbit, else LUT ROM); each multiplier reads its input through a multiplexer core unless
   RF = n_in (then the input index is the loop counter);
 - dense at reuse factor 1: every weight a constant, folded by its CSD digits; Latency strategy
-  registers every product (the `mult` array), Resource does not;
+  registers every product (the `mult` array), Resource does not (at reuse factor > 1 the two are
+  costed alike: no published Latency row has one);
 - GRU (`gru_static`, one time step): W_ih and W_hh as two dense calls with their own reuse
   factors, side by side; sigmoid over 2H and tanh over H (one dual-port table copy per two
   lookups); gate mixing by 3H element-wise products accum x accum (r * h~, (1 - z) * n, z * h).
