@@ -32,3 +32,5 @@ def test_robustness_table_runs_the_models_on_every_case(tmp_path) -> None:
     assert pid["latency 3 cycles (2 assumed)"] != pid["nominal"]     # the spills are the changed machine's
     md = written[0].read_text()
     assert "| latency 3 cycles (2 assumed) |" in md and "**" in md
+    assert "| worst mismatch |" in md and "| mismatches below the PID | 0 |" in md   # the PID's own column
+    assert table["wall_s"] >= 0 and "torch" in table["machine"]

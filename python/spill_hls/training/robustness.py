@@ -4,11 +4,14 @@ model they were built or trained for (latency, screening, transit, ripple, mains
 A model-based controller is only as good as its model: the observer keeps assuming the
 SpillConfig it was built for (its strict check is lifted here, on purpose), while the spills are
 drawn and simulated with one parameter changed. Every controller sees the same spills per case.
+The self-calibrating observer (builtin:observer-adaptive) assumes the same nominal machine but
+carries the latency and the slow-channel share as hypotheses (controllers/observer.py).
 """
 
 from __future__ import annotations
 
 import json
+import platform
 import time
 from collections.abc import Callable
 from dataclasses import replace
@@ -79,7 +82,11 @@ def robustness_table(models: list[str], eval_spills: int, *, base: SpillConfig |
         if progress:
             print(f"  {label}: " + ", ".join(f"{n} {r['sdf_mean']:.3f}"
                                               for n, r in row["results"].items()), flush=True)
-    return {"experiment": "robustness", "eval_spills": eval_spills, "models": models, "rows": rows}
+    return {"experiment": "robustness", "eval_spills": eval_spills, "models": models, "rows": rows,
+            "wall_s": round(sum(r["seconds"] for row in rows for r in row["results"].values()), 1),
+            "date": time.strftime("%Y-%m-%d", time.gmtime()),
+            "machine": f"{platform.machine()}, torch {torch.__version__}, "
+                       f"{torch.get_num_threads()} thread(s)"}
 
 
 def robustness_markdown(table: dict[str, Any]) -> str:
@@ -95,6 +102,17 @@ def robustness_markdown(table: dict[str, Any]) -> str:
         cells = [(f"**{res[m]['sdf_mean']:.3f}** ± {res[m]['sdf_std']:.3f}" if m == best
                   else f"{res[m]['sdf_mean']:.3f} ± {res[m]['sdf_std']:.3f}") for m in models]
         lines.append(f"| {row['case']} | " + " | ".join(cells) + " |")
+    mismatch = [r["results"] for r in table["rows"] if r["case"] != "nominal"]
+    if mismatch:
+        worst = [min(res[m]["sdf_mean"] for res in mismatch) for m in models]
+        lines.append("| worst mismatch | " + " | ".join(f"{w:.3f}" for w in worst) + " |")
+        pid = next((m for m in models if m.endswith("pid")), None)
+        if pid is not None:
+            below = [sum(res[m]["sdf_mean"] < res[pid]["sdf_mean"] for res in mismatch) for m in models]
+            lines.append("| mismatches below the PID | " + " | ".join(str(b) for b in below) + " |")
+    if "wall_s" in table:
+        lines += ["", f"`spill-hls experiment robustness`, {table['date']}, {table['machine']}: "
+                      f"{table['wall_s']:.0f} s of controller evaluation in all."]
     return "\n".join(lines) + "\n"
 
 
