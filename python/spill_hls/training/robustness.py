@@ -61,15 +61,21 @@ def _lift_strict(controller: torch.nn.Module) -> torch.nn.Module:
 
 
 def robustness_table(models: list[str], eval_spills: int, *, base: SpillConfig | None = None,
-                     device: str | torch.device = "cpu", progress: bool = True
-                     ) -> dict[str, Any]:
-    """Mean and std SDF of each model under each case, on the first `eval_spills` spills."""
+                     device: str | torch.device = "cpu", progress: bool = True,
+                     cases: list[str] | None = None) -> dict[str, Any]:
+    """Mean and std SDF of each model under each case (or the `cases` named), on the first
+    `eval_spills` spills."""
+    unknown = set(cases or ()) - {label for label, _ in CASES}
+    if unknown:
+        raise ValueError(f"unknown robustness cases: {', '.join(sorted(unknown))}")
     tune_threads()
     base = base or SpillConfig()
     seeds = evaluation_seeds(eval_spills)
     loaded = {m: _lift_strict(load_model_with_payload(m)[0]) for m in models}
     rows = []
     for label, change in CASES:
+        if cases is not None and label not in cases:
+            continue
         cfg = change(base)
         spills = draw(seeds, cfg, device=device)
         row: dict[str, Any] = {"case": label, "results": {}}
@@ -111,17 +117,20 @@ def robustness_markdown(table: dict[str, Any]) -> str:
             below = [sum(res[m]["sdf_mean"] < res[pid]["sdf_mean"] for res in mismatch) for m in models]
             lines.append("| mismatches below the PID | " + " | ".join(str(b) for b in below) + " |")
     if "wall_s" in table:
-        lines += ["", f"`spill-hls experiment robustness`, {table['date']}, {table['machine']}: "
+        how = table.get("command", "`spill-hls experiment robustness`")
+        lines += ["", f"{how}, {table['date']}, {table['machine']}: "
                       f"{table['wall_s']:.0f} s of controller evaluation in all."]
     return "\n".join(lines) + "\n"
 
 
 def run_robustness(out: Path, eval_spills: int, *, device: str | torch.device = "cpu",
-                   progress: bool = True, models: list[str] | None = None) -> list[Path]:
-    """Write DIR/robustness.md and .json for the shipped models (or `models`)."""
+                   progress: bool = True, models: list[str] | None = None,
+                   cases: list[str] | None = None) -> list[Path]:
+    """Write DIR/robustness.md and .json for the shipped models (or `models`; every case, or
+    the `cases` named)."""
     models = models or [f"builtin:{name}" for name in builtin_models()]
     out.mkdir(parents=True, exist_ok=True)
-    table = robustness_table(models, eval_spills, device=device, progress=progress)
+    table = robustness_table(models, eval_spills, device=device, progress=progress, cases=cases)
     md, js = out / "robustness.md", out / "robustness.json"
     write_text_atomic(md, robustness_markdown(table))
     write_text_atomic(js, json.dumps(table, indent=1) + "\n")
