@@ -151,7 +151,7 @@ def test_ir_semantics_recorded(projects):
     cell = next(ly for ly in ir.layers if ly.op == "gru")
     assert cell.w_ih.shape == [12, 8] and cell.w_hh.shape == [12, 4]
     assert {t.function for t in ir.tables} == {"sigmoid", "tanh"}
-    assert all(t.indexing == "round" and t.index_precision.endswith("AP_RND,AP_SAT>") for t in ir.tables)
+    assert all(t.indexing == "round" and str(t.index_precision).endswith("AP_RND,AP_SAT>") for t in ir.tables)
     assert ir.output.feedback == "a_prev" and ir.output.bound == 20.0
     # exact accumulators: 2H products of weight x activation plus a bias cannot overflow
     acc = Precision.parse(cell.accum)
@@ -244,6 +244,6 @@ def test_config_overrides_and_overflow_warning(projects, tmp_path, capsys):
     ir = load_ir(tmp_path / "p")
     layers = {ly.name: ly for ly in ir.layers}
     assert layers["head"].reuse_factor == 4 and layers["cell"].reuse_factor == 2
-    assert layers["head"].accum == "ap_fixed<20,4>"
-    assert ir.input_precision == "ap_fixed<18,6,AP_RND,AP_SAT>"
+    assert str(layers["head"].accum) == "ap_fixed<20,4>"
+    assert str(ir.input_precision) == "ap_fixed<18,6,AP_RND,AP_SAT>"
     assert all(t.size == 512 for t in ir.tables)

@@ -43,19 +43,23 @@ class _Builder:
         self.out = cfg.precision_for(None, "output")
         self.tensor("e", 1, self.input, "input")
 
-    def tensor(self, name: str, size: int, precision: str, role: str) -> str:
+    def tensor(self, name: str, size: int, precision: Precision, role: str) -> str:
         self.tensors.append(Tensor(name=name, size=size, precision=precision, role=role))
         return name
 
     def const(
-        self, values: torch.Tensor | np.ndarray | list[float], shape: list[int], precision: str, where: str
+        self,
+        values: torch.Tensor | np.ndarray | list[float],
+        shape: list[int],
+        precision: Precision,
+        where: str,
     ) -> Const:
         arr = np.asarray(torch.as_tensor(values).detach().double().cpu().numpy(), dtype=np.float64).reshape(
             -1
         )
         if not np.all(np.isfinite(arr)):
             raise SpillHlsError(f"{where}: the model holds non-finite values (NaN or infinity)")
-        f = Precision.parse(precision)
+        f = precision
         if f.width > 53:
             raise SpillHlsError(
                 f"{where}: {f} is wider than 53 bits (the most IR version 1 allows for a constant)"
@@ -67,9 +71,9 @@ class _Builder:
                 f"([{f.min_value:g}, {f.max_value:g}]) and {'saturate' if f.saturates else 'wrap'}"
             )
         source = [float(v) for v in arr]
-        return Const(shape=list(shape), precision=str(f), source=source, raw=f.quantize_raw(arr))
+        return Const(shape=list(shape), precision=f, source=source, raw=f.quantize_raw(arr))
 
-    def result(self, layer: str, final: bool) -> str:
+    def result(self, layer: str, final: bool) -> Precision:
         """A layer's result precision: its `activation` class; the final layer's defaults to the output's."""
         if final and self.cfg.explicit(layer, "activation") is None:
             return self.out
@@ -84,7 +88,7 @@ class _Builder:
         n_in, n_out = lin.in_features, lin.out_features
         accum = resolve_accum(self.cfg, name, [([(w_p, x, n_in)], b_p)], self.warnings)
         out = self.tensor(f"{name}_out", n_out, self.result(name, final), "activation")
-        bias = None if lin.bias is None else self.const(lin.bias, [n_out], b_p or "", f"{name}.bias")
+        bias = None if lin.bias is None or b_p is None else self.const(lin.bias, [n_out], b_p, f"{name}.bias")
         return Dense(
             name=name,
             inputs=inputs,
@@ -98,24 +102,24 @@ class _Builder:
             bias=bias,
         )
 
-    def tensors_by_name(self, names: list[str]) -> str:
+    def tensors_by_name(self, names: list[str]) -> Precision:
         precisions = {t.precision for t in self.tensors if t.name in names}
         if len(precisions) != 1:
             raise SpillHlsError(
                 f"config: the inputs {', '.join(names)} must share one precision "
-                f"(got {', '.join(sorted(precisions))})"
+                f"(got {', '.join(sorted(map(str, precisions)))})"
             )
         return precisions.pop()
 
     def output(self, source: str, clip: float | None, feedback: str | None) -> Output:
         bound = RAIL_AMPS if clip is None else min(float(clip), RAIL_AMPS)
-        f = Precision.parse(self.out)
+        f = self.out
         if not f.signed:
             raise SpillHlsError(f"output precision {f} must be signed (actions are +- amperes)")
         raw = f.with_modes("AP_TRN", "AP_SAT").quantize_raw([bound])[0]
         if bound - raw * f.lsb > f.lsb:
             self.warnings.append(f"output: {f} reaches only {raw * f.lsb:g} A of the {bound:g} A bound")
-        return Output(source=source, precision=str(f), bound=bound, bound_raw=int(raw), feedback=feedback)
+        return Output(source=source, precision=f, bound=bound, bound_raw=int(raw), feedback=feedback)
 
 
 def _gru(c: GRUController, b: _Builder) -> tuple[list[Any], list[Any], str, str | None]:
@@ -202,10 +206,10 @@ def _pid(c: PIDController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
     cfg = b.cfg
     w_p, st_p = cfg.precision_for("pid", "weight"), cfg.precision_for("pid", "state")
     if cfg.explicit("pid", "state") is None:  # the default integrator holds its limit
-        st_p = str(integrator_precision(st_p, c.integral_limit))
+        st_p = integrator_precision(st_p, c.integral_limit)
     integral = b.tensor("integral", 1, st_p, "state")
     prev_e = b.tensor("prev_e", 1, b.input, "state")
-    de_p = str(difference_precision(b.input))
+    de_p = difference_precision(b.input)
     accum = resolve_accum(
         cfg, "pid", [([(w_p, b.input, 1), (w_p, st_p, 1), (w_p, de_p, 1)], None)], b.warnings
     )

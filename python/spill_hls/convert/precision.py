@@ -29,6 +29,7 @@ from spill_hls.convert.rules import (
     DEFAULT_PART,
     DEFAULT_PRECISION,
     DEFAULT_TABLES,
+    Sum,
     accum_precision,
     class_precision,
 )
@@ -37,7 +38,7 @@ from spill_hls.errors import SpillHlsError
 from spill_hls.estimate.parts import checked_part_name
 from spill_hls.ir import INDEXING, OPS
 from spill_hls.ir.core import CLOCK_MAX_NS, CLOCK_MIN_NS
-from spill_hls.ir.precision import canonical
+from spill_hls.ir.precision import Precision, canonical
 
 
 @dataclass
@@ -78,12 +79,12 @@ class HLSConfig:
             return self.layers[layer].precision[cls]
         return self.model.get(cls)
 
-    def precision_for(self, layer: str | None, cls: str) -> str:
+    def precision_for(self, layer: str | None, cls: str) -> Precision:
         """Resolved precision of a class other than accum (accum derives from its operands)."""
         chosen = self.explicit(layer, cls)
         if chosen is not None:
-            return chosen
-        return str(class_precision(cls, self.default))
+            return Precision.parse(chosen)
+        return class_precision(cls, self.default)
 
     def reuse_for(self, layer: str) -> int:
         lc = self.layers.get(layer)
@@ -119,9 +120,7 @@ class HLSConfig:
                     )
 
 
-def resolve_accum(
-    cfg: HLSConfig, layer: str, sums: list[tuple[list[tuple[str, str, int]], str | None]], warnings: list[str]
-) -> str:
+def resolve_accum(cfg: HLSConfig, layer: str, sums: list[Sum], warnings: list[str]) -> Precision:
     """The layer's accumulator under `cfg` (rules.accum_precision: the configured one or the exact width)."""
     return accum_precision(cfg.explicit(layer, "accum"), layer, sums, warnings)
 

@@ -48,7 +48,13 @@ def min_table_size(range_: float) -> int:
 
 
 # ----- accumulators
-def exact_accum(products: list[tuple[str, str, int]], bias: str | None) -> tuple[int, int]:
+#: n products a * b of each (a, b, n) ...
+Product = tuple[Precision, Precision, int]
+#: ... plus a bias (or None): one sum an accumulator holds.
+Sum = tuple[list[Product], Precision | None]
+
+
+def exact_accum(products: list[Product], bias: Precision | None) -> tuple[int, int]:
     """(width, integer bits) of a sum that holds `n` products a*b of each (a, b, n), plus a bias, exactly."""
     frac, integer, terms = 0, 1, 0
     for a, b, n in products:
@@ -63,12 +69,7 @@ def exact_accum(products: list[tuple[str, str, int]], bias: str | None) -> tuple
     return frac + integer, integer
 
 
-def accum_precision(
-    chosen: str | None,
-    layer: str,
-    sums: list[tuple[list[tuple[str, str, int]], str | None]],
-    warnings: list[str],
-) -> str:
+def accum_precision(chosen: str | None, layer: str, sums: list[Sum], warnings: list[str]) -> Precision:
     """A layer's accumulator: `chosen` (warning if it can overflow) or the exact width of `sums`.
 
     `sums` lists every sum the accumulator holds (its products and bias); exact covers them all.
@@ -83,14 +84,14 @@ def accum_precision(
         f = Precision.parse(chosen)
         if f.integer < integer or not f.signed:
             warnings.append(f"{layer}: accum {f} can overflow (the exact width is {exact_text})")
-        return str(f)
+        return f
     if exact_p is None:
         capped = Precision.of(True, MAX_ACCUM_WIDTH, integer)
         warnings.append(
             f"{layer}: exact accum {exact_text} exceeds {MAX_ACCUM_WIDTH} bits; using {capped}, which rounds"
         )
-        return str(capped)
-    return str(exact_p)
+        return capped
+    return exact_p
 
 
 # ----- the PID

@@ -44,7 +44,7 @@ _C_INTS = [
 ]
 
 
-def raw_type(precision: str) -> str:
+def raw_type(precision: Precision | str) -> str:
     """The raw-word type of constants of `precision`: SPILL_RAW_T(C integer, ap_int<W>) (parameters.h)."""
     f = Precision.parse(precision)
     ctype = next(s if f.signed else u for bits, s, u in _C_INTS if f.width <= bits)
@@ -58,7 +58,7 @@ def raw_literals(c: Const) -> list[str]:
 
 def weight_precision(layer: Op) -> str:
     consts = layer.constants()
-    return consts[0].precision if consts else "-"
+    return str(consts[0].precision) if consts else "-"
 
 
 def display(text: object) -> str:

@@ -23,7 +23,7 @@ import torch
 
 from spill_hls.controllers import PIDController, TCNController, TorchController
 from spill_hls.controllers.baselines import OpenLoop
-from spill_hls.ir import IR, Const, Conv1DStream, Dense
+from spill_hls.ir import IR, PID, Const, Conv1DStream, Dense
 from spill_hls.ir.precision import Precision
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillBatch, SpillConfig
@@ -71,8 +71,8 @@ def float_actions(controller: TorchController, intensity: np.ndarray) -> np.ndar
         return torch.stack([c.step(s[:, t]) for t in range(s.shape[1])], 1).numpy()
 
 
-def _cast_err(precision: str) -> float:
-    f = Precision.parse(precision)
+def _cast_err(precision: Precision) -> float:
+    f = precision
     return f.lsb / 2 if f.rounds else f.lsb
 
 
@@ -119,6 +119,7 @@ def _tcn_bound(c: TCNController, ir: IR, intensity: np.ndarray) -> float:
     eps = _input_error(ir, intensity)
     with torch.no_grad():
         for conv, ly in zip(c.convs, ir.layers[: len(c.convs)], strict=True):
+            assert isinstance(ly, Conv1DStream)
             pad = (conv.kernel_size[0] - 1) * conv.dilation[0]
             y = torch.relu(
                 torch.nn.functional.conv1d(
@@ -131,6 +132,7 @@ def _tcn_bound(c: TCNController, ir: IR, intensity: np.ndarray) -> float:
             eps = _layer_error(ly, ir, eps, float(x.abs().max()), float(y.abs().max()))
             x = y
         head = ir.layers[-1]
+        assert isinstance(head, Dense)
         y = torch.einsum("bct,oc->bot", x, c.head.weight.double()) + c.head.bias.double()[None, :, None]
         eps = _layer_error(head, ir, eps, float(x.abs().max()), float(y.abs().max()))
     return eps + Precision.parse(ir.output.precision).lsb  # the bound is truncated into the output type
@@ -143,6 +145,7 @@ def _pid_bound(c: PIDController, ir: IR, intensity: np.ndarray, expected: np.nda
     if np.abs(integral).max() >= c.integral_limit or np.abs(expected).max() >= ir.output.bound:
         return float("inf")
     ly = ir.layers[0]
+    assert isinstance(ly, PID)  # a PID controller's IR is its one PID layer
     gq, dg = _quantised(ly.gains), _const_err(ly.gains)
     eps_e = _input_error(ir, intensity)
     state = ir.tensor(ly.integral).precision

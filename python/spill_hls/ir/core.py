@@ -1,8 +1,8 @@
 """The IR's plain parts (constants, tensors, tables, output, target) and its typed loader.
 
-Every part is a keyword-only dataclass whose precision fields hold canonical precision strings
-(`spill_hls.ir.precision`): whatever spelling a caller or an ir.json gives, the part stores the
-one canonical form, so comparing two precisions compares their values. `build` turns a JSON
+Every part is a keyword-only dataclass whose precision fields hold a typed `Precision`
+(`spill_hls.ir.precision`): whatever spelling a caller or an ir.json gives is parsed once, two
+spellings of one type compare equal, and the JSON form is the one canonical spelling. `build` turns a JSON
 mapping into a part field by field, checking each value against the field's type, so a tampered
 ir.json gets one `IR: ...` line naming the field instead of a traceback.
 """
@@ -16,7 +16,7 @@ from dataclasses import MISSING, dataclass, fields
 from typing import Any, ClassVar, Literal, TypeVar
 
 from spill_hls.errors import SpillHlsError
-from spill_hls.ir.precision import MAX_LITERAL_WIDTH, Precision, canonical
+from spill_hls.ir.precision import MAX_LITERAL_WIDTH, Precision
 
 TICK_US = 100.0
 ROLES = ("input", "activation", "state", "output")
@@ -39,7 +39,7 @@ def check(cond: bool, msg: str) -> None:
 
 
 class Part:
-    """A dataclass of the IR whose PRECISIONS fields are stored in their canonical spelling."""
+    """A dataclass of the IR whose PRECISIONS fields are parsed into Precision (a string is accepted)."""
 
     PRECISIONS: ClassVar[tuple[str, ...]] = ()
 
@@ -47,7 +47,7 @@ class Part:
         for k in self.PRECISIONS:
             v = getattr(self, k)
             if v is not None:
-                object.__setattr__(self, k, canonical(v))
+                object.__setattr__(self, k, Precision.parse(v))
 
 
 @dataclass(kw_only=True)
@@ -56,7 +56,7 @@ class Const(Part):
 
     PRECISIONS = ("precision",)
     shape: list[int]
-    precision: str
+    precision: Precision
     source: list[float]
     raw: list[int]
 
@@ -70,7 +70,7 @@ class Const(Part):
             len(self.raw) == self.size and len(self.source) == self.size,
             f"{where}: {len(self.raw)} values for shape {self.shape}",
         )
-        f = Precision.parse(self.precision)
+        f = self.precision
         check(
             f.width <= MAX_LITERAL_WIDTH, f"{where}: {self.precision} is wider than {MAX_LITERAL_WIDTH} bits"
         )
@@ -86,16 +86,16 @@ class Tensor(Part):
     PRECISIONS = ("precision",)
     name: str
     size: int
-    precision: str
+    precision: Precision
     role: str
 
 
-def index_precision(size: int, range_: float, indexing: str) -> str:
+def index_precision(size: int, range_: float, indexing: str) -> Precision:
     """A table's index type: ap_ufixed<log2(size), log2(range)+1, AP_RND (round) | AP_TRN, AP_SAT>."""
     n = size.bit_length() - 1
     r = int(range_).bit_length() - 1
     q = "AP_RND" if indexing == "round" else "AP_TRN"
-    return str(Precision.of(False, n, r + 1, q, "AP_SAT"))
+    return Precision.of(False, n, r + 1, q, "AP_SAT")
 
 
 @dataclass(kw_only=True)
@@ -108,8 +108,8 @@ class Table(Part):
     size: int  # a power of two
     range: float  # a power of two >= 1
     indexing: str  # "round" (grid points, rounded index) | "centre" | "left"
-    input_precision: str
-    index_precision: str  # index_precision(size, range, indexing)
+    input_precision: Precision
+    index_precision: Precision  # index_precision(size, range, indexing)
     values: Const
 
     def check(self) -> None:
@@ -141,7 +141,7 @@ class Output(Part):
 
     PRECISIONS = ("precision",)
     source: str
-    precision: str
+    precision: Precision
     bound: float
     bound_raw: int
     feedback: str | None = None  # state tensor that receives the action (GRU's previous action)
@@ -235,7 +235,7 @@ def _value(v: Any, hint: Any, where: str) -> Any:
         ok = type(v) in (int, float) and math.isfinite(v)
         check(ok, f"{where}: expected a finite number, got {_kind(v) if type(v) is not float else v}")
         return float(v)
-    if hint is str:
+    if hint is str or hint is Precision:  # a precision is parsed by its part (an IRError naming it)
         check(isinstance(v, str) and len(v) <= 4096, f"{where}: expected a string, got {_kind(v)}")
         return v
     return build(hint, v, where)

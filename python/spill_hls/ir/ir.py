@@ -46,7 +46,7 @@ class IR(Part):
     PRECISIONS = ("input_precision",)
     name: str
     kind: str
-    input_precision: str  # s arrives in it; e = input(s - 1)
+    input_precision: Precision  # s arrives in it; e = input(s - 1)
     tensors: list[Tensor]
     layers: list[Layer]
     tables: list[Table]
@@ -124,7 +124,10 @@ def _numbers(o: list[Any]) -> bool:
 
 
 def _plain(o: Any) -> Any:
-    """dataclasses.asdict without its per-element deep copy (arrays of numbers are copied whole)."""
+    """dataclasses.asdict without its per-element deep copy (arrays of numbers are copied whole);
+    a Precision becomes its canonical spelling."""
+    if isinstance(o, Precision):
+        return str(o)
     if is_dataclass(o) and not isinstance(o, type):
         return {f.name: _plain(getattr(o, f.name)) for f in fields(o)}
     if isinstance(o, list):
@@ -177,13 +180,13 @@ def validate(ir: IR) -> None:
         precisions = {ir.tensor(i).precision for i in ly.inputs}
         check(
             len(precisions) == 1,
-            f"{ly.name}: its inputs differ in precision ({', '.join(sorted(precisions))})",
+            f"{ly.name}: its inputs differ in precision ({', '.join(sorted(map(str, precisions)))})",
         )
         ly.check(ir, n_in)
         produced.add(ly.output)
     out = ir.output
     check(out.source in produced, f"output source {out.source!r} is not computed")
-    of = Precision.parse(out.precision)
+    of = out.precision
     check(
         of.signed and of.width <= MAX_LITERAL_WIDTH,
         f"output {out.precision}: must be signed, <= {MAX_LITERAL_WIDTH} bits",

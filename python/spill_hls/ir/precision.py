@@ -123,6 +123,9 @@ class Precision:
     def __str__(self) -> str:
         return str(self.format)
 
+    def __repr__(self) -> str:
+        return f"Precision({str(self.format)!r})"
+
 
 def canonical(text: str | Precision) -> str:
     """The canonical spelling of a precision string (parsed and checked)."""

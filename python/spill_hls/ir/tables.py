@@ -30,7 +30,12 @@ def sample_points(size: int, range_: float, indexing: str) -> np.ndarray:
 
 
 def build_table(
-    function: str, size: int, range_: float, indexing: str, input_precision: str, precision: str
+    function: str,
+    size: int,
+    range_: float,
+    indexing: str,
+    input_precision: Precision | str,
+    precision: Precision | str,
 ) -> Table:
     """The table for `function`, its values quantised to `precision` by the fixed-point core."""
     if function not in FUNCTIONS:
@@ -40,15 +45,15 @@ def build_table(
     if size < 2 * range_:
         raise SpillHlsError(f"{function} table: size {size} is below 2 * range ({2 * range_:g}); enlarge it")
     src = FUNCTIONS[function](sample_points(size, range_, indexing))
-    raw = Precision.parse(precision).quantize_raw(src)
-    values = Const(shape=[size], precision=precision, source=[float(v) for v in src], raw=raw)
+    p = Precision.parse(precision)
+    values = Const(shape=[size], precision=p, source=[float(v) for v in src], raw=p.quantize_raw(src))
     return Table(
         name=function,
         function=function,
         size=size,
         range=float(range_),
         indexing=indexing,
-        input_precision=input_precision,
+        input_precision=Precision.parse(input_precision),
         index_precision=index_precision(size, range_, indexing),
         values=values,
     )

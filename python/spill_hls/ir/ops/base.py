@@ -12,6 +12,7 @@ from dataclasses import fields
 from typing import TYPE_CHECKING, ClassVar
 
 from spill_hls.ir.core import MAX_REUSE, Const, Part, check
+from spill_hls.ir.precision import Precision
 
 if TYPE_CHECKING:
     from spill_hls.ir.ir import IR
@@ -28,7 +29,7 @@ class Op(Part):
     inputs: list[str]
     output: str
     reuse_factor: int
-    accum: str
+    accum: Precision
 
     def constants(self) -> list[Const]:
         """The op's constant arrays, weights first."""

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Literal
 
 from spill_hls.ir.core import ACTIVATIONS, MAX_SIZE, Const, check
 from spill_hls.ir.ops.base import Op
+from spill_hls.ir.precision import Precision
 
 if TYPE_CHECKING:
     from spill_hls.ir.ir import IR
@@ -34,7 +35,7 @@ class Conv1DStream(Op):
     dilation: int
     activation: str
     reuse_factor: int
-    accum: str
+    accum: Precision
     weight: Const  # (c_out, c_in, kernel_size)
     bias: Const
     op: Literal["conv1d_stream"] = "conv1d_stream"

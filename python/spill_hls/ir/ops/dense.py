@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Literal
 
 from spill_hls.ir.core import ACTIVATIONS, Const, check
 from spill_hls.ir.ops.base import Op
+from spill_hls.ir.precision import Precision
 
 if TYPE_CHECKING:
     from spill_hls.ir.ir import IR
@@ -26,7 +27,7 @@ class Dense(Op):
     n_out: int
     activation: str
     reuse_factor: int
-    accum: str
+    accum: Precision
     weight: Const
     bias: Const | None
     op: Literal["dense"] = "dense"

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Literal
 
 from spill_hls.ir.core import MAX_REUSE, Const, check
 from spill_hls.ir.ops.base import Op
+from spill_hls.ir.precision import Precision
 
 if TYPE_CHECKING:
     from spill_hls.ir.ir import IR
@@ -30,9 +31,9 @@ class GRU(Op):
     n_in: int
     hidden: int
     reuse_factor: int  # W_ih's
-    accum: str
-    activation: str  # gate pre-activations = table inputs
-    table: str  # gate values r, z, n (table outputs)
+    accum: Precision
+    activation: Precision  # gate pre-activations = table inputs
+    table: Precision  # gate values r, z, n (table outputs)
     w_ih: Const
     w_hh: Const
     b_ih: Const

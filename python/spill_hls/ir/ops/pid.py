@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Literal
 
 from spill_hls.ir.core import Const, check
 from spill_hls.ir.ops.base import Op
+from spill_hls.ir.precision import Precision
 
 if TYPE_CHECKING:
     from spill_hls.ir.ir import IR
@@ -24,7 +25,7 @@ class PID(Op):
     output: str
     integral: str  # state tensor (1)
     prev_error: str  # state tensor (1), precision of the input
-    accum: str
+    accum: Precision
     gains: Const  # (gp, gi, gd), weight precision
     integral_limit: Const  # (1,), the integrator's precision
     reuse_factor: int  # the kernel's pipeline interval
