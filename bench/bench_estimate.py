@@ -65,11 +65,18 @@ def _pct(est: float, pub: float) -> str:
     return "-" if pub == 0 else f"{100 * (est / pub - 1):+.0f} %"
 
 
-def report_errors() -> dict[str, dict[str, list[float]]]:
-    """|error| per group (gru, dense, all) and figure, hls4ml layout; whole-model rows: DSP only."""
+def own_estimate(row: dict) -> dict[str, float]:
+    """spill-hls's own kernel at the row's sizes (the layout verify estimates), in the same keys."""
+    ly = E.estimate(report_ir(row), part=report_part(row)).layers[0]
+    return {"cycles": ly.cycles, "dsp": ly.dsp, "lut": ly.lut, "ff": ly.ff, "bram18k": ly.bram}
+
+
+def report_errors(own: bool = False) -> dict[str, dict[str, list[float]]]:
+    """|error| per group (gru, dense, all) and figure, hls4ml layout (or `own` kernel); whole-model
+    rows: DSP only."""
     out: dict[str, dict[str, list[float]]] = {g: {k: [] for k in FIGURES} for g in ("gru", "dense", "all")}
     for row in report_rows():
-        est, pub = report_estimate(row), published(row)
+        est, pub = (own_estimate(row) if own else report_estimate(row)), published(row)
         for k in FIGURES:
             if (row["whole_model"] and k != "dsp") or pub[k] == 0:
                 continue
@@ -111,33 +118,37 @@ def _report_section() -> list[str]:
     ]
     for row in report_rows():
         pub, est = published(row), report_estimate(row)
-        own = E.estimate(report_ir(row), part=report_part(row))
-        own_c = own.layers[0].cycles
-        cyc = f"{pub['cycles']:g} / {est['cycles']} ({_pct(est['cycles'], pub['cycles'])}) / {own_c}"
-        dsp = f"{pub['dsp']} / {est['dsp']} ({_pct(est['dsp'], pub['dsp'])}) / {own.dsp}"
+        own = own_estimate(row)
+        cyc = f"{pub['cycles']:g} / {est['cycles']} ({_pct(est['cycles'], pub['cycles'])}) / {own['cycles']}"
+        dsp = f"{pub['dsp']} / {est['dsp']} ({_pct(est['dsp'], pub['dsp'])}) / {own['dsp']}"
         lut = f"{pub['lut']} / {est['lut']} ({_pct(est['lut'], pub['lut'])})"
         ff = f"{pub['ff']} / {est['ff']} ({_pct(est['ff'], pub['ff'])})"
         bram = f"{pub['bram18k']} / {est['bram18k']} ({_pct(est['bram18k'], pub['bram18k'])})"
         lines.append(f"| {row['id']} | {_config(row)} | {cyc} | {dsp} | {lut} | {ff} | {bram} |")
-    errs = report_errors()
+    errs, own_errs = report_errors(), report_errors(own=True)
     lines += [
         "",
-        "|error| of the hls4ml-layout mode, median / worst (rows):",
+        "|error| of the hls4ml-layout mode (last two rows: the own kernel), median / worst (rows):",
         "",
         "| group | cycles | DSP | LUT | FF | BRAM18K |",
         "|---|---|---|---|---|---|",
     ]
-    for g, label in (("gru", "GRU cells G1-G9"), ("dense", "dense layers D1-D13"), ("all", "all rows")):
+    groups = (("gru", "GRU cells G1-G9"), ("dense", "dense layers D1-D13"), ("all", "all rows"))
+    for g, label, source in [(g, lb, errs) for g, lb in groups] + [
+            (g, f"own kernel: {lb}", own_errs) for g, lb in groups[:2]]:
         cells = []
         for k in FIGURES:
-            v = errs[g][k]
+            v = source[g][k]
             med = 100 * statistics.median(v) if v else 0.0
             cells.append(f"{med:.0f} % / {100 * max(v):.0f} % ({len(v)})" if v else "-")
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     lines += [
         "",
         "Issue 15's bounds (tests/test_estimate_reports.py): median <= 10 % and worst <= 25 % for DSP and",
-        "cycles, median <= 30 % for LUT and FF, on the GRU cells and on the dense layers: met.",
+        "cycles, median <= 30 % for LUT and FF, on the GRU cells and on the dense layers: met. The",
+        "own-kernel rows estimate spill-hls's kernel, not hls4ml's, at the same sizes: their errors",
+        "measure how the two kernels differ (2H gate products of table x accum, cyclic LUT-ROM banks",
+        "instead of reshaped BRAM words, no per-product registers at reuse 1), not the rules.",
         "",
         "Where the figures come from (estimate/hls4ml.py names each constant and its rows):",
         "- DSP, BRAM and the reuse-factor > 1 cycles follow from the estimator's rules alone (DSP tiles,",
