@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from typing import NoReturn
 
 from spill_hls import __version__
 from spill_hls.errors import SpillHlsError
@@ -28,7 +29,7 @@ COMMANDS: tuple[str, ...] = (
 class _Parser(argparse.ArgumentParser):
     """argparse with the project's convention: one `error: ...` line and exit status 2."""
 
-    def error(self, message: str) -> None:  # noqa: D102
+    def error(self, message: str) -> NoReturn:  # noqa: D102
         sys.stderr.write(f"error: {message}\n")
         raise SystemExit(2)
 

@@ -43,6 +43,7 @@ def run(args: argparse.Namespace) -> int:
                       progress=True)
     table = result.table()
     if out:
+        assert table_path is not None
         write_text_atomic(out, result.yaml())
         write_text_atomic(table_path, f"# spill-hls autotune {args.model}, tolerance {args.tolerance:g}\n\n"
                           f"{table}\n")

@@ -29,6 +29,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from spill_hls.convert.api import DEFAULT_MODEL, convert
     from spill_hls.convert.precision import apply_overrides, load_config
+    from spill_hls.ir import GRU
     from spill_hls.ir.precision import Precision
 
     cfg = apply_overrides(
@@ -53,8 +54,8 @@ def run(args: argparse.Namespace) -> int:
         res = ir.tensor(ly.output)
         print(
             f"  {ly.name:<13} {ly.op:<14} -> {res.name}[{res.size}] {res.precision}  accum {ly.accum}  "
-            f"reuse {ly.reuse_factor}" + (f" (W_hh {ly.reuse_hh})" if getattr(ly, "reuse_hh", ly.reuse_factor)
-                                         != ly.reuse_factor else "")
+            f"reuse {ly.reuse_factor}"
+            + (f" (W_hh {ly.reuse_hh})" if isinstance(ly, GRU) and ly.reuse_hh != ly.reuse_factor else "")
         )
     for tb in ir.tables:
         print(

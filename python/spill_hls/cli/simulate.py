@@ -1,4 +1,5 @@
-"""`spill-hls simulate`: run spills of the model open loop, with the oracle or a controller; print their SDF."""
+"""`spill-hls simulate`: run spills of the model open loop, with the oracle or a controller; print
+their SDF."""
 
 from __future__ import annotations
 
@@ -63,6 +64,7 @@ def run(args: argparse.Namespace) -> int:
     _check(args)
     import torch
 
+    from spill_hls.controllers import Controller
     from spill_hls.controllers.baselines import OpenLoop, Oracle
     from spill_hls.loop import run_loop
     from spill_hls.sim import SpillBatch, SpillConfig, SpillModel, summarize
@@ -72,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
     seeds = range(args.seed, args.seed + args.spills)
     spills = SpillBatch.draw(seeds, SpillConfig(), device=args.device, dtype=dtype)
     model = SpillModel.for_spills(spills)
+    controller: Controller
     if args.controller in CONTROLLERS:
         controller = Oracle() if args.controller == "oracle" else OpenLoop()
     else:

@@ -235,10 +235,10 @@ def run(args: argparse.Namespace) -> int:
         result = train_pid_grid(args.train_spills, clip=args.clip, device=device)
     elif args.method == "pid-gd":
         from spill_hls.training.pid_gd import PIDGDConfig, train_pid_gd
-        cfg = PIDGDConfig(train_spills=args.train_spills, clip=args.clip, batch=args.batch,
-                          seed=args.seed, steps=args.steps or PIDGDConfig.steps,
-                          lr=args.lr or PIDGDConfig.lr)
-        result = train_pid_gd(cfg, device=device, progress=progress)
+        pcfg = PIDGDConfig(train_spills=args.train_spills, clip=args.clip, batch=args.batch,
+                           seed=args.seed, steps=args.steps or PIDGDConfig.steps,
+                           lr=args.lr or PIDGDConfig.lr)
+        result = train_pid_gd(pcfg, device=device, progress=progress)
     elif args.teacher is not None:
         from spill_hls.training.distill import DistillConfig, distill
         dcfg = DistillConfig(kind=args.method, hidden=args.hidden, train_spills=args.train_spills, rounds=args.rounds,

@@ -7,6 +7,8 @@ cell, head, conv0.., pid), so `LayerName:` overrides use the names a user sees i
 from __future__ import annotations
 
 import hashlib
+import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -16,11 +18,11 @@ import torch
 from spill_hls.artifact import controller_from_artifact, read_artifact, resolve_model_path
 from spill_hls.controllers import (
     KINDS,
-    RAIL_AMPS,
     GRUController,
     PIDController,
     TCNController,
     TorchController,
+    limit_action,
 )
 from spill_hls.controllers.tcn import WINDOW
 from spill_hls.convert.precision import HLSConfig, resolve_accum
@@ -112,7 +114,8 @@ class _Builder:
         return precisions.pop()
 
     def output(self, source: str, clip: float | None, feedback: str | None) -> Output:
-        bound = RAIL_AMPS if clip is None else min(float(clip), RAIL_AMPS)
+        # the float model's own output stage, asked for its limit: min(clip, the 80 A rail)
+        bound = float(limit_action(torch.tensor(math.inf, dtype=torch.float64), clip))
         f = self.out
         if not f.signed:
             raise SpillHlsError(f"output precision {f} must be signed (actions are +- amperes)")
@@ -165,6 +168,7 @@ def _tcn(c: TCNController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
     x = "e"
     cfg = b.cfg
     for i, conv in enumerate(c.convs):
+        assert isinstance(conv, torch.nn.Conv1d)  # (ModuleList items are typed Module)
         name = f"conv{i}"
         if conv.padding != (0,) or conv.stride != (1,) or conv.groups != 1 or conv.bias is None:
             raise SpillHlsError(f"{name}: only stride 1, no padding, groups 1, with bias is supported")
@@ -221,7 +225,12 @@ def _pid(c: PIDController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
     return [pid], [], out, None
 
 
-_BUILDERS = {"gru": _gru, "tcn": _tcn, "pid": _pid}
+#: One builder per controller kind: (layers, tables, the output's source tensor, its feedback tensor).
+_BUILDERS: dict[str, Callable[[Any, _Builder], tuple[list[Any], list[Any], str, str | None]]] = {
+    "gru": _gru,
+    "tcn": _tcn,
+    "pid": _pid,
+}
 
 
 def build_ir(
@@ -254,9 +263,8 @@ def build_ir(
 def _check_layers_known(payload: dict[str, Any]) -> None:
     """Refuse tensors the declared architecture does not have (an unknown layer), naming them."""
     try:
-        expected = set(
-            KINDS[payload["kind"]](clip=payload.get("clip"), **payload["hyperparameters"]).state_dict()
-        )
+        kind: Any = KINDS[payload["kind"]]
+        expected = set(kind(clip=payload.get("clip"), **payload["hyperparameters"]).state_dict())
     except (TypeError, ValueError):
         return  # controller_from_artifact gives the architecture's own refusal
     got = set(payload["state_dict"])

@@ -103,7 +103,8 @@ class IR(Part):
         if d.get("version") != IR_VERSION:
             raise IRError(f"IR: version {str(d.get('version'))[:20]}, this spill-hls reads {IR_VERSION}")
         layers = d.get("layers")
-        check(isinstance(layers, list), "layers: expected an array")
+        if not isinstance(layers, list):
+            raise IRError("IR: layers: expected an array")
         ops = []
         for i, ld in enumerate(layers):
             check(isinstance(ld, dict), f"layers[{i}]: expected an object")

@@ -10,13 +10,15 @@ clamped to [0, N-1] by the type itself, so hardware and emulator need no arithme
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from spill_hls.errors import SpillHlsError
 from spill_hls.ir import INDEXING, Const, Table, index_precision
 from spill_hls.ir.precision import Precision
 
-FUNCTIONS = {
+FUNCTIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
     "sigmoid": lambda x: 1.0 / (1.0 + np.exp(-x)),
     "tanh": np.tanh,
 }

@@ -33,7 +33,6 @@ from spill_hls.training.common import TrainResult, seed_everything, tune_threads
 from spill_hls.training.evaluate import per_spill_sdf
 from spill_hls.training.spills import draw, subset
 
-
 #: The students a teacher can be distilled into, by kind, from their size.
 STUDENTS = {"gru": lambda size, clip: GRUController(hidden=size, clip=clip),
             "tcn": lambda size, clip: TCNController(channels=size, clip=clip)}

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import fields
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, cast
 
 from spill_hls.ir.core import MAX_REUSE, Const, Part, check
 from spill_hls.ir.precision import Precision
@@ -33,7 +33,8 @@ class Op(Part):
 
     def constants(self) -> list[Const]:
         """The op's constant arrays, weights first."""
-        return [c for f in fields(self) if isinstance(c := getattr(self, f.name), Const)]
+        # every op is a dataclass (Op itself is not: each op declares its fields in ir.json's order)
+        return [c for f in fields(cast(Any, self)) if isinstance(c := getattr(self, f.name), Const)]
 
     def state(self) -> list[str]:
         """The state tensors the op owns besides its output."""
