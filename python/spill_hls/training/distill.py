@@ -48,11 +48,11 @@ class DistillConfig:
     rounds: int = 6                 #: DAgger rounds (rollout + fit)
     spills_per_round: int = 250     #: rollout spills per round, cycling through the training set
     beta: float = 0.5               #: teacher share of the applied action in round 1, then x0.5
-    epochs: int = 8                 #: passes over the gathered data per round
+    epochs: int = 10                #: passes over the gathered data per round
     batch: int = 64
     lr: float = 3e-3
-    action_noise: float = 0.5       #: std (A) of the noise on the previous-action input while fitting
-    smooth: float = 10.0            #: weight of the tick-to-tick action increments in the fit loss
+    action_noise: float = 0.3       #: std (A) of the noise on the previous-action input while fitting
+    smooth: float = 30.0            #: weight of the tick-to-tick action increments in the fit loss
     lr_decay: float = 0.8           #: learning rate factor from one round to the next
     teacher: str = "builtin:observer"
     clip: float | None = None
