@@ -97,8 +97,16 @@ def gru_layer_ir(
     return _one_layer_ir(f"gru_{n_in}x{h}", "gru", p, tensors, cell, tables, part, clock_period_ns)
 
 
-def _one_layer_ir(name: str, kind: str, p: str, tensors: list[Tensor], layer: Any, tables: list[Any],
-                  part: str, clock_period_ns: float) -> IR:
+def _one_layer_ir(
+    name: str,
+    kind: str,
+    p: str,
+    tensors: list[Tensor],
+    layer: Any,
+    tables: list[Any],
+    part: str,
+    clock_period_ns: float,
+) -> IR:
     """An IR of one layer at precision `p`, its output (the layer's) clipped to the 80 A rail."""
     out = Precision.parse(p)
     bound = min(80.0, out.max_value)
@@ -128,12 +136,22 @@ def dense_layer_ir(
     """One dense layer (no activation) as an IR, everything at `precision` as in hls4ml's default."""
     p = canonical(precision)
     layer = Dense(
-        name="dense", inputs=["x"], output="y", n_in=n_in, n_out=n_out, activation="linear",
-        reuse_factor=reuse_factor, accum=p, weight=_words([n_out, n_in], p, w), bias=_zeros([n_out], p),
+        name="dense",
+        inputs=["x"],
+        output="y",
+        n_in=n_in,
+        n_out=n_out,
+        activation="linear",
+        reuse_factor=reuse_factor,
+        accum=p,
+        weight=_words([n_out, n_in], p, w),
+        bias=_zeros([n_out], p),
     )
-    tensors = [Tensor(name="e", size=1, precision=p, role="input"),
-               Tensor(name="x", size=n_in, precision=p, role="input"),
-               Tensor(name="y", size=n_out, precision=p, role="output")]
+    tensors = [
+        Tensor(name="e", size=1, precision=p, role="input"),
+        Tensor(name="x", size=n_in, precision=p, role="input"),
+        Tensor(name="y", size=n_out, precision=p, role="output"),
+    ]
     return _one_layer_ir(f"dense_{n_in}x{n_out}", "tcn", p, tensors, layer, [], part, clock_period_ns)
 
 
@@ -142,8 +160,12 @@ UNKNOWN_WEIGHT = 21
 
 #: Parts of the reports the estimator has no entry for, mapped to one of the same family (only the
 #: family's DSP and block-RAM primitives enter the counts).
-PART_FAMILY = {"xcu280": "xcu250-figd2104-2L-e", "xcvu13p": "xcu250-figd2104-2L-e",
-               "xcu250": "xcu250-figd2104-2L-e", "xc7vx690t": "xc7z020clg400-1"}
+PART_FAMILY = {
+    "xcu280": "xcu250-figd2104-2L-e",
+    "xcvu13p": "xcu250-figd2104-2L-e",
+    "xcu250": "xcu250-figd2104-2L-e",
+    "xc7vx690t": "xc7z020clg400-1",
+}
 
 
 def report_rows() -> list[dict[str, Any]]:
@@ -163,25 +185,48 @@ def report_ir(row: dict[str, Any]) -> IR:
         ws = {"w": [UNKNOWN_WEIGHT] * n}
     if row["kind"] == "gru":
         h, n_in = row["hidden"], row["n_in"]
-        return gru_layer_ir(n_in=n_in, hidden=h, precision=row["precision"], reuse_factor=row["reuse_factor"],
-                            recurrent_reuse_factor=row["recurrent_reuse_factor"], part=part,
-                            clock_period_ns=clock, w_ih=_transposed(ws.get("w_ih"), 3 * h, n_in),
-                            w_hh=_transposed(ws.get("w_hh"), 3 * h, h))
-    return dense_layer_ir(row["n_in"], row["n_out"], row["precision"], row["reuse_factor"], part, clock,
-                          _transposed(ws.get("w"), row["n_out"], row["n_in"]))
+        return gru_layer_ir(
+            n_in=n_in,
+            hidden=h,
+            precision=row["precision"],
+            reuse_factor=row["reuse_factor"],
+            recurrent_reuse_factor=row["recurrent_reuse_factor"],
+            part=part,
+            clock_period_ns=clock,
+            w_ih=_transposed(ws.get("w_ih"), 3 * h, n_in),
+            w_hh=_transposed(ws.get("w_hh"), 3 * h, h),
+        )
+    return dense_layer_ir(
+        row["n_in"],
+        row["n_out"],
+        row["precision"],
+        row["reuse_factor"],
+        part,
+        clock,
+        _transposed(ws.get("w"), row["n_out"], row["n_in"]),
+    )
 
 
 def report_estimate(row: dict[str, Any]) -> dict[str, float]:
     """The hls4ml-layout estimate of one row, in the published figures' keys."""
     from spill_hls.estimate.estimate import estimate
 
-    e = estimate(report_ir(row), layout="hls4ml", strategy=row["strategy"],
-                 clock_uncertainty=row["uncertainty_ns"] / row["clock_ns"])
+    e = estimate(
+        report_ir(row),
+        layout="hls4ml",
+        strategy=row["strategy"],
+        clock_uncertainty=row["uncertainty_ns"] / row["clock_ns"],
+    )
     return {"cycles": e.latency_cycles, "dsp": e.dsp, "lut": e.lut, "ff": e.ff, "bram18k": e.bram}
 
 
 def published(row: dict[str, Any]) -> dict[str, float]:
     """The row's published figures (cycles: the middle of the min-max range)."""
     p = row["published"]
-    return {"cycles": (p["cycles_min"] + p["cycles_max"]) / 2, "dsp": p["dsp"], "lut": p["lut"],
-            "ff": p["ff"], "bram18k": p["bram18k"]}
+    return {
+        "cycles": (p["cycles_min"] + p["cycles_max"]) / 2,
+        "dsp": p["dsp"],
+        "lut": p["lut"],
+        "ff": p["ff"],
+        "bram18k": p["bram18k"],
+    }

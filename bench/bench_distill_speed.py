@@ -32,7 +32,7 @@ from spill_hls.training.spills import draw
 
 
 def _median_step(step, repeats: int) -> float:
-    step()                                                  # warm-up
+    step()  # warm-up
     times = []
     for _ in range(repeats):
         t = time.perf_counter()
@@ -52,8 +52,10 @@ def main() -> None:
     t = time.perf_counter()
     errors, prev, labels = shadow_rollout(GRUController(16), HarmonicObserver(), spills, 0.0)
     rollout = time.perf_counter() - t
-    print(f"batch {args.batch}, {platform.machine()}, {torch.get_num_threads()} thread, "
-          f"torch {torch.__version__}, {date.today()}\n")
+    print(
+        f"batch {args.batch}, {platform.machine()}, {torch.get_num_threads()} thread, "
+        f"torch {torch.__version__}, {date.today()}\n"
+    )
     print("| controller | loop step (s) | teacher-forced step (s) | speed-up |\n|---|---|---|---|")
     students: list[tuple[str, TorchController]] = [(f"GRU H = {h}", GRUController(h)) for h in args.hidden]
     students.append(("TCN 16 channels", TCNController(16)))
@@ -75,8 +77,10 @@ def main() -> None:
 
         slow, fast = _median_step(loop_step, args.repeats), _median_step(forced_step, args.repeats)
         print(f"| {name} | {slow:.3f} | {fast:.3f} | {slow / fast:.1f}x |", flush=True)
-    print(f"\nOne DAgger rollout of {args.batch} spills (observer teacher + GRU-16 student, "
-          f"no gradient): {rollout:.1f} s.")
+    print(
+        f"\nOne DAgger rollout of {args.batch} spills (observer teacher + GRU-16 student, "
+        f"no gradient): {rollout:.1f} s."
+    )
 
 
 if __name__ == "__main__":

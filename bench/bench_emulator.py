@@ -57,10 +57,12 @@ def hls4ml_per_step(h: int, spills: int, steps: int, root: Path) -> tuple[float,
             return y
 
     m = GRU().eval()
-    cfg = hls4ml.utils.config_from_pytorch_model(m, [(1, 2 * h), (h,)], default_precision=PRECISION,
-                                                 granularity="name", backend="Vivado")
-    hm = hls4ml.converters.convert_from_pytorch_model(m, hls_config=cfg, output_dir=str(root / "hls4ml"),
-                                                      backend="Vivado", io_type="io_parallel")
+    cfg = hls4ml.utils.config_from_pytorch_model(
+        m, [(1, 2 * h), (h,)], default_precision=PRECISION, granularity="name", backend="Vivado"
+    )
+    hm = hls4ml.converters.convert_from_pytorch_model(
+        m, hls_config=cfg, output_dir=str(root / "hls4ml"), backend="Vivado", io_type="io_parallel"
+    )
     hm.compile()
     rng = np.random.default_rng(0)
     state = np.zeros((spills, h), np.float32)
@@ -96,9 +98,11 @@ def main() -> None:
         t_emu = time.perf_counter() - t
     n = args.spills * T
     print(f"float loop {t_float:.2f} s, emulator loop {t_emu:.2f} s (emulator steps {emu.seconds:.2f} s)")
-    rows = [("float torch loop (GRUController, float32)", t_float, t_float / n),
-            (f"emulator in the loop ({args.threads} thread)", t_emu, t_emu / n),
-            ("emulator steps alone", emu.seconds, emu.seconds / n)]
+    rows = [
+        ("float torch loop (GRUController, float32)", t_float, t_float / n),
+        (f"emulator in the loop ({args.threads} thread)", t_emu, t_emu / n),
+        ("emulator steps alone", emu.seconds, emu.seconds / n),
+    ]
     h4 = None
     try:
         import hls4ml
@@ -106,8 +110,14 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp:
             per, per_call = hls4ml_per_step(args.hidden, args.hls4ml_spills, T, Path(tmp))
         h4 = (per * n, per, per_call, hls4ml.__version__)
-        rows.append((f"hls4ml {hls4ml.__version__} predict, 1 tick per call, {args.hls4ml_spills} spills "
-                     "per call (scaled)", per * n, per))
+        rows.append(
+            (
+                f"hls4ml {hls4ml.__version__} predict, 1 tick per call, {args.hls4ml_spills} spills "
+                "per call (scaled)",
+                per * n,
+                per,
+            )
+        )
         print(f"hls4ml {per * 1e6:.1f} us per spill-tick, {per_call * 1e3:.2f} ms per call")
     except ImportError:
         print("hls4ml not installed: its column is left out")
@@ -132,12 +142,18 @@ def main() -> None:
         "",
     ]
     if h4 is not None:
-        lines += [f"Speed-up of the emulator over hls4ml predict per spill-tick: "
-                  f"{h4[1] / (emu.seconds / n):.0f}x "
-                  f"(emulator steps), {h4[1] / (t_emu / n):.0f}x (whole closed loop, physics included); "
-                  f"hls4ml costs {h4[2] * 1e3:.2f} ms per call.", ""]
-    lines += [f"SDF loss at the default precision (untrained GRU, mean / worst): {loss.mean():+.5f} / "
-              f"{loss.max():+.5f}.", ""]
+        lines += [
+            f"Speed-up of the emulator over hls4ml predict per spill-tick: "
+            f"{h4[1] / (emu.seconds / n):.0f}x "
+            f"(emulator steps), {h4[1] / (t_emu / n):.0f}x (whole closed loop, physics included); "
+            f"hls4ml costs {h4[2] * 1e3:.2f} ms per call.",
+            "",
+        ]
+    lines += [
+        f"SDF loss at the default precision (untrained GRU, mean / worst): {loss.mean():+.5f} / "
+        f"{loss.max():+.5f}.",
+        "",
+    ]
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text("\n".join(lines))
     print(f"wrote {args.out}")

@@ -40,21 +40,31 @@ def _machine() -> str:
                 break
     except OSError:
         pass
-    return (f"{platform.node() or 'host'}: {cpu}, {platform.system()} {platform.release()}, "
-            f"Python {platform.python_version()}")
+    return (
+        f"{platform.node() or 'host'}: {cpu}, {platform.system()} {platform.release()}, "
+        f"Python {platform.python_version()}"
+    )
 
 
 def _controllers() -> list[tuple[str, str]]:
     torch.manual_seed(0)
     rows = []
-    for label, c, rf in (("GRU H=16", GRUController(16), 1), ("GRU H=16", GRUController(16), 16),
-                         ("GRU H=64", GRUController(64), 64),
-                         ("TCN 16 ch, k 3, d 1,2,4,8,14", TCNController(), 1),
-                         ("PID", PIDController(2.0, 0.5, 0.1), 1)):
+    for label, c, rf in (
+        ("GRU H=16", GRUController(16), 1),
+        ("GRU H=16", GRUController(16), 16),
+        ("GRU H=64", GRUController(64), 64),
+        ("TCN 16 ch, k 3, d 1,2,4,8,14", TCNController(), 1),
+        ("PID", PIDController(2.0, 0.5, 0.1), 1),
+    ):
         ir = build_ir(c, config_from_dict({"Model": {"ReuseFactor": rf}}), "m")
         e = E.estimate(ir)
-        rows.append((f"{label}, RF {rf}", f"{e.latency_cycles} | {e.latency_us:.3f} | {e.dsp} | {e.lut} | "
-                     f"{e.ff} | {e.bram} | {'yes' if e.fits else 'no'}"))
+        rows.append(
+            (
+                f"{label}, RF {rf}",
+                f"{e.latency_cycles} | {e.latency_us:.3f} | {e.dsp} | {e.lut} | "
+                f"{e.ff} | {e.bram} | {'yes' if e.fits else 'no'}",
+            )
+        )
     return rows
 
 
@@ -106,7 +116,7 @@ def _report_section() -> list[str]:
         "and Vitis HLS 2024.1 C-synthesis figures; every row's repository, commit and report path are in the",
         "fixture (built by `bench/extract_synthesis_reports.py` from uw-acme/HLS4ML_VS_MANUAL; D12/D13 from",
         "hls4ml's CI baselines); review: shared/review/estimator-2026-12-15.md. **hls4ml** = the estimator's",
-        "hls4ml-layout mode (`estimate(ir, layout=\"hls4ml\", strategy=...)`: hls4ml's kernels, per-matrix",
+        'hls4ml-layout mode (`estimate(ir, layout="hls4ml", strategy=...)`: hls4ml\'s kernels, per-matrix',
         "reuse factors, CSD-folded constants at RF 1); **own** = spill-hls's own kernel at the same sizes",
         "(what `verify` estimates). Published cycles: the middle of the report's min-max. D12/D13 are",
         "whole models (their 1 BRAM is the ELU's table): only their DSPs count, and their weights are not",
@@ -135,7 +145,8 @@ def _report_section() -> list[str]:
     ]
     groups = (("gru", "GRU cells G1-G9"), ("dense", "dense layers D1-D13"), ("all", "all rows"))
     for g, label, source in [(g, lb, errs) for g, lb in groups] + [
-            (g, f"own kernel: {lb}", own_errs) for g, lb in groups[:2]]:
+        (g, f"own kernel: {lb}", own_errs) for g, lb in groups[:2]
+    ]:
         cells = []
         for k in FIGURES:
             v = source[g][k]
@@ -192,10 +203,12 @@ def _gru16_section() -> list[str]:
         e = E.estimate(ir)
         g = next(ly for ly in ir.layers if ly.op == "gru")
         if rf == 1:
-            prods = (f"on DSPs: cell {dsp_weights(g.w_ih.raw)} of {g.products_ih()} (W_ih), "
-                     f"{dsp_weights(g.w_hh.raw)} of {g.products_hh()} (W_hh); embeddings and head: "
-                     f"{sum(dsp_weights(ly.weight.raw) for ly in ir.layers if ly.op == 'dense')} of "
-                     f"{sum(ly.products() for ly in ir.layers if ly.op == 'dense')}")
+            prods = (
+                f"on DSPs: cell {dsp_weights(g.w_ih.raw)} of {g.products_ih()} (W_ih), "
+                f"{dsp_weights(g.w_hh.raw)} of {g.products_hh()} (W_hh); embeddings and head: "
+                f"{sum(dsp_weights(ly.weight.raw) for ly in ir.layers if ly.op == 'dense')} of "
+                f"{sum(ly.products() for ly in ir.layers if ly.op == 'dense')}"
+            )
         else:
             prods = f"cell: {g.multipliers_ih()} + {g.multipliers_hh()} shared multipliers"
         lines.append(f"| {rf} | {e.latency_cycles} | {e.dsp} | {e.lut} | {e.ff} | {e.bram} | {prods} |")
@@ -212,18 +225,27 @@ def main(argv: list[str] | None = None) -> int:
         median, worst, n = ERROR_BANDS[key]
         got = (round(statistics.median(errs[k]), 2), round(max(errs[k]), 2), len(errs[k]))
         if got != (median, worst, n):
-            print(f"warning: estimate/bands.py {key} {(median, worst, n)} differs from the fixture {got}",
-                  file=sys.stderr)
+            print(
+                f"warning: estimate/bands.py {key} {(median, worst, n)} differs from the fixture {got}",
+                file=sys.stderr,
+            )
     est = E.estimate(gru_layer_ir())
     cell = est.layers[0]
     got = {"latency_cycles": cell.cycles, "dsp": cell.dsp, "lut": cell.lut, "ff": cell.ff, "bram": cell.bram}
-    names = {"latency_cycles": "cycles per time step", "dsp": "DSP48E2", "lut": "LUT", "ff": "FF",
-             "bram": "BRAM18K"}
-    how = {"latency_cycles": "physical (operator delays, 27 % clock uncertainty)",
-           "dsp": "physical (operand widths, P / RF shared MACs, one per gate product)",
-           "lut": "one constant calibrated here (operand routing of shared multipliers)",
-           "ff": "physical (product, accumulator, gate and state registers)",
-           "bram": "physical (bank size rule, one dual-port table copy per two lookups)"}
+    names = {
+        "latency_cycles": "cycles per time step",
+        "dsp": "DSP48E2",
+        "lut": "LUT",
+        "ff": "FF",
+        "bram": "BRAM18K",
+    }
+    how = {
+        "latency_cycles": "physical (operator delays, 27 % clock uncertainty)",
+        "dsp": "physical (operand widths, P / RF shared MACs, one per gate product)",
+        "lut": "one constant calibrated here (operand routing of shared multipliers)",
+        "ff": "physical (product, accumulator, gate and state registers)",
+        "bram": "physical (bank size rule, one dual-port table copy per two lookups)",
+    }
     hl = E.estimate(gru_layer_ir(), layout="hls4ml")
     lines = [
         "# The estimator against published synthesis reports",
@@ -253,8 +275,9 @@ def main(argv: list[str] | None = None) -> int:
         ref = ANCHOR[k]
         err = 100.0 * (got[k] - ref) / ref
         herr = 100.0 * (hl_got[k] - ref) / ref
-        lines.append(f"| {names[k]} | {ref:g} | {got[k]} | {err:+.1f} % | {hl_got[k]} | {herr:+.1f} % | "
-                     f"{how[k]} |")
+        lines.append(
+            f"| {names[k]} | {ref:g} | {got[k]} | {err:+.1f} % | {hl_got[k]} | {herr:+.1f} % | {how[k]} |"
+        )
     lines += [
         "",
         f"Whole tick including the input/output stage: {est.latency_cycles} cycles = "

@@ -90,10 +90,13 @@ def bench_quantise(vendor: Path, tmp: Path, reps: int) -> list[str]:
     x = rng.uniform(-40, 40, N)
     x.tofile(tmp / "x.bin")
     ours_raw = quantize_raw(x, FMT)
-    fns = {"spill_hls.fixed.quantize (numpy, C++ core; fast path)": lambda: quantize(x, FMT),
-           "spill_hls.fixed.quantize_raw (raw int64; fast path)": lambda: quantize_raw(x, FMT),
-           "general exact path (`_core.fixed.quantize(..., general=True)`)":
-               lambda: _fx.quantize(x, FMT.spec, general=True)}
+    fns = {
+        "spill_hls.fixed.quantize (numpy, C++ core; fast path)": lambda: quantize(x, FMT),
+        "spill_hls.fixed.quantize_raw (raw int64; fast path)": lambda: quantize_raw(x, FMT),
+        "general exact path (`_core.fixed.quantize(..., general=True)`)": lambda: _fx.quantize(
+            x, FMT.spec, general=True
+        ),
+    }
     notes = {k: "reference" for k in fns}
     try:
         from quantizers import get_fixed_quantizer_np
@@ -112,17 +115,24 @@ def bench_quantise(vendor: Path, tmp: Path, reps: int) -> list[str]:
             if f is not None:
                 best[k] = min(best[k], best_of(f, 1))
     rows = [(k, best[k], notes[k]) for k in fns]
-    for name, inc in (("vendor ap_fixed.h scalar loop (g++ -O2)", vendor),
-                      ("our ap_fixed.h scalar loop (g++ -O2)", H.OURS)):
+    for name, inc in (
+        ("vendor ap_fixed.h scalar loop (g++ -O2)", vendor),
+        ("our ap_fixed.h scalar loop (g++ -O2)", H.OURS),
+    ):
         g_compile(LOOP, inc, tmp, "loop")
-        out = subprocess.run([str(tmp / "loop"), str(N), str(tmp / "x.bin")], check=True,
-                             capture_output=True, text=True).stdout.split()
+        out = subprocess.run(
+            [str(tmp / "loop"), str(N), str(tmp / "x.bin")], check=True, capture_output=True, text=True
+        ).stdout.split()
         raw_sum = int(out[1])
         wrapped = int(((ours_raw & 0xFFFF).astype(np.int64)).sum())
         rows.append((name, float(out[0]), "raw sum equal" if raw_sum == wrapped else "DIFFERS"))
-    lines = [f"Quantising {N:,} doubles uniform in [-40, 40) to `{FMT}` (best of {reps} "
-             "interleaved runs; the C++ loops best of 3):",
-             "", "| implementation | time (ms) | ns/value | agreement |", "|---|---:|---:|---|"]
+    lines = [
+        f"Quantising {N:,} doubles uniform in [-40, 40) to `{FMT}` (best of {reps} "
+        "interleaved runs; the C++ loops best of 3):",
+        "",
+        "| implementation | time (ms) | ns/value | agreement |",
+        "|---|---:|---:|---|",
+    ]
     for name, t, note in rows:
         lines.append(f"| {name} | {1e3 * t:.1f} | {1e9 * t / N:.1f} | {note} |")
     return lines
@@ -133,11 +143,15 @@ def bench_compile(vendor: Path, tmp: Path) -> list[str]:
     for name, inc in (("ours", H.OURS), ("vendor", vendor)):
         ts = [g_compile(SMALL_TU, inc, tmp, f"c_{name}", ("-O1",), link=False) for _ in range(5)]
         res[name] = statistics.median(ts)
-    return ["Compile time of a TU including `ap_fixed.h` with one small function "
-            "(`g++ -std=c++17 -O1 -c`, median of 5):", "",
-            "| headers | seconds |", "|---|---:|",
-            f"| ours (cpp/ap_types) | {res['ours']:.3f} |",
-            f"| vendor (hls4ml 1.3.0) | {res['vendor']:.3f} |"]
+    return [
+        "Compile time of a TU including `ap_fixed.h` with one small function "
+        "(`g++ -std=c++17 -O1 -c`, median of 5):",
+        "",
+        "| headers | seconds |",
+        "|---|---:|",
+        f"| ours (cpp/ap_types) | {res['ours']:.3f} |",
+        f"| vendor (hls4ml 1.3.0) | {res['vendor']:.3f} |",
+    ]
 
 
 def sweep_formats() -> list[Format]:
@@ -148,13 +162,15 @@ def sweep_formats() -> list[Format]:
                 for o in O_MODES:
                     if o == "AP_WRAP_SM" and not s:
                         continue
-                    for n in ((0, 1, 2, w) if o in ("AP_WRAP", "AP_WRAP_SM") else (0,)):
+                    for n in (0, 1, 2, w) if o in ("AP_WRAP", "AP_WRAP_SM") else (0,):
                         if n <= w:
                             out.append(Format(w, i, s, q, o, n))
     for w in range(1, 65):
-        out += [Format(w, w // 2, True, "AP_RND_CONV", "AP_SAT"),
-                Format(w, w - 3, False, "AP_TRN", "AP_WRAP"),
-                Format(w, 2, True, "AP_RND", "AP_WRAP")]
+        out += [
+            Format(w, w // 2, True, "AP_RND_CONV", "AP_SAT"),
+            Format(w, w - 3, False, "AP_TRN", "AP_WRAP"),
+            Format(w, 2, True, "AP_RND", "AP_WRAP"),
+        ]
     return list(dict.fromkeys(out))
 
 
@@ -177,15 +193,17 @@ def bench_sweep(vendor: Path, per_format: int, n_triples: int) -> list[str]:
     py &= mask
     bad = vv != oo
     sm = np.array([f.o == "AP_WRAP_SM" and f.n == 0 and f.q != "AP_TRN" for f in fmts])[ids]
-    lines = ["Differential sweep, double -> fixed (`T v = x`), raw bits:", "",
-             f"- {len(fmts)} formats (every Q x O x N in 0..2 and N = W, signed and unsigned, "
-             f"at 7 shapes incl. I < 0, I > W, W = 1; 3 formats for each W in 1..64)",
-             f"- {len(xs):,} cases; vendor TU compile {cv:.1f} s, ours {co:.1f} s",
-             f"- mismatches ours vs vendor: {int(bad.sum())} (all in the documented AP_WRAP_SM "
-             f"N = 0 rounding-carry defect: {int((bad & sm).sum())}; outside it: "
-             f"{int((bad & ~sm).sum())})",
-             f"- mismatches run-time quantiser (Python API) vs compile-time type: "
-             f"{int((py != oo).sum())}"]
+    lines = [
+        "Differential sweep, double -> fixed (`T v = x`), raw bits:",
+        "",
+        f"- {len(fmts)} formats (every Q x O x N in 0..2 and N = W, signed and unsigned, "
+        f"at 7 shapes incl. I < 0, I > W, W = 1; 3 formats for each W in 1..64)",
+        f"- {len(xs):,} cases; vendor TU compile {cv:.1f} s, ours {co:.1f} s",
+        f"- mismatches ours vs vendor: {int(bad.sum())} (all in the documented AP_WRAP_SM "
+        f"N = 0 rounding-carry defect: {int((bad & sm).sum())}; outside it: "
+        f"{int((bad & ~sm).sum())})",
+        f"- mismatches run-time quantiser (Python API) vs compile-time type: {int((py != oo).sum())}",
+    ]
     # ops: fixed-to-fixed, products (to 128 bits), sums, negation, to_double, widths
     from test_fixed_vendor import ops_triples
 
@@ -193,8 +211,8 @@ def bench_sweep(vendor: Path, per_format: int, n_triples: int) -> list[str]:
     ra, rb, oid = [], [], []
     for k, (a, b, _) in enumerate(triples):
         ra.append(H.raw_input(a, rng, 2000))
-        rb.append(H.raw_input(b, rng, 2000)[:len(ra[-1])])
-        ra[-1] = ra[-1][:len(rb[-1])]
+        rb.append(H.raw_input(b, rng, 2000)[: len(ra[-1])])
+        ra[-1] = ra[-1][: len(rb[-1])]
         oid.append(np.full(len(ra[-1]), k))
     ra, rb, oid = np.concatenate(ra), np.concatenate(rb), np.concatenate(oid)
     otypes = [tuple(H.cpp_type(f) for f in t) for t in triples]
@@ -203,11 +221,14 @@ def bench_sweep(vendor: Path, per_format: int, n_triples: int) -> list[str]:
     ops = ("conv", "mul", "add", "sub", "neg", "conv_mul", "dbl_a", "dbl_mul", "widths")
     total = len(ra) * len(ops)
     bad_ops = {k: int((ov[k] != oo_[k]).any(1).sum()) for k in ops}
-    lines += ["", f"Differential sweep, operations: {n_triples} random (a, b, destination) "
-              f"format triples, {len(ra):,} operand pairs x {len(ops)} results = {total:,} cases",
-              "(assignment a -> d, a*b, a+b, a-b, -a, d = a*b, a.to_double(), (a*b).to_double(), "
-              "result widths):", "",
-              "- mismatches: " + ", ".join(f"{k} {v}" for k, v in bad_ops.items())]
+    lines += [
+        "",
+        f"Differential sweep, operations: {n_triples} random (a, b, destination) "
+        f"format triples, {len(ra):,} operand pairs x {len(ops)} results = {total:,} cases",
+        "(assignment a -> d, a*b, a+b, a-b, -a, d = a*b, a.to_double(), (a*b).to_double(), result widths):",
+        "",
+        "- mismatches: " + ", ".join(f"{k} {v}" for k, v in bad_ops.items()),
+    ]
     return lines, len(xs) + total
 
 
@@ -217,8 +238,11 @@ def main() -> int:
     ap.add_argument("--sweep-per-format", type=int, default=1300)
     ap.add_argument("--triples", type=int, default=40)
     ap.add_argument("--reps", type=int, default=15, help="timing repeats of the numpy rows")
-    ap.add_argument("--timing-only", action="store_true",
-                    help="print the quantisation timing table only (no sweep, no file written)")
+    ap.add_argument(
+        "--timing-only",
+        action="store_true",
+        help="print the quantisation timing table only (no sweep, no file written)",
+    )
     args = ap.parse_args()
     vendor = vendor_ap_types_dir(fetch=True)
     if vendor is None:
@@ -234,17 +258,23 @@ def main() -> int:
         print("\n".join(c))
         s, ncases = bench_sweep(vendor, args.sweep_per_format, args.triples)
         print("\n".join(s))
-    cpu = subprocess.run(["sh", "-c", "grep -m1 'model name' /proc/cpuinfo | cut -d: -f2"],
-                         capture_output=True, text=True).stdout.strip()
+    cpu = subprocess.run(
+        ["sh", "-c", "grep -m1 'model name' /proc/cpuinfo | cut -d: -f2"], capture_output=True, text=True
+    ).stdout.strip()
     gxx = subprocess.run(["g++", "--version"], capture_output=True, text=True).stdout.split("\n")[0]
-    head = ["# Fixed-point core benchmark", "",
-            f"- date: {datetime.date.today()}", f"- machine: {cpu}, {platform.machine()}, "
-            f"{platform.system()}", f"- compiler: {gxx}; Python {platform.python_version()}",
-            f"- command: `python bench/bench_fixed.py --sweep-per-format "
-            f"{args.sweep_per_format} --triples {args.triples} --reps {args.reps}`",
-            f"- load average at the end (1, 5, 15 min; the machine is shared): "
-            f"{', '.join(f'{v:.2f}' for v in os.getloadavg())}",
-            f"- total differential cases: {ncases:,}", ""]
+    head = [
+        "# Fixed-point core benchmark",
+        "",
+        f"- date: {datetime.date.today()}",
+        f"- machine: {cpu}, {platform.machine()}, {platform.system()}",
+        f"- compiler: {gxx}; Python {platform.python_version()}",
+        f"- command: `python bench/bench_fixed.py --sweep-per-format "
+        f"{args.sweep_per_format} --triples {args.triples} --reps {args.reps}`",
+        f"- load average at the end (1, 5, 15 min; the machine is shared): "
+        f"{', '.join(f'{v:.2f}' for v in os.getloadavg())}",
+        f"- total differential cases: {ncases:,}",
+        "",
+    ]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(head + q + [""] + c + [""] + s) + "\n")
     print(f"wrote {args.out}")

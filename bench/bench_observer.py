@@ -38,18 +38,26 @@ def main() -> None:
     rows.append((args.model, obs))
     if isinstance(obs, HarmonicObserver) and not args.no_ablations:
         p = obs.params
-        for label, change in (("one mains hypothesis", {"bank": 1}), ("no nowcast", {"nowcast": 0.0}),
-                              ("bias not cancelled", {"bias_gain": 0.0})):
+        for label, change in (
+            ("one mains hypothesis", {"bank": 1}),
+            ("no nowcast", {"nowcast": 0.0}),
+            ("bias not cancelled", {"bias_gain": 0.0}),
+        ):
             rows.append((f"{args.model}, {label}", HarmonicObserver(obs.config, p.replace(**change))))
-    print(f"{args.spills} evaluation spills, {platform.machine()} {torch.get_num_threads()} thread(s), "
-          f"torch {torch.__version__}, {date.today()}\n")
+    print(
+        f"{args.spills} evaluation spills, {platform.machine()} {torch.get_num_threads()} thread(s), "
+        f"torch {torch.__version__}, {date.today()}\n"
+    )
     print("| controller | SDF mean ± std | median | 10 % quantile | wall (s) |\n|---|---|---|---|---|")
     for label, ctrl in rows:
         t0 = time.perf_counter()
         sdf = batch_sdf(ctrl, spills)
         wall = time.perf_counter() - t0
-        print(f"| {label} | {sdf.mean():.4f} ± {sdf.std():.4f} | {sdf.median():.4f} | "
-              f"{sdf.quantile(0.1):.4f} | {wall:.1f} |", flush=True)
+        print(
+            f"| {label} | {sdf.mean():.4f} ± {sdf.std():.4f} | {sdf.median():.4f} | "
+            f"{sdf.quantile(0.1):.4f} | {wall:.1f} |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -83,8 +83,12 @@ def train_step(controller: torch.nn.Module, batch: int = 32, repeat: int = 3) ->
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--threads", type=int, default=1,
-                    help="torch threads (default 1: on the shared 2-core machine, 2 threads thrash)")
+    ap.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch threads (default 1: on the shared 2-core machine, 2 threads thrash)",
+    )
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
     args = ap.parse_args()
     if args.threads:
@@ -92,28 +96,39 @@ def main() -> None:
     rep = 1 if args.quick else 3
     cfg = SpillConfig()
     cpu = platform.processor() or platform.machine()
-    print(f"# bench_sim: {datetime.date.today()}, {platform.node()}, {cpu}, "
-          f"torch {torch.__version__}, {torch.get_num_threads()} threads, T={cfg.cycles}, M={cfg.substeps}")
+    print(
+        f"# bench_sim: {datetime.date.today()}, {platform.node()}, {cpu}, "
+        f"torch {torch.__version__}, {torch.get_num_threads()} threads, T={cfg.cycles}, M={cfg.substeps}"
+    )
     single = one_at_a_time(20)
     single_rate = cfg.cycles / single
-    print(f"one spill at a time (batch 1 per call, 20 spills): {single * 1e3:.1f} ms per spill, "
-          f"{single_rate / 1e6:.3f} M spill-steps/s")
-    print("| batch | no grad: s per run | M spill-steps/s | x one-at-a-time | with grad (fwd+bwd): "
-          "s per run | M spill-steps/s | draw: s | no grad incl. draw: M spill-steps/s |")
+    print(
+        f"one spill at a time (batch 1 per call, 20 spills): {single * 1e3:.1f} ms per spill, "
+        f"{single_rate / 1e6:.3f} M spill-steps/s"
+    )
+    print(
+        "| batch | no grad: s per run | M spill-steps/s | x one-at-a-time | with grad (fwd+bwd): "
+        "s per run | M spill-steps/s | draw: s | no grad incl. draw: M spill-steps/s |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for b in (1, 100, 1000, 10_000):
         t_draw = best_of(lambda b=b: SpillBatch.draw(training_seeds(b), cfg), rep)
         t_ng = stepping(b, False, rep)
         t_g = stepping(b, True, 1 if b >= 10_000 else rep)
         steps = b * cfg.cycles
-        print(f"| {b} | {t_ng:.4f} | {steps / t_ng / 1e6:.2f} | {steps / t_ng / single_rate:.0f} | "
-              f"{t_g:.4f} | {steps / t_g / 1e6:.2f} | {t_draw:.4f} | "
-              f"{steps / (t_ng + t_draw) / 1e6:.2f} |", flush=True)
+        print(
+            f"| {b} | {t_ng:.4f} | {steps / t_ng / 1e6:.2f} | {steps / t_ng / single_rate:.0f} | "
+            f"{t_g:.4f} | {steps / t_g / 1e6:.2f} | {t_draw:.4f} | "
+            f"{steps / (t_ng + t_draw) / 1e6:.2f} |",
+            flush=True,
+        )
     pid = PIDController(0.0, 0.3, 0.0)
     gru = GRUController(hidden=64)
-    print(f"training step (430 cycles, 32 spills, forward + backward + Adam): "
-          f"PID {train_step(pid):.3f} s, GRU ({gru.parameter_count():,} params) "
-          f"{train_step(gru):.3f} s; model alone (no controller) {stepping(32, True, rep):.3f} s")
+    print(
+        f"training step (430 cycles, 32 spills, forward + backward + Adam): "
+        f"PID {train_step(pid):.3f} s, GRU ({gru.parameter_count():,} params) "
+        f"{train_step(gru):.3f} s; model alone (no controller) {stepping(32, True, rep):.3f} s"
+    )
 
 
 if __name__ == "__main__":

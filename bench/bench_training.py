@@ -57,16 +57,24 @@ def main() -> None:
     ap.add_argument("-o", "--output", default="bench/results/training_speed.md")
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     args = ap.parse_args()
-    makers = {"GRU H=16": lambda: GRUController(16), "GRU H=64": lambda: GRUController(64),
-              "GRU H=128": lambda: GRUController(128), "TCN 16ch": lambda: TCNController(),
-              "PID (GD)": lambda: PIDController(0.1, 0.3, 0.1)}
+    makers = {
+        "GRU H=16": lambda: GRUController(16),
+        "GRU H=64": lambda: GRUController(64),
+        "GRU H=128": lambda: GRUController(128),
+        "TCN 16ch": lambda: TCNController(),
+        "PID (GD)": lambda: PIDController(0.1, 0.3, 0.1),
+    }
     cpu = platform.processor() or platform.machine()
-    lines = [f"# Training speed ({dt.date.today()}, {platform.node()}, {cpu}, "
-             f"torch {torch.__version__}, {torch.get_num_threads()} default threads)", "",
-             "Seconds per Adam step (forward 430 cycles + full BPTT + Adam), median of "
-             f"{args.repeats}; shared machine, so treat as indicative.", "",
-             "| controller | threads | batch 32 | batch 128 | no-grad eval, 1000 spills |",
-             "|---|---|---|---|---|"]
+    lines = [
+        f"# Training speed ({dt.date.today()}, {platform.node()}, {cpu}, "
+        f"torch {torch.__version__}, {torch.get_num_threads()} default threads)",
+        "",
+        "Seconds per Adam step (forward 430 cycles + full BPTT + Adam), median of "
+        f"{args.repeats}; shared machine, so treat as indicative.",
+        "",
+        "| controller | threads | batch 32 | batch 128 | no-grad eval, 1000 spills |",
+        "|---|---|---|---|---|",
+    ]
     for threads in args.threads:
         torch.set_num_threads(threads)
         for name, make in makers.items():

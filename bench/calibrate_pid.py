@@ -25,18 +25,20 @@ GI = (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.7, 1.0)
 GD = (0.0, 0.5, 1.0, 2.0, 4.0)
 
 
-def grid_sdf(cfg: SpillConfig, seeds: list[int], triplets: list[tuple[float, float, float]],
-             chunk: int = 40_000) -> torch.Tensor:
+def grid_sdf(
+    cfg: SpillConfig, seeds: list[int], triplets: list[tuple[float, float, float]], chunk: int = 40_000
+) -> torch.Tensor:
     """Mean SDF over `seeds` of each gain triplet, (len(triplets),)."""
     base = SpillBatch.draw(seeds, cfg)
     n = len(seeds)
     per = max(1, chunk // n)
     out = []
     for i in range(0, len(triplets), per):
-        part = triplets[i:i + per]
+        part = triplets[i : i + per]
         g = torch.tensor(part, dtype=torch.float32).repeat_interleave(n, 0)
-        spills = SpillBatch(base.seeds * len(part), cfg, base.current.repeat(len(part), 1, 1),
-                            base.meas.repeat(len(part), 1))
+        spills = SpillBatch(
+            base.seeds * len(part), cfg, base.current.repeat(len(part), 1, 1), base.meas.repeat(len(part), 1)
+        )
         with torch.no_grad():
             res = run_loop(PIDController(g[:, 0], g[:, 1], g[:, 2]), spills)
         out.append(res.sdf.reshape(len(part), n).mean(1))
@@ -63,10 +65,13 @@ def main() -> None:
     gains = triplets[best]
     mean, std = evaluate(cfg, gains)
     result = {
-        "config_overrides": args.config, "train_spills": args.train,
-        "grid": {"gp": GP, "gi": GI, "gd": GD}, "best_gains": gains,
+        "config_overrides": args.config,
+        "train_spills": args.train,
+        "grid": {"gp": GP, "gi": GI, "gd": GD},
+        "best_gains": gains,
         "train_sdf": round(float(scores[best]), 4),
-        "eval_sdf_mean": round(mean, 4), "eval_sdf_std": round(std, 4),
+        "eval_sdf_mean": round(mean, 4),
+        "eval_sdf_std": round(std, 4),
         "seconds": round(time.perf_counter() - t0, 1),
     }
     print(json.dumps(result))

@@ -332,26 +332,60 @@ MATRIX_MODULES = {
 }
 
 
-def _ci_row(rid: str, tool: str, uncertainty_ns: float, cycles: int, lut: int, ff: int, commit: str,
-            path: str) -> dict:
+def _ci_row(
+    rid: str, tool: str, uncertainty_ns: float, cycles: int, lut: int, ff: int, commit: str, path: str
+) -> dict:
     """One of hls4ml's CI baselines of test_keras_api.py::test_dense (Dense 1 -> 2 + ELU, defaults)."""
     return {
-        "id": rid, "what": "hls4ml CI dense 1-2 (+ELU), whole model", "kind": "dense", "n_in": 1, "n_out": 2,
-        "precision": "ap_fixed<16,6>", "reuse_factor": 1, "strategy": "Latency", "io_type": "io_parallel",
-        "part": "xcu250-figd2104-2L-e", "tool": tool, "clock_ns": 5.0, "uncertainty_ns": uncertainty_ns,
-        "whole_model": True, "weights": None,
-        "published": {"cycles_min": cycles, "cycles_max": cycles, "dsp": 2, "lut": lut, "ff": ff,
-                      "bram18k": 1},
+        "id": rid,
+        "what": "hls4ml CI dense 1-2 (+ELU), whole model",
+        "kind": "dense",
+        "n_in": 1,
+        "n_out": 2,
+        "precision": "ap_fixed<16,6>",
+        "reuse_factor": 1,
+        "strategy": "Latency",
+        "io_type": "io_parallel",
+        "part": "xcu250-figd2104-2L-e",
+        "tool": tool,
+        "clock_ns": 5.0,
+        "uncertainty_ns": uncertainty_ns,
+        "whole_model": True,
+        "weights": None,
+        "published": {
+            "cycles_min": cycles,
+            "cycles_max": cycles,
+            "dsp": 2,
+            "lut": lut,
+            "ff": ff,
+            "bram18k": 1,
+        },
         "source": {"repo": "fastmachinelearning/hls4ml", "commit": commit, "path": path},
     }
 
 
 _BASELINES = "test/pytest/baselines"
 CI = [
-    _ci_row("D12", "Vivado HLS 2020.1", 0.625, 2, 190, 89, "912e6cc05d6d68c9d2e168eb4105a3163d9b6166",
-            f"{_BASELINES}/Vivado/2020.1/test_keras_api_test_dense_io_parallel-Vivado.json"),
-    _ci_row("D13", "Vitis HLS 2024.1", 1.35, 3, 354, 145, "d79ad7625d3707f5e72d294f3a6013282ed7de8c",
-            f"{_BASELINES}/Vitis/2024.1/test_keras_api_test_dense_io_parallel-Vitis.json"),
+    _ci_row(
+        "D12",
+        "Vivado HLS 2020.1",
+        0.625,
+        2,
+        190,
+        89,
+        "912e6cc05d6d68c9d2e168eb4105a3163d9b6166",
+        f"{_BASELINES}/Vivado/2020.1/test_keras_api_test_dense_io_parallel-Vivado.json",
+    ),
+    _ci_row(
+        "D13",
+        "Vitis HLS 2024.1",
+        1.35,
+        3,
+        354,
+        145,
+        "d79ad7625d3707f5e72d294f3a6013282ed7de8c",
+        f"{_BASELINES}/Vitis/2024.1/test_keras_api_test_dense_io_parallel-Vitis.json",
+    ),
 ]
 
 

@@ -5,6 +5,7 @@ every case of CASES, in its order, with every model of --order.
 
     python bench/merge_robustness.py OUT_DIR TABLE.json [TABLE.json ...] --order M1,M2,...
 """
+
 import argparse
 import json
 from pathlib import Path
@@ -17,8 +18,7 @@ def main() -> None:
     ap.add_argument("out", type=Path)
     ap.add_argument("tables", type=Path, nargs="+")
     ap.add_argument("--order", required=True, help="the models' column order, comma-separated")
-    ap.add_argument("--command", default=None,
-                    help="how the tables were made, for the markdown's last line")
+    ap.add_argument("--command", default=None, help="how the tables were made, for the markdown's last line")
     args = ap.parse_args()
     tables = [json.loads(p.read_text()) for p in args.tables]
     first = tables[0]
@@ -36,10 +36,16 @@ def main() -> None:
         if missing:
             raise SystemExit(f"{case}: no result for {', '.join(missing)}")
         rows.append({"case": case, "results": {m: results[m] for m in order}})
-    merged = {"experiment": "robustness", "eval_spills": first["eval_spills"], "models": order,
-              "rows": rows, "wall_s": round(sum(t.get("wall_s", 0.0) for t in tables), 1),
-              "date": first.get("date", ""), "machine": first.get("machine", ""),
-              "merged_from": [str(p) for p in args.tables]}
+    merged = {
+        "experiment": "robustness",
+        "eval_spills": first["eval_spills"],
+        "models": order,
+        "rows": rows,
+        "wall_s": round(sum(t.get("wall_s", 0.0) for t in tables), 1),
+        "date": first.get("date", ""),
+        "machine": first.get("machine", ""),
+        "merged_from": [str(p) for p in args.tables],
+    }
     if args.command:
         merged["command"] = args.command
     args.out.mkdir(parents=True, exist_ok=True)

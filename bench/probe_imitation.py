@@ -38,14 +38,20 @@ def folded(student: GRUController, sig: float) -> GRUController:
     return out.eval()
 
 
-def sequence_actions(student: GRUController, gru: nn.GRU, err: torch.Tensor,
-                     prev: torch.Tensor, sig: float) -> torch.Tensor:
+def sequence_actions(
+    student: GRUController, gru: nn.GRU, err: torch.Tensor, prev: torch.Tensor, sig: float
+) -> torch.Tensor:
     """Teacher-forced actions (B, T) of the student for inputs err and prev (B, T)."""
-    x = torch.cat([student.embed_error(err.unsqueeze(-1)),
-                   student.embed_action(prev.unsqueeze(-1) / sig)], -1)
+    x = torch.cat(
+        [student.embed_error(err.unsqueeze(-1)), student.embed_action(prev.unsqueeze(-1) / sig)], -1
+    )
     cell = student.cell
-    weights = {"weight_ih_l0": cell.weight_ih, "weight_hh_l0": cell.weight_hh,
-               "bias_ih_l0": cell.bias_ih, "bias_hh_l0": cell.bias_hh}
+    weights = {
+        "weight_ih_l0": cell.weight_ih,
+        "weight_hh_l0": cell.weight_hh,
+        "bias_ih_l0": cell.bias_ih,
+        "bias_hh_l0": cell.bias_hh,
+    }
     h, _ = functional_call(gru, weights, (x,))
     return sig * student.head(h).squeeze(-1)
 
@@ -85,13 +91,14 @@ def main() -> None:
     train = draw(training_seeds(args.train_spills))
     target = oracle_actions(train)
     mask = torch.ones_like(target)
-    mask[:, target.shape[1] - train.config.latency:] = 0     # actions after the spill do nothing
+    mask[:, target.shape[1] - train.config.latency :] = 0  # actions after the spill do nothing
     val = validation_seeds(200)
-    with torch.no_grad():        # the teacher-forced sequence must be the controller's own step
+    with torch.no_grad():  # the teacher-forced sequence must be the controller's own step
         res = run_loop(folded(student, args.sig), subset(train, range(4)))
         prev = torch.cat([torch.zeros_like(res.action[:, :1]), res.action[:, :-1]], 1)
-        gap = float((sequence_actions(student, gru, res.intensity - 1.0, prev, args.sig)
-                     - res.action).abs().max())
+        gap = float(
+            (sequence_actions(student, gru, res.intensity - 1.0, prev, args.sig) - res.action).abs().max()
+        )
     if gap > 1e-4:
         raise SystemExit(f"sequence form differs from GRUController.step by {gap:.2e} A")
     opt = torch.optim.Adam(student.parameters(), lr=args.lr)
@@ -104,7 +111,7 @@ def main() -> None:
         with torch.no_grad():
             res = run_loop(Mixture(folded(student, args.sig), target, beta), train)
         prev = torch.cat([torch.zeros_like(res.action[:, :1]), res.action[:, :-1]], 1)
-        data = (data + [(res.intensity - 1.0, prev)])[-args.keep:]
+        data = (data + [(res.intensity - 1.0, prev)])[-args.keep :]
         err, prv = torch.cat([d[0] for d in data]), torch.cat([d[1] for d in data])
         tgt, msk = target.repeat(len(data), 1), mask.repeat(len(data), 1)
         for _ in range(args.steps):
@@ -116,8 +123,11 @@ def main() -> None:
             torch.nn.utils.clip_grad_norm_(student.parameters(), 1.0)
             opt.step()
         v = float(per_spill_sdf(folded(student, args.sig), val).mean())
-        print(f"| {rnd} | {beta:.2f} | {float(res.sdf.mean()):.3f} | {float(loss.detach()):.3f} | {v:.3f} | "
-              f"{time.perf_counter() - t0:.0f} s |", flush=True)
+        print(
+            f"| {rnd} | {beta:.2f} | {float(res.sdf.mean()):.3f} | {float(loss.detach()):.3f} | {v:.3f} | "
+            f"{time.perf_counter() - t0:.0f} s |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

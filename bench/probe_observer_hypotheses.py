@@ -9,6 +9,7 @@ indices into spill_hls.training.robustness.CASES (default all); PARAM_CHANGES_JS
 the ObserverParams, e.g. '{"bank":5}'. Prints the mean SDF per case and its wall time. The figures
 of bench/results/observer.md's "self-calibrating observer" section came from this script.
 """
+
 import json
 import sys
 import time
@@ -42,4 +43,4 @@ for i, (label, ch) in enumerate(CASES):
     sp = draw(seeds, ch(base))
     t = time.perf_counter()
     v = float(batch_sdf(obs, sp).mean())
-    print(f"{label}: {v:.4f} ({time.perf_counter()-t:.0f}s)", flush=True)
+    print(f"{label}: {v:.4f} ({time.perf_counter() - t:.0f}s)", flush=True)

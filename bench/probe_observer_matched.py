@@ -6,6 +6,7 @@ self-calibration of that parameter), on the first 200 evaluation spills of some 
 "fixed": builtin:observer's defaults (ObserverParams()) for the nominal SpillConfig; "matched":
 the same constants for the case's SpillConfig.
 """
+
 import time
 
 from spill_hls.training.common import tune_threads
@@ -30,4 +31,4 @@ for label, ch in CASES:
     obs.strict = False
     fixed = float(batch_sdf(obs, sp).mean())
     m = float(batch_sdf(HarmonicObserver(cfg), sp).mean())
-    print(f"{label}: fixed {fixed:.4f} matched {m:.4f} ({time.perf_counter()-t:.0f}s)", flush=True)
+    print(f"{label}: fixed {fixed:.4f} matched {m:.4f} ({time.perf_counter() - t:.0f}s)", flush=True)

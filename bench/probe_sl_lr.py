@@ -22,9 +22,18 @@ def main() -> None:
     ap.add_argument("--train-spills", type=int, default=1000)
     ap.add_argument("--loss", choices=("sl", "sdf"), default="sl")
     args = ap.parse_args()
-    cfg = SLConfig(kind="gru", hidden=args.hidden, train_spills=args.train_spills, steps=args.steps,
-                   batch=args.batch, lr=args.lr, patience=10**6, val_every=25, schedule="cosine",
-                   loss=args.loss)
+    cfg = SLConfig(
+        kind="gru",
+        hidden=args.hidden,
+        train_spills=args.train_spills,
+        steps=args.steps,
+        batch=args.batch,
+        lr=args.lr,
+        patience=10**6,
+        val_every=25,
+        schedule="cosine",
+        loss=args.loss,
+    )
     t0 = time.perf_counter()
     result = train_supervised(cfg, progress=False)
     print("| step | training loss | validation SDF (64 spills) |\n|---|---|---|")

@@ -43,8 +43,8 @@ def apply(variant: str, ctrl: torch.nn.Module) -> None:
                 ctrl.head.weight.zero_()
                 ctrl.head.bias.zero_()
             elif name == "zb":
-                ctrl.cell.bias_ih[h:2 * h].fill_(float(val))
-                ctrl.cell.bias_hh[h:2 * h].zero_()
+                ctrl.cell.bias_ih[h : 2 * h].fill_(float(val))
+                ctrl.cell.bias_hh[h : 2 * h].zero_()
             elif name == "emb":
                 ctrl.embed_error.weight.mul_(float(val))
                 ctrl.embed_action.weight.mul_(float(val))
@@ -80,8 +80,13 @@ def run(variant: str, args: argparse.Namespace, seed: int) -> tuple[float, float
         if m == 1.0:
             return _adam(params, lr=lr)
         head = {id(p) for p in ctrl_ref[0].head.parameters()}
-        return _adam([{"params": [p for p in params if id(p) not in head]},
-                      {"params": [p for p in params if id(p) in head], "lr": lr * m}], lr=lr)
+        return _adam(
+            [
+                {"params": [p for p in params if id(p) not in head]},
+                {"params": [p for p in params if id(p) in head], "lr": lr * m},
+            ],
+            lr=lr,
+        )
 
     ctrl_ref: list = []
 
@@ -93,11 +98,21 @@ def run(variant: str, args: argparse.Namespace, seed: int) -> tuple[float, float
     supervised.make_controller = make_and_keep
     supervised.torch.optim.Adam = adam
     try:
-        cfg = SLConfig(kind="gru", hidden=args.hidden, train_spills=args.train_spills,
-                       steps=args.steps, batch=args.batch, lr=args.lr, seed=seed,
-                       grad_clip=args.grad_clip, patience=10**6, val_every=args.val_every,
-                       val_spills=64, schedule=args.schedule,
-                       loss=loss_name(variant))
+        cfg = SLConfig(
+            kind="gru",
+            hidden=args.hidden,
+            train_spills=args.train_spills,
+            steps=args.steps,
+            batch=args.batch,
+            lr=args.lr,
+            seed=seed,
+            grad_clip=args.grad_clip,
+            patience=10**6,
+            val_every=args.val_every,
+            val_spills=64,
+            schedule=args.schedule,
+            loss=loss_name(variant),
+        )
         t0 = time.perf_counter()
         res = train_supervised(cfg, progress=False)
         wall = time.perf_counter() - t0
@@ -125,15 +140,20 @@ def main() -> None:
     ap.add_argument("--val-every", type=int, default=50)
     args = ap.parse_args()
     print(f"# {vars(args)}", flush=True)
-    print("| variant | seed | lr | steps | batch | val SDF (64) every "
-          f"{args.val_every} steps | best-validated weights: val SDF ({args.val_spills}) | wall |",
-          flush=True)
+    print(
+        "| variant | seed | lr | steps | batch | val SDF (64) every "
+        f"{args.val_every} steps | best-validated weights: val SDF ({args.val_spills}) | wall |",
+        flush=True,
+    )
     print("|---|---|---|---|---|---|---|---|", flush=True)
     for seed in (int(s) for s in args.seeds.split(",")):
         for v in args.variants.split(","):
             final, wall, curve = run(v, args, seed)
-            print(f"| {v} | {seed} | {args.lr:g} | {args.steps} | {args.batch} | "
-                  f"{' / '.join(f'{c:.3f}' for c in curve)} | {final:.4f} | {wall:.0f} s |", flush=True)
+            print(
+                f"| {v} | {seed} | {args.lr:g} | {args.steps} | {args.batch} | "
+                f"{' / '.join(f'{c:.3f}' for c in curve)} | {final:.4f} | {wall:.0f} s |",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

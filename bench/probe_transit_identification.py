@@ -6,6 +6,7 @@ release std) is highest at each share of the grid (0.3 .. 0.7).
 
     python bench/probe_transit_identification.py TRUE
 """
+
 import sys
 from dataclasses import replace
 
@@ -45,7 +46,7 @@ for i, ph in enumerate(phis):
     H = torch.tensor(np.concatenate([h, [float(d)], [0]]) * base.r_nom)
     for j, sg in enumerate(sig):
         Q = torch.zeros(nc + 2, nc + 2, dtype=torch.float64)
-        Q[nc, nc] = sg ** 2
+        Q[nc, nc] = sg**2
         x = torch.zeros(B, nc + 2, dtype=torch.float64)
         x[:, nc] = 1
         P = Q.expand(B, nc + 2, nc + 2).clone()
@@ -55,7 +56,7 @@ for i, ph in enumerate(phis):
             ph_ = P @ H
             v = ph_ @ H + (0.01 * y.clamp(min=0.05)) ** 2 + 1e-6
             inn = y - x @ H
-            ll -= 0.5 * (inn ** 2 / v + torch.log(v))
+            ll -= 0.5 * (inn**2 / v + torch.log(v))
             g = ph_ / v[:, None]
             x = x + g * inn[:, None]
             P = P - g[:, :, None] * ph_[:, None, :]
@@ -69,5 +70,10 @@ marks[T] = res
 for k, r in marks.items():
     best = r.max(1).argmax(0)
     bs = r.max(0).argmax(0)
-    print(k, "phi argmax counts", np.bincount(best, minlength=len(phis)),
-          "sigma argmax", np.bincount(bs, minlength=len(sig)))
+    print(
+        k,
+        "phi argmax counts",
+        np.bincount(best, minlength=len(phis)),
+        "sigma argmax",
+        np.bincount(bs, minlength=len(sig)),
+    )

@@ -26,7 +26,11 @@ def same_budget(recorded: dict, cell: Cell, budget: Budget) -> bool:
     today = json.loads(json.dumps(budget.fields_for(cell.method)))
     if "sl_lr" in today:
         width = recorded.get("sl_lr_width")
-        used = recorded["sl_lr"] if width is None else Budget(sl_lr=recorded["sl_lr"], sl_lr_width=width).lr_for(cell)
+        used = (
+            recorded["sl_lr"]
+            if width is None
+            else Budget(sl_lr=recorded["sl_lr"], sl_lr_width=width).lr_for(cell)
+        )
         if used != budget.lr_for(cell):
             return False
         today = {k: v for k, v in today.items() if k != "sl_lr_width"}
@@ -63,8 +67,10 @@ def main() -> None:
         if old_model.exists():
             old_model.rename(target.with_suffix(".pt"))
         path.unlink()
-    print(f"{renamed} renamed, {kept} already current, {stale} left alone ({asdict(budget)['eval_spills']} "
-          f"evaluation spills)")
+    print(
+        f"{renamed} renamed, {kept} already current, {stale} left alone ({asdict(budget)['eval_spills']} "
+        f"evaluation spills)"
+    )
 
 
 if __name__ == "__main__":

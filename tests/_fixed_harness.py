@@ -23,8 +23,7 @@ OURS = Path(__file__).resolve().parents[1] / "cpp" / "ap_types"
 # One record of the double kind: case id, value.  One of the ops kind: id, raw a, raw b.
 DBL_REC = np.dtype([("id", "<i4"), ("pad", "<i4"), ("x", "<f8")])
 OPS_REC = np.dtype([("id", "<i4"), ("pad", "<i4"), ("a", "<u8"), ("b", "<u8")])
-OPS_OUT = ["conv", "mul", "add", "sub", "neg", "conv_mul", "dbl_a", "dbl_mul", "cmp", "int_a",
-           "widths"]
+OPS_OUT = ["conv", "mul", "add", "sub", "neg", "conv_mul", "dbl_a", "dbl_mul", "cmp", "int_a", "widths"]
 
 _PRELUDE = r"""
 #include "ap_fixed.h"
@@ -107,21 +106,26 @@ def _compile(src: str, include: Path, workdir: Path, name: str) -> Built:
     exe = workdir / name
     cpp.write_text(src)
     t0 = time.perf_counter()
-    subprocess.run(["g++", "-std=c++17", "-O1", "-w", f"-I{include}", str(cpp), "-o", str(exe)],
-                   check=True, capture_output=True, text=True, timeout=900)
+    subprocess.run(
+        ["g++", "-std=c++17", "-O1", "-w", f"-I{include}", str(cpp), "-o", str(exe)],
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     return Built(exe, time.perf_counter() - t0)
 
 
 def double_source(types: list[str]) -> str:
-    cases = "\n".join(f"    case {k}: q<{t} >(r[i].x, out + 2 * i); break;"
-                      for k, t in enumerate(types))
+    cases = "\n".join(f"    case {k}: q<{t} >(r[i].x, out + 2 * i); break;" for k, t in enumerate(types))
     return _PRELUDE + _DBL_MAIN.replace("%CASES%", cases)
 
 
 def ops_source(triples: list[tuple[str, str, str]]) -> str:
     cases = "\n".join(
         f"    case {k}: ops<{a}, {b}, {d} >(r[i].a, r[i].b, out + 22 * i); break;"
-        for k, (a, b, d) in enumerate(triples))
+        for k, (a, b, d) in enumerate(triples)
+    )
     return _PRELUDE + _OPS_MAIN.replace("%CASES%", cases)
 
 
@@ -132,8 +136,9 @@ def _run(built: Built, records: np.ndarray, workdir: Path, width: int) -> np.nda
     return np.fromfile(fout, dtype="<u8").reshape(len(records), width)
 
 
-def run_double(types: list[str], ids: np.ndarray, xs: np.ndarray, include: Path,
-               workdir: Path | None = None) -> tuple[np.ndarray, float]:
+def run_double(
+    types: list[str], ids: np.ndarray, xs: np.ndarray, include: Path, workdir: Path | None = None
+) -> tuple[np.ndarray, float]:
     """Raw bits (n, 2: lo, hi) of `T v = x` for each (id, x), T = types[id]; and compile time."""
     with tempfile.TemporaryDirectory(dir=workdir) as tmp:
         w = Path(tmp)
@@ -143,8 +148,14 @@ def run_double(types: list[str], ids: np.ndarray, xs: np.ndarray, include: Path,
         return _run(built, rec, w, 2), built.compile_s
 
 
-def run_ops(triples: list[tuple[str, str, str]], ids: np.ndarray, a: np.ndarray, b: np.ndarray,
-            include: Path, workdir: Path | None = None) -> tuple[dict[str, np.ndarray], float]:
+def run_ops(
+    triples: list[tuple[str, str, str]],
+    ids: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    include: Path,
+    workdir: Path | None = None,
+) -> tuple[dict[str, np.ndarray], float]:
     """Per op of OPS_OUT: (n, 2) raw words for each (id, raw a, raw b); and compile time."""
     with tempfile.TemporaryDirectory(dir=workdir) as tmp:
         w = Path(tmp)
@@ -152,16 +163,32 @@ def run_ops(triples: list[tuple[str, str, str]], ids: np.ndarray, a: np.ndarray,
         rec = np.zeros(len(a), OPS_REC)
         rec["id"], rec["a"], rec["b"] = ids, a.astype(np.uint64), b.astype(np.uint64)
         out = _run(built, rec, w, 22)
-        return {k: out[:, 2 * j:2 * j + 2] for j, k in enumerate(OPS_OUT)}, built.compile_s
+        return {k: out[:, 2 * j : 2 * j + 2] for j, k in enumerate(OPS_OUT)}, built.compile_s
 
 
 def double_inputs(f: Format, rng: np.random.Generator, n_random: int = 24) -> np.ndarray:
     """Doubles that probe format f: ties, grid points and their neighbours, range edges, values
     far out of range, specials, and random values."""
-    lsb = 2.0 ** -f.F
-    ks = [-3, -2, -1, 0, 1, 2, 3, f.raw_min - 2, f.raw_min - 1, f.raw_min, f.raw_min + 1,
-          f.raw_max - 1, f.raw_max, f.raw_max + 1, f.raw_max + 2, 2 * f.raw_max + 1,
-          -2 * f.raw_max - 1]
+    lsb = 2.0**-f.F
+    ks = [
+        -3,
+        -2,
+        -1,
+        0,
+        1,
+        2,
+        3,
+        f.raw_min - 2,
+        f.raw_min - 1,
+        f.raw_min,
+        f.raw_min + 1,
+        f.raw_max - 1,
+        f.raw_max,
+        f.raw_max + 1,
+        f.raw_max + 2,
+        2 * f.raw_max + 1,
+        -2 * f.raw_max - 1,
+    ]
     xs = []
     for k in ks:
         for frac in (0.0, 0.25, 0.5, 0.75, -0.25, -0.5):
@@ -169,8 +196,24 @@ def double_inputs(f: Format, rng: np.random.Generator, n_random: int = 24) -> np
         x = float(k) * lsb
         xs += [np.nextafter(x, np.inf), np.nextafter(x, -np.inf)]
     span = max(abs(f.min), abs(f.max), lsb)
-    xs += [0.0, -0.0, 5e-324, -5e-324, 1e-300, -1e-300, 1e300, -1e300, np.inf, -np.inf,
-           lsb / 4, -lsb / 4, lsb / 2, -lsb / 2, lsb * 0.5000001, -lsb * 0.5000001]
+    xs += [
+        0.0,
+        -0.0,
+        5e-324,
+        -5e-324,
+        1e-300,
+        -1e-300,
+        1e300,
+        -1e300,
+        np.inf,
+        -np.inf,
+        lsb / 4,
+        -lsb / 4,
+        lsb / 2,
+        -lsb / 2,
+        lsb * 0.5000001,
+        -lsb * 0.5000001,
+    ]
     xs += list(rng.uniform(-1.5 * span, 1.5 * span, n_random))
     top = float(4 * max(f.raw_max, 1))
     grid = np.floor(rng.uniform(-top, top, n_random))
@@ -185,7 +228,7 @@ def raw_input(f: Format, rng: np.random.Generator, n: int) -> np.ndarray:
     r = [e & ((1 << f.W) - 1) for e in edges]
     r += [int(v) for v in rng.integers(0, 2 ** min(f.W, 63), n - len(r), dtype=np.uint64)]
     if f.W == 64:
-        r += [int(v) | (1 << 63) for v in rng.integers(0, 2 ** 63, 4, dtype=np.uint64)]
+        r += [int(v) | (1 << 63) for v in rng.integers(0, 2**63, 4, dtype=np.uint64)]
     return np.array([v & ((1 << f.W) - 1) for v in r], dtype=np.uint64)
 
 

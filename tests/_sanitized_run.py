@@ -31,8 +31,11 @@ def closed_loops() -> None:
     from spill_hls.verify.emulator import EmulatedController
 
     torch.manual_seed(0)
-    models = {"gru16": load_model("builtin:gru16"), "pid": load_model("builtin:pid"),
-              "tcn": TCNController(4, 3, (1, 2, 4), clip=20.0).eval()}
+    models = {
+        "gru16": load_model("builtin:gru16"),
+        "pid": load_model("builtin:pid"),
+        "tcn": TCNController(4, 3, (1, 2, 4), clip=20.0).eval(),
+    }
     spills = SpillBatch.draw(evaluation_seeds(6))
     for name, ctrl in models.items():
         ir = build_ir(ctrl, HLSConfig(), name, {})

@@ -19,11 +19,15 @@ def run_steps(controller, inputs: torch.Tensor) -> torch.Tensor:
         return torch.stack([controller.step(inputs[:, t]) for t in range(inputs.shape[1])], 1)
 
 
-@pytest.mark.parametrize("make", [
-    lambda: PIDController(gp=1.5, gi=0.2, gd=0.05, clip=5.0),
-    lambda: GRUController(hidden=8, clip=3.0),
-    lambda: TCNController(channels=4, dilations=(1, 2, 4)),
-], ids=["pid", "gru", "tcn"])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: PIDController(gp=1.5, gi=0.2, gd=0.05, clip=5.0),
+        lambda: GRUController(hidden=8, clip=3.0),
+        lambda: TCNController(channels=4, dilations=(1, 2, 4)),
+    ],
+    ids=["pid", "gru", "tcn"],
+)
 def test_round_trip_every_kind(tmp_path, make):
     torch.manual_seed(0)
     ctrl = make()
@@ -88,8 +92,12 @@ class _RunsCode:
 
 def test_refuses_pickle_that_would_run_code(tmp_path):
     marker = tmp_path / "pwned"
-    payload = {"format": "spill-hls-model", "format_version": 1, "kind": "pid",
-               "evil": _RunsCode(str(marker))}
+    payload = {
+        "format": "spill-hls-model",
+        "format_version": 1,
+        "kind": "pid",
+        "evil": _RunsCode(str(marker)),
+    }
     torch.save(payload, tmp_path / "evil.pt")
     refused(tmp_path / "evil.pt", "would run code")
     assert not marker.exists()

@@ -48,12 +48,15 @@ def test_compressed_pickle_refused_before_loading(tmp_path):
         read_artifact(bomb)
 
 
-@pytest.mark.parametrize("change, needle", [
-    ({"kind": ["gru"]}, "kind"),                    # D15: TypeError unhashable type
-    ({"kind": "x" * 10_000}, "kind"),
-    ({"format_version": True}, "version"),          # D22: True taken as 1
-    ({"clip": True}, "clip"),                       # D22: True taken as 1 A
-])
+@pytest.mark.parametrize(
+    "change, needle",
+    [
+        ({"kind": ["gru"]}, "kind"),  # D15: TypeError unhashable type
+        ({"kind": "x" * 10_000}, "kind"),
+        ({"format_version": True}, "version"),  # D22: True taken as 1
+        ({"clip": True}, "clip"),  # D22: True taken as 1 A
+    ],
+)
 def test_payload_types_are_exact(capsys, tmp_path, change, needle):
     d = _payload(tmp_path, GRUController(4))
     d.update(change)

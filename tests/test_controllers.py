@@ -86,8 +86,7 @@ def test_tcn_streaming_equals_causal_convolution():
         x = (s - 1).unsqueeze(1)
         for conv in tcn.convs:
             pad = (tcn.kernel_size - 1) * conv.dilation[0]
-            x = torch.relu(F.conv1d(F.pad(x, (pad, 0)), conv.weight, conv.bias,
-                                    dilation=conv.dilation[0]))
+            x = torch.relu(F.conv1d(F.pad(x, (pad, 0)), conv.weight, conv.bias, dilation=conv.dilation[0]))
         full = tcn.head(x.transpose(1, 2)).squeeze(-1)
     assert torch.allclose(streamed, full, atol=1e-5)
 

@@ -27,8 +27,16 @@ def test_reconvert_a_project_from_its_own_model(capsys, tmp_path, monkeypatch):
     assert run_cli(capsys, "convert", "mine.pt", "-o", "proj")[0] == 0
     (tmp_path / "mine.pt").unlink()
     before = (tmp_path / "proj" / "model.pt").read_bytes()
-    code, _, err = run_cli(capsys, "convert", "proj/model.pt", "-o", "proj", "--force",
-                           "--precision", "ap_fixed<18,8,AP_RND,AP_SAT>")
+    code, _, err = run_cli(
+        capsys,
+        "convert",
+        "proj/model.pt",
+        "-o",
+        "proj",
+        "--force",
+        "--precision",
+        "ap_fixed<18,8,AP_RND,AP_SAT>",
+    )
     assert code == 0, err
     assert (tmp_path / "proj" / "model.pt").read_bytes() == before
     assert "ap_fixed<18,8,AP_RND,AP_SAT>" in (tmp_path / "proj" / "ir.json").read_text()

@@ -15,10 +15,17 @@ from spill_hls.estimate.estimate import estimate
 from spill_hls.ir import load_ir
 
 
-@pytest.mark.parametrize("part", [
-    "xcu50-fsvh2104-2-e;exec touch PWNED", "xcu50-fsvh2104-2-e]", "xcu50 $x", "xcu50\nexec touch PWNED",
-    "xcu50-fsvh2104-2-e}", "xcu50\u00e9",
-])
+@pytest.mark.parametrize(
+    "part",
+    [
+        "xcu50-fsvh2104-2-e;exec touch PWNED",
+        "xcu50-fsvh2104-2-e]",
+        "xcu50 $x",
+        "xcu50\nexec touch PWNED",
+        "xcu50-fsvh2104-2-e}",
+        "xcu50\u00e9",
+    ],
+)
 def test_part_name_with_tcl_syntax_refused(capsys, tmp_path, part):
     """D2: the part reached build_prj.tcl raw; `;exec touch PWNED` ran in tclsh."""
     line = one_error_line(capsys, "convert", "builtin:pid", "--part", part, "-o", tmp_path / "p")
@@ -30,15 +37,18 @@ def test_part_name_with_tcl_syntax_refused(capsys, tmp_path, part):
 
 
 def test_part_is_brace_quoted_in_tcl(capsys, tmp_path):
-    code, _, _ = run_cli(capsys, "convert", "builtin:pid", "--part", " xcu50-fsvh2104-2-e ",
-                         "-o", tmp_path / "p")
+    code, _, _ = run_cli(
+        capsys, "convert", "builtin:pid", "--part", " xcu50-fsvh2104-2-e ", "-o", tmp_path / "p"
+    )
     assert code == 0
     tcl = (tmp_path / "p" / "build_prj.tcl").read_text()
     assert "set part {xcu50-fsvh2104-2-e}\n" in tcl
     if shutil.which("tclsh"):  # the review's harness: Vitis commands stubbed out
-        stub = ("foreach p {open_project set_top add_files open_solution set_part create_clock "
-                "csim_design csynth_design cosim_design export_design exit} { proc $p args {} }\n"
-                "set argv {}\nset argc 0\nsource build_prj.tcl\nputs $part\n")
+        stub = (
+            "foreach p {open_project set_top add_files open_solution set_part create_clock "
+            "csim_design csynth_design cosim_design export_design exit} { proc $p args {} }\n"
+            "set argv {}\nset argc 0\nsource build_prj.tcl\nputs $part\n"
+        )
         r = subprocess.run(["tclsh"], input=stub, text=True, capture_output=True, cwd=tmp_path / "p")
         assert r.stdout.strip() == "xcu50-fsvh2104-2-e"
 
@@ -46,12 +56,14 @@ def test_part_is_brace_quoted_in_tcl(capsys, tmp_path):
 @pytest.mark.parametrize("clock", ["1e-300", "0.1", "0.49"])
 def test_tiny_clock_period_refused(capsys, tmp_path, clock):
     """D5: a 1e-300 ns clock was accepted, and verify's estimator then looped ~1e300 times."""
-    assert "clock period" in one_error_line(capsys, "convert", "builtin:pid", "--clock-period", clock,
-                                            "-o", tmp_path / "p")
+    assert "clock period" in one_error_line(
+        capsys, "convert", "builtin:pid", "--clock-period", clock, "-o", tmp_path / "p"
+    )
     cfg = tmp_path / "c.yaml"
     cfg.write_text(f"ClockPeriod: {clock}\n")
-    assert "ClockPeriod" in one_error_line(capsys, "convert", "builtin:pid", "--config", cfg,
-                                           "-o", tmp_path / "q")
+    assert "ClockPeriod" in one_error_line(
+        capsys, "convert", "builtin:pid", "--config", cfg, "-o", tmp_path / "q"
+    )
 
 
 def test_estimator_terminates_on_a_tampered_clock(capsys, tmp_path):
@@ -66,14 +78,23 @@ def test_estimator_terminates_on_a_tampered_clock(capsys, tmp_path):
 
 
 #: The review's 428-byte billion laughs (9 levels of 9 aliases each).
-LAUGHS = ("Model:\n  {key}: [&l0 [" + ",".join(['"lol"'] * 9) + "], "
-          + ", ".join(f"&l{i} [" + ",".join([f"*l{i - 1}"] * 9) + "]" for i in range(1, 9)) + "]\n")
+LAUGHS = (
+    "Model:\n  {key}: [&l0 ["
+    + ",".join(['"lol"'] * 9)
+    + "], "
+    + ", ".join(f"&l{i} [" + ",".join([f"*l{i - 1}"] * 9) + "]" for i in range(1, 9))
+    + "]\n"
+)
 
 
-@pytest.mark.parametrize("text", [
-    LAUGHS.format(key="ReuseFactor"), LAUGHS.format(key="Precision"),
-    "Model:\n  Precision: {weight: &w [a, b]}\nLayerName:\n  cell: {Precision: {weight: *w}}\n",
-])
+@pytest.mark.parametrize(
+    "text",
+    [
+        LAUGHS.format(key="ReuseFactor"),
+        LAUGHS.format(key="Precision"),
+        "Model:\n  Precision: {weight: &w [a, b]}\nLayerName:\n  cell: {Precision: {weight: *w}}\n",
+    ],
+)
 def test_yaml_aliases_refused_fast(capsys, tmp_path, text):
     """D6: 428 bytes of billion laughs took 46 s and 3.6 GB before a MemoryError traceback."""
     cfg = tmp_path / "laughs.yaml"
@@ -83,12 +104,15 @@ def test_yaml_aliases_refused_fast(capsys, tmp_path, text):
     assert time.perf_counter() - t0 < 5 and "aliases" in line and len(line) < 200
 
 
-@pytest.mark.parametrize("text", [
-    "Model:\n  ReuseFactor: [" + ", ".join(["x" * 1000] * 1000) + "]\n",
-    "Model:\n  ReuseFactor: " + "9" * 5000 + "\n",
-    "Model:\n  Precision: {weight: [" + "1, " * 10000 + "]}\n",
-    "Model:\n  Tables: {sigmoid: {Range: " + "x" * 100000 + "}}\n",
-])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "Model:\n  ReuseFactor: [" + ", ".join(["x" * 1000] * 1000) + "]\n",
+        "Model:\n  ReuseFactor: " + "9" * 5000 + "\n",
+        "Model:\n  Precision: {weight: [" + "1, " * 10000 + "]}\n",
+        "Model:\n  Tables: {sigmoid: {Range: " + "x" * 100000 + "}}\n",
+    ],
+)
 def test_error_messages_do_not_print_unbounded_values(capsys, tmp_path, text):
     cfg = tmp_path / "big.yaml"
     cfg.write_text(text)
@@ -96,14 +120,17 @@ def test_error_messages_do_not_print_unbounded_values(capsys, tmp_path, text):
     assert len(line) < 300
 
 
-@pytest.mark.parametrize("content, needle", [
-    (bytes(range(256)) * 4, "UTF-8"),                                  # D15: UnicodeDecodeError
-    (b"Model: " + b"[" * 5000 + b"]" * 5000 + b"\n", "YAML"),          # D15: RecursionError
-    (b"Model:\n  Tables: {sigmoid: {Range: .inf}}\n", "Range"),        # D15: OverflowError
-    (b"Model:\n  Tables: {sigmoid: {Range: .nan}}\n", "Range"),        # D15: ValueError
-    (b"Model:\n  Tables: {tanh: {Range: -.inf}}\n", "Range"),
-    (b"x" * (2 << 20), "MiB"),
-])
+@pytest.mark.parametrize(
+    "content, needle",
+    [
+        (bytes(range(256)) * 4, "UTF-8"),  # D15: UnicodeDecodeError
+        (b"Model: " + b"[" * 5000 + b"]" * 5000 + b"\n", "YAML"),  # D15: RecursionError
+        (b"Model:\n  Tables: {sigmoid: {Range: .inf}}\n", "Range"),  # D15: OverflowError
+        (b"Model:\n  Tables: {sigmoid: {Range: .nan}}\n", "Range"),  # D15: ValueError
+        (b"Model:\n  Tables: {tanh: {Range: -.inf}}\n", "Range"),
+        (b"x" * (2 << 20), "MiB"),
+    ],
+)
 def test_malformed_config_is_one_line(capsys, tmp_path, content, needle):
     cfg = tmp_path / "bad.yaml"
     cfg.write_bytes(content)

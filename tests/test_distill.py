@@ -21,7 +21,7 @@ def test_sequence_actions_equal_the_step_by_step_controller() -> None:
     spills = draw(training_seeds(3))
     errors, prev, _ = shadow_rollout(student, HarmonicObserver(params=ObserverParams(bank=1)), spills, 0.0)
     with torch.no_grad():
-        loop = run_loop(student, spills)          # beta = 0: the student alone, as deployed
+        loop = run_loop(student, spills)  # beta = 0: the student alone, as deployed
         seq = sequence_actions(student, errors, prev)
     assert torch.allclose(loop.action, seq, atol=1e-6)
     assert torch.equal(prev[:, 1:], loop.action[:, :-1]) and torch.all(prev[:, 0] == 0)
@@ -45,21 +45,41 @@ def test_teacher_labels_equal_the_teacher_alone_when_it_acts() -> None:
     _, _, labels = shadow_rollout(GRUController(hidden=4), teacher, spills, 1.0)
     with torch.no_grad():
         alone = run_loop(HarmonicObserver(params=ObserverParams(bank=1)), spills).action
-    assert torch.allclose(labels, alone, atol=1e-3)   # the float32 rounding of the applied action
+    assert torch.allclose(labels, alone, atol=1e-3)  # the float32 rounding of the applied action
 
 
 def test_distill_runs_and_records(tmp_path) -> None:
     teacher = save_model(tmp_path / "t.pt", HarmonicObserver(params=ObserverParams(bank=1)))
-    res = distill(DistillConfig(hidden=4, train_spills=4, rounds=2, spills_per_round=2, epochs=1,
-                                    val_spills=2, teacher=str(teacher)), progress=False)
+    res = distill(
+        DistillConfig(
+            hidden=4,
+            train_spills=4,
+            rounds=2,
+            spills_per_round=2,
+            epochs=1,
+            val_spills=2,
+            teacher=str(teacher),
+        ),
+        progress=False,
+    )
     assert [h["round"] for h in res.history] == [1, 2] and res.history[-1]["beta"] == 0.0
     assert res.provenance["method"] == "gru-distill" and 0 < res.provenance["validation_sdf"] <= 1
-    tcn = distill(DistillConfig(kind="tcn", hidden=3, train_spills=4, rounds=1, spills_per_round=2,
-                                epochs=1, val_spills=2, teacher=str(teacher)), progress=False)
+    tcn = distill(
+        DistillConfig(
+            kind="tcn",
+            hidden=3,
+            train_spills=4,
+            rounds=1,
+            spills_per_round=2,
+            epochs=1,
+            val_spills=2,
+            teacher=str(teacher),
+        ),
+        progress=False,
+    )
     assert tcn.provenance["method"] == "tcn-distill" and tcn.controller.kind == "tcn"
     with pytest.raises(ValueError, match="teacher"):
-        distill(DistillConfig(teacher="builtin:pid", rounds=1, train_spills=2, val_spills=2),
-                progress=False)
+        distill(DistillConfig(teacher="builtin:pid", rounds=1, train_spills=2, val_spills=2), progress=False)
     with pytest.raises(ValueError, match="beta"):
         DistillConfig(beta=2.0)
 
@@ -71,17 +91,47 @@ def test_cli_distil_then_fine_tune(tmp_path) -> None:
     teacher = save_model(tmp_path / "t.pt", HarmonicObserver(params=ObserverParams(bank=1)))
 
     def cli(*args: str) -> subprocess.CompletedProcess[str]:
-        return subprocess.run([sys.executable, "-m", "spill_hls", "train", "gru", "--hidden", "4",
-                               "--train-spills", "3", "--quiet", *args], capture_output=True, text=True,
-                              timeout=300)
+        return subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "spill_hls",
+                "train",
+                "gru",
+                "--hidden",
+                "4",
+                "--train-spills",
+                "3",
+                "--quiet",
+                *args,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
 
     student = tmp_path / "s.pt"
     r = cli("--teacher", str(teacher), "--rounds", "1", "-o", str(student))
     assert r.returncode == 0, r.stderr
     r = cli("--init", str(student), "--steps", "1", "--batch", "3", "-o", str(tmp_path / "f.pt"))
     assert r.returncode == 0, r.stderr
-    r = subprocess.run([sys.executable, "-m", "spill_hls", "train", "gru", "--hidden", "8", "--init",
-                        str(student), "-o", str(tmp_path / "g.pt")], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "spill_hls",
+            "train",
+            "gru",
+            "--hidden",
+            "8",
+            "--init",
+            str(student),
+            "-o",
+            str(tmp_path / "g.pt"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and "has size 4" in r.stderr
     r = cli("--teacher", "builtin:pid", "-o", str(tmp_path / "h.pt"))
     assert r.returncode == 2 and r.stderr.count("\n") == 1

@@ -23,13 +23,20 @@ from spill_hls.verify.csim import build_csim, compare, run_csim
 from spill_hls.verify.emulator import EmulatedController, Emulator
 
 pytestmark = pytest.mark.skipif(
-    shutil.which("cmake") is None or shutil.which("g++") is None, reason="cmake and g++ build the csim")
+    shutil.which("cmake") is None or shutil.which("g++") is None, reason="cmake and g++ build the csim"
+)
 
 SPILLS = 20
-NARROW = {"Model": {"Precision": {"default": "ap_fixed<12,4,AP_TRN,AP_WRAP>",
-                                  "accum": "ap_fixed<14,4,AP_RND,AP_WRAP>",
-                                  "output": "ap_fixed<14,6,AP_RND_CONV,AP_SAT>"},
-                    "Tables": {"sigmoid": {"Size": 64, "Indexing": "centre"}, "tanh": {"Size": 32}}}}
+NARROW = {
+    "Model": {
+        "Precision": {
+            "default": "ap_fixed<12,4,AP_TRN,AP_WRAP>",
+            "accum": "ap_fixed<14,4,AP_RND,AP_WRAP>",
+            "output": "ap_fixed<14,6,AP_RND_CONV,AP_SAT>",
+        },
+        "Tables": {"sigmoid": {"Size": 64, "Indexing": "centre"}, "tanh": {"Size": 32}},
+    }
+}
 
 
 def _gru(hidden: int, seed: int) -> GRUController:

@@ -71,7 +71,7 @@ def test_vector_env_matches_single_envs_and_autoresets():
     for k in range(430):
         o1, r1, t1, _, i1 = single.step(actions[k, 1])
     assert np.allclose(o1, obs[1]) and i1["sdf"] == pytest.approx(info["sdf"][1], rel=1e-12)
-    obs, r, term, trunc, info = venv.step(actions[0])      # next-step autoreset
+    obs, r, term, trunc, info = venv.step(actions[0])  # next-step autoreset
     assert not term.any() and (r == 0).all() and np.all(obs == 1.0)
 
 

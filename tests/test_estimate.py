@@ -34,8 +34,11 @@ def _err(est: float, ref: float) -> float:
 
 def _ir(kind: str, **model):
     torch.manual_seed(0)
-    c = {"gru": lambda: GRUController(8), "tcn": lambda: TCNController(4, 3, (1, 2, 4)),
-         "pid": lambda: PIDController(2.0, 0.5, 0.1)}[kind]()
+    c = {
+        "gru": lambda: GRUController(8),
+        "tcn": lambda: TCNController(4, 3, (1, 2, 4)),
+        "pid": lambda: PIDController(2.0, 0.5, 0.1),
+    }[kind]()
     cfg = config_from_dict({"Model": model} if model else None)
     return build_ir(c, cfg, kind)
 
@@ -131,8 +134,18 @@ def test_intel_part_counts_m20k_and_half_blocks():
 def test_dict_and_markdown():
     e = estimate(_ir("gru"))
     d = json.loads(json.dumps(estimate_to_dict(e)))
-    for k in ("latency_cycles", "latency_us", "budget_us", "dsp", "lut", "ff", "bram", "lutram", "fits",
-              "share"):
+    for k in (
+        "latency_cycles",
+        "latency_us",
+        "budget_us",
+        "dsp",
+        "lut",
+        "ff",
+        "bram",
+        "lutram",
+        "fits",
+        "share",
+    ):
         assert k in d
     assert [ly["name"] for ly in d["layers"]][:4] == ["embed_error", "embed_action", "cell", "head"]
     md = format_estimate(e)
@@ -209,11 +222,15 @@ def test_every_figure_is_called_an_estimate_with_its_measured_error():
     m, w, _ = ERROR_BANDS["lut"]
     assert f"{100 * m:.0f} % / {100 * w:.0f} %" in row
     d = estimate_to_dict(e)
-    assert d["error_bands"]["dsp"] == {"median": ERROR_BANDS["dsp"][0], "worst": ERROR_BANDS["dsp"][1],
-                                       "reports": ERROR_BANDS["dsp"][2]}
+    assert d["error_bands"]["dsp"] == {
+        "median": ERROR_BANDS["dsp"][0],
+        "worst": ERROR_BANDS["dsp"][1],
+        "reports": ERROR_BANDS["dsp"][2],
+    }
 
 
 def test_recurrent_reuse_factor_for_a_model_without_a_gru_is_refused(capsys, tmp_path):
-    line = one_error_line(capsys, "convert", "builtin:pid", "-o", tmp_path / "p", "--recurrent-reuse-factor",
-                          "4")
+    line = one_error_line(
+        capsys, "convert", "builtin:pid", "-o", tmp_path / "p", "--recurrent-reuse-factor", "4"
+    )
     assert "no gru layer" in line

@@ -61,8 +61,11 @@ def test_csd_rule_matches_the_published_reuse_1_matrices():
     for row in report_rows():
         if row["reuse_factor"] != 1 or not row["weights"]:
             continue
-        pub = ({"w": row["published"]["dsp"]} if row["kind"] == "dense"
-               else {k: v["dsp"] for k, v in row["published_matrices"].items()})
+        pub = (
+            {"w": row["published"]["dsp"]}
+            if row["kind"] == "dense"
+            else {k: v["dsp"] for k, v in row["published_matrices"].items()}
+        )
         for k, dsp in pub.items():
             got = dsp_weights(row["weights"][k])
             assert abs(got / dsp - 1) <= 0.04, (row["id"], k, got, dsp)

@@ -31,10 +31,10 @@ def test_cell_key_covers_only_the_methods_budget():
     assert cell_key(Cell("pid-gd", 4), b) != cell_key(Cell("pid-gd", 4), replace(b, gd_steps=9))
     assert cell_key(Cell("tcn", 4), b) == cell_key(Cell("tcn", 4), replace(b, gd_batch=9))
     assert cell_key(Cell("tcn", 4), b) != cell_key(Cell("tcn", 4), other_sl)
-    small, large = Cell("gru", 3), Cell("gru", 300)   # a batch beyond the set is the whole set
+    small, large = Cell("gru", 3), Cell("gru", 300)  # a batch beyond the set is the whole set
     assert cell_key(small, replace(b, sl_batch=8)) == cell_key(small, replace(b, sl_batch=16))
     assert cell_key(large, replace(b, sl_batch=8)) != cell_key(large, replace(b, sl_batch=16))
-    for method in ("pid-grid", "pid-gd", "gru"):     # every method is evaluated on eval_spills
+    for method in ("pid-grid", "pid-gd", "gru"):  # every method is evaluated on eval_spills
         assert cell_key(Cell(method, 4), b) != cell_key(Cell(method, 4), replace(b, eval_spills=9))
 
 
@@ -50,16 +50,17 @@ def test_wide_grus_get_a_lower_rate_and_keys_follow_the_rate_in_effect():
 def test_cell_lock_is_exclusive_and_taken_over_from_a_dead_process(tmp_path):
     path = tmp_path / "cell.lock"
     first, second = CellLock(path), CellLock(path)
-    assert first.acquire() and not second.acquire()      # held by this (live) process
+    assert first.acquire() and not second.acquire()  # held by this (live) process
     first.release()
     assert not path.exists() and second.acquire()
     second.release()
-    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
-                          capture_output=True, text=True, check=True).stdout.strip()
-    path.write_text(f"{platform.node()} {dead}\n")       # left behind by a finished process
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True, check=True
+    ).stdout.strip()
+    path.write_text(f"{platform.node()} {dead}\n")  # left behind by a finished process
     assert CellLock(path).acquire()
     assert path.read_text().split() == [platform.node(), str(os.getpid())]
-    path.write_text("another-host 1\n")                 # another machine's: cannot tell, respect it
+    path.write_text("another-host 1\n")  # another machine's: cannot tell, respect it
     assert not CellLock(path).acquire()
 
 
@@ -77,8 +78,7 @@ def test_a_locked_cell_is_left_to_the_run_that_holds_it(tmp_path, capsys):
 
 def test_table1_quick_then_resume(tmp_path, capsys):
     out = tmp_path / "exp"
-    assert main(["experiment", "table1", "--quick", "--max-cells", "3", "--quiet",
-                 "-o", str(out)]) == 0
+    assert main(["experiment", "table1", "--quick", "--max-cells", "3", "--quiet", "-o", str(out)]) == 0
     partial = json.loads((out / "table1.json").read_text())
     assert sum(c is not None for c in partial["cells"]) == 3
     assert "not run" in (out / "table1.md").read_text()
@@ -88,7 +88,7 @@ def test_table1_quick_then_resume(tmp_path, capsys):
     data = json.loads((out / "table1.json").read_text())
     assert "not run" not in md and "| PID+GS |" in md and "| Observer |" in md and "Oracle" in md
     assert all(c is not None and 0 < c["sdf_mean"] <= 1 for c in data["cells"])
-    for name, mtime in first.items():                # cached cells were not redone
+    for name, mtime in first.items():  # cached cells were not redone
         assert (out / "cells" / name).stat().st_mtime_ns == mtime
     assert len(list((out / "cells").glob("*.json"))) == 10
 
@@ -101,7 +101,7 @@ def test_seeds_train_the_seeded_cells_again_and_the_table_gives_their_range(tmp_
     assert main(["experiment", "table1", "--quick", "--seeds", "2", "--quiet", "-o", str(out)]) == 0
     two = {p.name for p in (out / "cells").glob("*.json")}
     assert one < two and len(two - one) == 6 and all("-s1-" in n for n in two - one)
-    rows: dict[str, str] = {}                        # the first table is ours (then the paper's)
+    rows: dict[str, str] = {}  # the first table is ours (then the paper's)
     for line in (out / "table1.md").read_text().splitlines():
         if line.startswith("| "):
             rows.setdefault(line.split("|")[1].strip(), line)

@@ -18,8 +18,12 @@ def test_user_notes_at_a_table_path_refused_without_force(capsys, tmp_path):
     line = one_error_line(capsys, "experiment", "table1", "--quick", "--quiet", "--max-cells", "0", "-o", out)
     assert "--force" in line and (out / "table1.md").read_text() == "notes"
     assert not (out / "cells").exists()  # refused before any work
-    assert run_cli(capsys, "experiment", "table1", "--quick", "--quiet", "--max-cells", "0", "-o", out,
-                   "--force")[0] == 0
+    assert (
+        run_cli(
+            capsys, "experiment", "table1", "--quick", "--quiet", "--max-cells", "0", "-o", out, "--force"
+        )[0]
+        == 0
+    )
     assert (out / "table1.md").read_text() != "notes"
     # its own files are rewritten by the next run without --force (tables are built up over runs)
     code, _, _ = run_cli(capsys, "experiment", "table1", "--quick", "--quiet", "--max-cells", "1", "-o", out)
@@ -30,8 +34,17 @@ def test_user_notes_at_a_table_path_refused_without_force(capsys, tmp_path):
 def test_parallel_runs_both_write_the_complete_table(tmp_path):
     """D12: two runs on one folder both exited 0 with "5 of 8 cells done"."""
     out = tmp_path / "same"
-    cmd = [sys.executable, "-c", "import sys; from spill_hls.cli import main; sys.exit(main(sys.argv[1:]))",
-           "experiment", "table1", "--quick", "--quiet", "-o", str(out)]
+    cmd = [
+        sys.executable,
+        "-c",
+        "import sys; from spill_hls.cli import main; sys.exit(main(sys.argv[1:]))",
+        "experiment",
+        "table1",
+        "--quick",
+        "--quiet",
+        "-o",
+        str(out),
+    ]
     procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE) for _ in range(2)]
     for p in procs:
         _, err = p.communicate(timeout=300)

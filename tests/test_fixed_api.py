@@ -104,8 +104,10 @@ def test_raw_forms_and_shapes():
     assert big.dtype == object and big.tolist() == [-(2**10), 2**80]
     x = np.arange(12.0).reshape(3, 4) / 7
     assert quantize(x, "ap_fixed<8,3,AP_RND>").shape == (3, 4)
-    assert raw_to_float(quantize_raw(x, "ap_fixed<8,3,AP_RND>"), "ap_fixed<8,3,AP_RND>").tolist() \
+    assert (
+        raw_to_float(quantize_raw(x, "ap_fixed<8,3,AP_RND>"), "ap_fixed<8,3,AP_RND>").tolist()
         == quantize(x, "ap_fixed<8,3,AP_RND>").tolist()
+    )
 
 
 def test_exact_double_decoding():

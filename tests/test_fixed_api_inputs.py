@@ -11,14 +11,17 @@ from spill_hls.fixed import convert_raw, quantize, quantize_raw, raw_to_float
 F = "ap_fixed<16,6,AP_RND,AP_SAT>"
 
 
-@pytest.mark.parametrize("x, error", [
-    (np.array([0.5, None], dtype=object), TypeError),                     # None -> 0
-    (np.ma.masked_array([1.0, 2.0], mask=[False, True]), TypeError),       # mask ignored
-    (np.array([1 + 2j]), TypeError),                                       # imaginary part dropped
-    (np.array(["2020-01-01"], dtype="datetime64[D]"), TypeError),          # saturated
-    (np.zeros(2, dtype=[("a", "f8"), ("b", "i4")]), TypeError),            # structured -> 0
-    (np.array([2**62 + 1], dtype=np.int64), ValueError),                   # rounded through double
-])
+@pytest.mark.parametrize(
+    "x, error",
+    [
+        (np.array([0.5, None], dtype=object), TypeError),  # None -> 0
+        (np.ma.masked_array([1.0, 2.0], mask=[False, True]), TypeError),  # mask ignored
+        (np.array([1 + 2j]), TypeError),  # imaginary part dropped
+        (np.array(["2020-01-01"], dtype="datetime64[D]"), TypeError),  # saturated
+        (np.zeros(2, dtype=[("a", "f8"), ("b", "i4")]), TypeError),  # structured -> 0
+        (np.array([2**62 + 1], dtype=np.int64), ValueError),  # rounded through double
+    ],
+)
 def test_questionable_inputs_refused(x, error):
     for fn in (quantize, quantize_raw):
         with pytest.raises(error):

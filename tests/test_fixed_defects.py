@@ -53,8 +53,12 @@ def vendor():
 def _run(src: str, include: Path, tmp: Path, name: str) -> subprocess.CompletedProcess:
     cpp, exe = tmp / f"{name}.cpp", tmp / name
     cpp.write_text(src)
-    subprocess.run(["g++", "-std=c++17", "-O1", "-w", f"-I{include}", str(cpp), "-o", str(exe)],
-                   check=True, capture_output=True, timeout=300)
+    subprocess.run(
+        ["g++", "-std=c++17", "-O1", "-w", f"-I{include}", str(cpp), "-o", str(exe)],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
     return subprocess.run([str(exe)], capture_output=True, text=True, timeout=60)
 
 
@@ -65,8 +69,10 @@ def _table(out: str) -> dict[str, list[int]]:
 @pytest.fixture(scope="module")
 def both(vendor, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("defects")
-    return {"vendor": _table(_run(DEFECTS, vendor, tmp, "v").stdout),
-            "ours": _table(_run(DEFECTS, OURS, tmp, "o").stdout)}
+    return {
+        "vendor": _table(_run(DEFECTS, vendor, tmp, "v").stdout),
+        "ours": _table(_run(DEFECTS, OURS, tmp, "o").stdout),
+    }
 
 
 def test_ap_int_from_small_negative_double(both):

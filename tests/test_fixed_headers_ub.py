@@ -41,8 +41,22 @@ int main() {
 def _build_and_run(tmp_path: Path, source: str, include: Path, flags: list[str], name: str) -> str:
     (tmp_path / f"{name}.cpp").write_text(source)
     exe = tmp_path / name
-    subprocess.run([CXX, "-std=c++17", "-O1", "-g", *flags, f"-I{include}", f"-I{ROOT}",
-                    str(tmp_path / f"{name}.cpp"), "-o", str(exe)], check=True, capture_output=True)
+    subprocess.run(
+        [
+            CXX,
+            "-std=c++17",
+            "-O1",
+            "-g",
+            *flags,
+            f"-I{include}",
+            f"-I{ROOT}",
+            str(tmp_path / f"{name}.cpp"),
+            "-o",
+            str(exe),
+        ],
+        check=True,
+        capture_output=True,
+    )
     r = subprocess.run([str(exe)], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and r.stderr == "", r.stderr[-3000:]
     return r.stdout

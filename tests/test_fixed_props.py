@@ -18,10 +18,14 @@ FORMATS = [
     Format(w, i, s, q, o, n)
     for (w, i) in ((1, 1), (7, 3), (12, -3), (5, 9), (33, 17), (64, 20))
     for s in (True, False)
-    for q, o, n in (("AP_RND_CONV", "AP_SAT", 0), ("AP_TRN", "AP_WRAP", 0),
-                    ("AP_RND_INF", "AP_SAT_SYM", 0), ("AP_TRN_ZERO", "AP_WRAP", 1),
-                    ("AP_RND_MIN_INF", "AP_WRAP_SM" if s else "AP_SAT_ZERO", 0),
-                    ("AP_RND_ZERO", "AP_WRAP_SM" if s else "AP_WRAP", 1 if s else 0))
+    for q, o, n in (
+        ("AP_RND_CONV", "AP_SAT", 0),
+        ("AP_TRN", "AP_WRAP", 0),
+        ("AP_RND_INF", "AP_SAT_SYM", 0),
+        ("AP_TRN_ZERO", "AP_WRAP", 1),
+        ("AP_RND_MIN_INF", "AP_WRAP_SM" if s else "AP_SAT_ZERO", 0),
+        ("AP_RND_ZERO", "AP_WRAP_SM" if s else "AP_WRAP", 1 if s else 0),
+    )
 ]
 
 doubles = st.floats(allow_nan=False, allow_infinity=True, width=64)
@@ -42,8 +46,11 @@ def harness():
 
 
 @settings(max_examples=60, deadline=None)
-@given(k=st.integers(0, len(FORMATS) - 1), xs=st.lists(doubles, min_size=1, max_size=40),
-       scale=st.integers(-30, 30))
+@given(
+    k=st.integers(0, len(FORMATS) - 1),
+    xs=st.lists(doubles, min_size=1, max_size=40),
+    scale=st.integers(-30, 30),
+)
 def test_runtime_equals_compile_time(harness, k, xs, scale):
     f = FORMATS[k]
     with np.errstate(over="ignore", invalid="ignore"):
@@ -59,10 +66,21 @@ def test_runtime_equals_compile_time(harness, k, xs, scale):
 
 
 formats = st.builds(
-    lambda w, di, s, q, o, n: Format(w, w + di, s, q, o if (s or o != "AP_WRAP_SM") else "AP_WRAP",
-                                     min(n, w) if o in ("AP_WRAP", "AP_WRAP_SM") else 0),
-    st.integers(1, 53), st.integers(-20, 20), st.booleans(), st.sampled_from(Q_MODES),
-    st.sampled_from(O_MODES), st.integers(0, 3))
+    lambda w, di, s, q, o, n: Format(
+        w,
+        w + di,
+        s,
+        q,
+        o if (s or o != "AP_WRAP_SM") else "AP_WRAP",
+        min(n, w) if o in ("AP_WRAP", "AP_WRAP_SM") else 0,
+    ),
+    st.integers(1, 53),
+    st.integers(-20, 20),
+    st.booleans(),
+    st.sampled_from(Q_MODES),
+    st.sampled_from(O_MODES),
+    st.integers(0, 3),
+)
 
 
 @settings(max_examples=200, deadline=None)
@@ -81,6 +99,10 @@ def test_laws(f, xs):
         order = np.argsort(x, kind="stable")
         assert np.all(np.diff(q[order]) >= 0)
     # odd symmetry; for W = 1 AP_SAT_SYM's lower rail is -1 (= min | 1), as the vendor's
-    if f.signed and f.W > 1 and f.o == "AP_SAT_SYM" and f.q in ("AP_RND_ZERO", "AP_RND_INF", "AP_RND_CONV",
-                                                     "AP_TRN_ZERO"):
+    if (
+        f.signed
+        and f.W > 1
+        and f.o == "AP_SAT_SYM"
+        and f.q in ("AP_RND_ZERO", "AP_RND_INF", "AP_RND_CONV", "AP_TRN_ZERO")
+    ):
         np.testing.assert_array_equal(quantize(-x, f), -q)  # symmetric modes are odd

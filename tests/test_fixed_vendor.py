@@ -34,7 +34,7 @@ def double_formats() -> list[Format]:
             for o in O_MODES:
                 if o == "AP_WRAP_SM" and not s:
                     continue
-                for n in ((0, 1, 2) if o in ("AP_WRAP", "AP_WRAP_SM") else (0,)):
+                for n in (0, 1, 2) if o in ("AP_WRAP", "AP_WRAP_SM") else (0,):
                     out.append(Format(8, 3, s, q, o, n))
         for w, i in ((5, -2), (4, 7), (1, 1), (6, 0)):
             for q in Q_MODES:
@@ -111,8 +111,9 @@ def runs(vendor):
 def _mask(raw: np.ndarray, fmts: list[Format], ids: np.ndarray) -> np.ndarray:
     """Low W bits of the lo word (W <= 64 here)."""
     widths = np.array([f.W for f in fmts])[ids]
-    m = np.where(widths >= 64, np.uint64(2**64 - 1), (np.uint64(1) << widths.astype(np.uint64))
-                 - np.uint64(1))
+    m = np.where(
+        widths >= 64, np.uint64(2**64 - 1), (np.uint64(1) << widths.astype(np.uint64)) - np.uint64(1)
+    )
     return raw[:, 0] & m
 
 
@@ -147,8 +148,10 @@ def test_ops_match_vendor(runs):
     for op in ("conv", "mul", "add", "sub", "neg", "conv_mul", "dbl_a", "dbl_mul", "widths"):
         v, o = runs["ops_vendor"][op], runs["ops_ours"][op]
         bad = np.nonzero((v != o).any(1))[0]
-        assert len(bad) == 0, (op, [(runs["triples"][runs["oid"][i]], runs["ra"][i],
-                                     runs["rb"][i]) for i in bad[:3]])
+        assert len(bad) == 0, (
+            op,
+            [(runs["triples"][runs["oid"][i]], runs["ra"][i], runs["rb"][i]) for i in bad[:3]],
+        )
 
 
 def test_comparisons_match_vendor_except_signed_unsigned_defect(runs):

@@ -245,8 +245,10 @@ def test_ir_package_imports_no_torch_and_no_jinja():
     import subprocess
     import sys
 
-    code = ("import sys, spill_hls.ir; bad = [m for m in ('torch', 'jinja2', 'spill_hls.convert', "
-            "'spill_hls.verify') if m in sys.modules]; print(bad); sys.exit(1 if bad else 0)")
+    code = (
+        "import sys, spill_hls.ir; bad = [m for m in ('torch', 'jinja2', 'spill_hls.convert', "
+        "'spill_hls.verify') if m in sys.modules]; print(bad); sys.exit(1 if bad else 0)"
+    )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
 
@@ -263,8 +265,10 @@ def test_emulator_limits_refused_at_convert(capsys, tmp_path):
     """D9: what only the emulator's rule knows (a 154-bit intermediate in `head`) is refused by
     convert with that rule, not left to verify."""
     cfg = tmp_path / "c.yaml"
-    cfg.write_text("LayerName:\n  cell: {Precision: {state: 'ap_fixed<64,4>'}}\n"
-                   "  head: {Precision: {weight: 'ap_fixed<53,-7>', accum: 'ap_fixed<64,32>'}}\n")
+    cfg.write_text(
+        "LayerName:\n  cell: {Precision: {state: 'ap_fixed<64,4>'}}\n"
+        "  head: {Precision: {weight: 'ap_fixed<53,-7>', accum: 'ap_fixed<64,32>'}}\n"
+    )
     line = one_error_line(capsys, "convert", "builtin:gru16", "--config", cfg, "-o", tmp_path / "p")
     assert "IR: emulator: head: an intermediate result needs" in line and "126" in line
     assert not (tmp_path / "p").exists()

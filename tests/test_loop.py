@@ -60,8 +60,8 @@ def test_oracle_beats_open_loop_and_respects_clip():
     assert float(orc.sdf.mean()) > 0.9 and torch.all(orc.sdf > ol.sdf)
     assert float(clipped.action.abs().max()) <= 0.5
     acts = oracle_actions(spills)
-    assert torch.all(acts[:, -CFG.latency:] == 0)
-    with torch.no_grad():                      # the oracle is a replay of its actions
+    assert torch.all(acts[:, -CFG.latency :] == 0)
+    with torch.no_grad():  # the oracle is a replay of its actions
         replayed = run_loop(Replay(acts), spills)
     assert torch.equal(replayed.action, acts) and torch.equal(replayed.intensity, orc.intensity)
 

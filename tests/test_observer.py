@@ -27,18 +27,18 @@ from spill_hls.training.observer_tune import (
 )
 
 CFG = SpillConfig()
-torch.set_num_threads(1)   # the loop is small ops: threads only add synchronisation (tune_threads)
+torch.set_num_threads(1)  # the loop is small ops: threads only add synchronisation (tune_threads)
 
 
 def test_transit_cycle_system_conserves_the_beam() -> None:
     a, b, h, d = transit_cycle_system(CFG)
     c = np.zeros(a.shape[0])
     exits = 0.0
-    for _ in range(2000):                     # a constant release of R_nom per cycle
+    for _ in range(2000):  # a constant release of R_nom per cycle
         exits += (h @ c + float(d) * CFG.r_nom) * CFG.r_nom
         c = a @ c + b * CFG.r_nom
     assert math.isclose(exits + c.sum(), 2000 * CFG.r_nom, rel_tol=1e-9)
-    assert math.isclose(h @ c + float(d) * CFG.r_nom, 1.0, rel_tol=1e-6)   # steady state s = 1
+    assert math.isclose(h @ c + float(d) * CFG.r_nom, 1.0, rel_tol=1e-6)  # steady state s = 1
 
 
 def test_observer_is_causal() -> None:
@@ -117,7 +117,7 @@ def test_residual_starts_near_the_observer_and_trains() -> None:
     with torch.no_grad():
         base = run_loop(obs, spills).action
     out = run_loop(res, spills)
-    assert torch.allclose(out.action, base, atol=2e-3)   # float32 rounding of the applied action
+    assert torch.allclose(out.action, base, atol=2e-3)  # float32 rounding of the applied action
     (1.0 - out.sdf.mean()).backward()
     assert res.cell.weight_hh.grad is not None and res.head.weight.grad.abs().sum() > 0
 
@@ -134,8 +134,9 @@ def test_coordinate_search_keeps_what_improves() -> None:
         return -sum((math.log(getattr(p, k) / v)) ** 2 for k, v in target.items())
 
     start = ObserverParams(drift=0.01, gate=0.009)
-    best, value, history = coordinate_search(score, start, names=("drift", "gate"), factors=(0.5, 2.0),
-                                             rounds=3)
+    best, value, history = coordinate_search(
+        score, start, names=("drift", "gate"), factors=(0.5, 2.0), rounds=3
+    )
     assert best.drift == pytest.approx(0.04) and best.gate == pytest.approx(0.018)
     assert value == pytest.approx(0.0) and len(history) > 1
 
@@ -144,11 +145,23 @@ def test_cli_train_evaluate_simulate_observer(tmp_path) -> None:
     out = tmp_path / "obs.pt"
 
     def cli(*args: str) -> subprocess.CompletedProcess[str]:
-        return subprocess.run([sys.executable, "-m", "spill_hls", *args], capture_output=True,
-                              text=True, timeout=300)
+        return subprocess.run(
+            [sys.executable, "-m", "spill_hls", *args], capture_output=True, text=True, timeout=300
+        )
 
-    r = cli("train", "observer", "--train-spills", "3", "--rounds", "1", "--val-spills", "3", "--quiet",
-            "-o", str(out))
+    r = cli(
+        "train",
+        "observer",
+        "--train-spills",
+        "3",
+        "--rounds",
+        "1",
+        "--val-spills",
+        "3",
+        "--quiet",
+        "-o",
+        str(out),
+    )
     assert r.returncode == 0, r.stderr
     assert "OBSERVER" in r.stdout and out.is_file()
     _, payload = load_model_with_payload(out)
@@ -165,12 +178,17 @@ def test_cli_train_evaluate_simulate_observer(tmp_path) -> None:
 
 def test_cli_evaluate_of_an_observer_built_for_another_config_is_one_line(tmp_path) -> None:
     path = save_model(tmp_path / "l3.pt", HarmonicObserver(replace(CFG, latency=3)))
-    r = subprocess.run([sys.executable, "-m", "spill_hls", "evaluate", str(path), "--spills", "2"],
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [sys.executable, "-m", "spill_hls", "evaluate", str(path), "--spills", "2"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "latency differ" in r.stderr, r.stderr
 
 
 # --- the self-calibrating observer (machine hypotheses) ----------------------------------------
+
 
 def test_hypotheses_are_validated_and_fixed_by_default() -> None:
     assert ObserverHypotheses().fixed and ObserverHypotheses(latency=[0]).fixed
@@ -182,7 +200,7 @@ def test_hypotheses_are_validated_and_fixed_by_default() -> None:
         ObserverHypotheses(slow_fraction=(0.0, 1.0))
     with pytest.raises(ValueError, match="machine_temper"):
         ObserverHypotheses(machine_temper=-1.0)
-    with pytest.raises(ValueError, match="latency"):     # latency 2 - 2 = 0 is no machine
+    with pytest.raises(ValueError, match="latency"):  # latency 2 - 2 = 0 is no machine
         HarmonicObserver(CFG, hypotheses=ObserverHypotheses(latency=(-2, 0)))
     # a fixed observer's model.pt is what it was before the hypotheses existed
     assert "hypotheses" not in HarmonicObserver(CFG).hyperparameters()
@@ -193,8 +211,9 @@ def test_one_machine_hypothesis_is_the_observer_built_for_that_machine() -> None
     hypothesis 'latency + 1, slow share x 1.3' acts exactly like the observer built for it."""
     other = replace(CFG, latency=CFG.latency + 1, slow_fraction=CFG.slow_fraction * 1.3)
     spills = SpillBatch.draw(training_seeds(3), other)
-    one = HarmonicObserver(CFG, ObserverParams(bank=3),
-                           hypotheses=ObserverHypotheses(latency=(1,), slow_fraction=(1.3,)))
+    one = HarmonicObserver(
+        CFG, ObserverParams(bank=3), hypotheses=ObserverHypotheses(latency=(1,), slow_fraction=(1.3,))
+    )
     one.strict = False
     built = HarmonicObserver(other, ObserverParams(bank=3))
     with torch.no_grad():
@@ -245,16 +264,26 @@ def test_self_calibrating_observer_round_trips_through_model_pt(tmp_path) -> Non
 
 
 def test_randomization_draws_valid_machines_and_the_search_scores_all_of_them() -> None:
-    rnd = Randomization(factors=(("slow_fraction", (0.7, 1.3)), ("f_screen", (0.7, 1.5))),
-                        choices=(("latency", (2, 3)),), configs=4, seed=1)
+    rnd = Randomization(
+        factors=(("slow_fraction", (0.7, 1.3)), ("f_screen", (0.7, 1.5))),
+        choices=(("latency", (2, 3)),),
+        configs=4,
+        seed=1,
+    )
     machines = rnd.draw(CFG)
     assert machines == rnd.draw(CFG) and sorted(m.latency for m in machines) == [2, 2, 3, 3]
     assert all(0.35 <= m.slow_fraction <= 0.65 and 1400 <= m.f_screen <= 3000 for m in machines)
     with pytest.raises(ValueError, match="randomise"):
         Randomization(factors=(("c0", (0.9, 1.1)),))
-    tune = ObserverTuneConfig(train_spills=2, rounds=1, factors=(2.0,), val_spills=1,
-                              start=ObserverParams(bank=1), hypotheses=ObserverHypotheses(latency=(0, 1)),
-                              randomize=Randomization(choices=(("latency", (2, 3)),), configs=2))
+    tune = ObserverTuneConfig(
+        train_spills=2,
+        rounds=1,
+        factors=(2.0,),
+        val_spills=1,
+        start=ObserverParams(bank=1),
+        hypotheses=ObserverHypotheses(latency=(0, 1)),
+        randomize=Randomization(choices=(("latency", (2, 3)),), configs=2),
+    )
     result = train_observer(tune, progress=False)
     prov = result.provenance
     assert prov["machines"] == [{}, {"latency": 3}]
@@ -264,12 +293,20 @@ def test_randomization_draws_valid_machines_and_the_search_scores_all_of_them() 
 
 def test_cli_refuses_bad_hypotheses_and_randomisations_in_one_line(tmp_path) -> None:
     out = str(tmp_path / "x.pt")
-    for args, why in ((("observer", "--hypotheses", "latency=0.5"), "whole cycles"),
-                      (("observer", "--hypotheses", "latency=0,1 colour=2"), "unknown field"),
-                      (("observer", "--randomize", "c0=0.9:1.1"), "cannot randomise"),
-                      (("observer", "--randomize", "latency=2|3", "--machines", "9",
-                        "--train-spills", "4"), "more than --train-spills"),
-                      (("pid-grid", "--hypotheses", "latency=0,1"), "for train observer")):
-        r = subprocess.run([sys.executable, "-m", "spill_hls", "train", *args, "-o", out],
-                           capture_output=True, text=True, timeout=300)
+    for args, why in (
+        (("observer", "--hypotheses", "latency=0.5"), "whole cycles"),
+        (("observer", "--hypotheses", "latency=0,1 colour=2"), "unknown field"),
+        (("observer", "--randomize", "c0=0.9:1.1"), "cannot randomise"),
+        (
+            ("observer", "--randomize", "latency=2|3", "--machines", "9", "--train-spills", "4"),
+            "more than --train-spills",
+        ),
+        (("pid-grid", "--hypotheses", "latency=0,1"), "for train observer"),
+    ):
+        r = subprocess.run(
+            [sys.executable, "-m", "spill_hls", "train", *args, "-o", out],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert r.returncode == 2 and r.stderr.count("\n") == 1 and why in r.stderr, (args, r.stderr)

@@ -33,9 +33,13 @@ def test_check_output_file(tmp_path):
     (tmp_path / "d.png").mkdir()
     (tmp_path / "x.png").write_text("")
     (tmp_path / "link.png").symlink_to(tmp_path / "x.png")
-    cases = [(tmp_path / "d.png", True, "not a file"), (tmp_path / "x.png", False, "--force"),
-             (tmp_path / "link.png", True, "symbolic link"), ("/proc/x.png", True, "cannot write"),
-             (tmp_path / "x.txt", True, ".png")]
+    cases = [
+        (tmp_path / "d.png", True, "not a file"),
+        (tmp_path / "x.png", False, "--force"),
+        (tmp_path / "link.png", True, "symbolic link"),
+        ("/proc/x.png", True, "cannot write"),
+        (tmp_path / "x.txt", True, ".png"),
+    ]
     for path, force, needle in cases:
         with pytest.raises(SpillHlsError, match=needle):
             check_output_file(path, force, (".png",))

@@ -49,8 +49,9 @@ def _cmake_build_and_ctest(project: Path) -> subprocess.CompletedProcess:
     for cmd in (["cmake", "-S", str(project), "-B", str(build)], ["cmake", "--build", str(build), "-j2"]):
         r = subprocess.run(cmd, capture_output=True, text=True)
         assert r.returncode == 0, (cmd, r.stdout[-2000:], r.stderr[-2000:])
-    return subprocess.run(["ctest", "--test-dir", str(build), "--output-on-failure"],
-                          capture_output=True, text=True)
+    return subprocess.run(
+        ["ctest", "--test-dir", str(build), "--output-on-failure"], capture_output=True, text=True
+    )
 
 
 @pytest.fixture(scope="module", params=list(TRAIN))
@@ -89,8 +90,9 @@ def test_trained_model_converts_and_its_ctest_passes(pipeline: Pipeline) -> None
         assert provenance["steps_run"] == 2 and provenance["skipped_nonfinite_steps"] == 0
 
 
-def test_verify_finds_the_csim_bit_exact_and_passes(pipeline: Pipeline,
-                                                    capsys: pytest.CaptureFixture) -> None:
+def test_verify_finds_the_csim_bit_exact_and_passes(
+    pipeline: Pipeline, capsys: pytest.CaptureFixture
+) -> None:
     capsys.readouterr()
     rc = main(["verify", str(pipeline.project), "--spills", "5", "--csim-spills", "3", "--json"])
     out = json.loads(capsys.readouterr().out)

@@ -74,16 +74,30 @@ def test_precision_refuses_what_the_backends_cannot_carry(text, limit):
 
 def test_octal_precision_refused_by_convert(capsys, tmp_path):
     """D8: was accepted, C++ read W=16 where the emulator read W=20 (verify failed or PASSed blind)."""
-    line = one_error_line(capsys, "convert", "builtin:gru16", "--precision", "ap_fixed<020,6,AP_RND,AP_SAT>",
-                          "-o", tmp_path / "oct")
+    line = one_error_line(
+        capsys,
+        "convert",
+        "builtin:gru16",
+        "--precision",
+        "ap_fixed<020,6,AP_RND,AP_SAT>",
+        "-o",
+        tmp_path / "oct",
+    )
     assert "octal" in line
-    line = one_error_line(capsys, "convert", "builtin:gru16", "--precision", "ap_fixed<\u0661\u0666,6>",
-                          "-o", tmp_path / "ar")
+    line = one_error_line(
+        capsys, "convert", "builtin:gru16", "--precision", "ap_fixed<\u0661\u0666,6>", "-o", tmp_path / "ar"
+    )
     assert "ASCII" in line
 
 
-@pytest.mark.parametrize("text", ["ap_fixed<16,99999999999>", "ap_fixed<" + "9" * 5000 + ",6>",
-                                  "ap_fixed<16,6,AP_RND,AP_SAT,99999999999>"])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "ap_fixed<16,99999999999>",
+        "ap_fixed<" + "9" * 5000 + ",6>",
+        "ap_fixed<16,6,AP_RND,AP_SAT,99999999999>",
+    ],
+)
 def test_huge_literals_are_one_line_at_convert_and_in_quantize(capsys, tmp_path, text):
     """D15/D23: convert --precision gave a pybind TypeError or an int-digits ValueError traceback,
     and quantize() raised TypeError/ValueError instead of FixedFormatError."""
@@ -117,8 +131,10 @@ def test_spellings_of_one_type_share_a_precision(capsys, tmp_path):
     """Two spellings of one type used to be refused as 'must share one precision'; the canonical
     spelling is what reaches C++."""
     cfg = tmp_path / "c.yaml"
-    cfg.write_text("LayerName:\n  embed_error:\n    Precision: {activation: 'ap_fixed<16,6,AP_RND,AP_SAT>'}\n"
-                   "  embed_action:\n    Precision: {activation: 'ap_fixed< 16, 6, AP_RND, AP_SAT, 0>'}\n")
+    cfg.write_text(
+        "LayerName:\n  embed_error:\n    Precision: {activation: 'ap_fixed<16,6,AP_RND,AP_SAT>'}\n"
+        "  embed_action:\n    Precision: {activation: 'ap_fixed< 16, 6, AP_RND, AP_SAT, 0>'}\n"
+    )
     code, _, err = run_cli(capsys, "convert", "builtin:gru16", "--config", cfg, "-o", tmp_path / "p")
     assert code == 0, err
     text = (tmp_path / "p" / "firmware" / "parameters.h").read_text()
@@ -132,9 +148,11 @@ _PARAM = st.one_of(
     st.text(max_size=6),
 )
 _TEXT = st.one_of(
-    st.builds(lambda k, ps: f"{k}<{','.join(ps)}>",
-              st.sampled_from(["ap_fixed", "ap_ufixed", "ap_int", "ap_uint", "ap_fixedx", " ap_fixed "]),
-              st.lists(_PARAM, max_size=7)),
+    st.builds(
+        lambda k, ps: f"{k}<{','.join(ps)}>",
+        st.sampled_from(["ap_fixed", "ap_ufixed", "ap_int", "ap_uint", "ap_fixedx", " ap_fixed "]),
+        st.lists(_PARAM, max_size=7),
+    ),
     st.text(max_size=40),
 )
 

@@ -29,8 +29,8 @@ def test_robustness_table_runs_the_models_on_every_case(tmp_path) -> None:
         assert set(row["results"]) == {"builtin:pid", str(obs)}
         assert all(0.0 < r["sdf_mean"] <= 1.0 for r in row["results"].values())
     pid = {r["case"]: r["results"]["builtin:pid"]["sdf_mean"] for r in table["rows"]}
-    assert pid["latency 3 cycles (2 assumed)"] != pid["nominal"]     # the spills are the changed machine's
+    assert pid["latency 3 cycles (2 assumed)"] != pid["nominal"]  # the spills are the changed machine's
     md = written[0].read_text()
     assert "| latency 3 cycles (2 assumed) |" in md and "**" in md
-    assert "| worst mismatch |" in md and "| mismatches below the PID | 0 |" in md   # the PID's own column
+    assert "| worst mismatch |" in md and "| mismatches below the PID | 0 |" in md  # the PID's own column
     assert table["wall_s"] >= 0 and "torch" in table["machine"]

@@ -32,7 +32,8 @@ FINDINGS = ("AddressSanitizer", "runtime error:", "LeakSanitizer", "UndefinedBeh
 
 pytestmark = pytest.mark.skipif(
     CXX is None or shutil.which("cmake") is None or not sys.platform.startswith("linux"),
-    reason="g++, cmake and Linux are needed for the sanitizer builds")
+    reason="g++, cmake and Linux are needed for the sanitizer builds",
+)
 
 
 def _runtime(lib: str) -> str:
@@ -51,14 +52,20 @@ def _build_core(target: Path) -> None:
 
     def compile_one(src: Path) -> Path:
         obj = work / (src.stem + ".o")
-        subprocess.run([CXX, "-std=c++17", *FLAGS, "-fPIC", *incs, "-c", str(src), "-o", str(obj)],
-                       check=True, capture_output=True)
+        subprocess.run(
+            [CXX, "-std=c++17", *FLAGS, "-fPIC", *incs, "-c", str(src), "-o", str(obj)],
+            check=True,
+            capture_output=True,
+        )
         return obj
 
     with ThreadPoolExecutor(2) as pool:
         objs = list(pool.map(compile_one, sources))
-    subprocess.run([CXX, "-shared", *FLAGS, *map(str, objs), "-o", str(work / target.name)], check=True,
-                   capture_output=True)
+    subprocess.run(
+        [CXX, "-shared", *FLAGS, *map(str, objs), "-o", str(work / target.name)],
+        check=True,
+        capture_output=True,
+    )
     os.replace(work / target.name, target)
     shutil.rmtree(work, ignore_errors=True)
 
@@ -84,8 +91,13 @@ def sanitized(tmp_path_factory) -> tuple[Path, dict[str, str]]:
     shutil.copy2(core, root / "spill_hls" / core.name)
     # Python itself leaks by design (no leak check there); a huge allocation returns NULL, so numpy
     # raises MemoryError as it does without the sanitizer.
-    env = dict(os.environ, LD_PRELOAD=preload, ASAN_OPTIONS="detect_leaks=0:allocator_may_return_null=1",
-               UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1", PYTHONDONTWRITEBYTECODE="1")
+    env = dict(
+        os.environ,
+        LD_PRELOAD=preload,
+        ASAN_OPTIONS="detect_leaks=0:allocator_may_return_null=1",
+        UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1",
+        PYTHONDONTWRITEBYTECODE="1",
+    )
     return root, env
 
 
@@ -96,19 +108,46 @@ def _check(r: subprocess.CompletedProcess) -> None:
 
 def test_closed_loops_on_the_sanitized_emulator(sanitized):
     root, env = sanitized
-    r = subprocess.run([sys.executable, str(REPO / "tests" / "_sanitized_run.py"), str(root), "loop"],
-                       capture_output=True, text=True, env=env, timeout=300)
+    r = subprocess.run(
+        [sys.executable, str(REPO / "tests" / "_sanitized_run.py"), str(root), "loop"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
     _check(r)
     assert all(f"{n}: SDF" in r.stdout for n in ("gru16", "pid", "tcn"))
 
 
 def test_fixed_point_fuzz_on_the_sanitized_core(sanitized):
     root, env = sanitized
-    tests = [str(REPO / "tests" / t) for t in ("test_fixed_fast.py", "test_fixed_api.py",
-                                                "test_fixed_api_inputs.py", "test_fixed_props.py::test_laws")]
-    r = subprocess.run([sys.executable, str(REPO / "tests" / "_sanitized_run.py"), str(root), "pytest",
-                        "-q", "-x", "-p", "no:cacheprovider", *tests],
-                       capture_output=True, text=True, env=env, timeout=400, cwd=root)
+    tests = [
+        str(REPO / "tests" / t)
+        for t in (
+            "test_fixed_fast.py",
+            "test_fixed_api.py",
+            "test_fixed_api_inputs.py",
+            "test_fixed_props.py::test_laws",
+        )
+    ]
+    r = subprocess.run(
+        [
+            sys.executable,
+            str(REPO / "tests" / "_sanitized_run.py"),
+            str(root),
+            "pytest",
+            "-q",
+            "-x",
+            "-p",
+            "no:cacheprovider",
+            *tests,
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=400,
+        cwd=root,
+    )
     _check(r)
     assert " passed" in r.stdout and "failed" not in r.stdout
 
@@ -117,14 +156,40 @@ def test_generated_csim_under_sanitizers(tmp_path):
     proj = tmp_path / "gru16"
     convert("builtin:gru16", proj)
     build = tmp_path / "build"
-    subprocess.run(["cmake", "-S", str(proj), "-B", str(build), "-DCMAKE_BUILD_TYPE=",
-                    f"-DCMAKE_CXX_FLAGS={' '.join(FLAGS)}"], check=True, capture_output=True)
+    subprocess.run(
+        [
+            "cmake",
+            "-S",
+            str(proj),
+            "-B",
+            str(build),
+            "-DCMAKE_BUILD_TYPE=",
+            f"-DCMAKE_CXX_FLAGS={' '.join(FLAGS)}",
+        ],
+        check=True,
+        capture_output=True,
+    )
     subprocess.run(["cmake", "--build", str(build), "-j2"], check=True, capture_output=True)
     env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1", UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1")
-    _check(subprocess.run(["ctest", "--test-dir", str(build), "--output-on-failure"], capture_output=True,
-                          text=True, env=env))
+    _check(
+        subprocess.run(
+            ["ctest", "--test-dir", str(build), "--output-on-failure"],
+            capture_output=True,
+            text=True,
+            env=env,
+        )
+    )
     hostile = tmp_path / "hostile.txt"
-    hostile.write_text("# hostile inputs\nnan -nan inf -inf 1e308 -1e308 5e-324 0 -0 1e99999 0x1p-3\n"
-                       + " ".join(["1.0"] * 5000) + "\n\n1.0\n")
-    _check(subprocess.run([str(build / "csim"), str(hostile), str(tmp_path / "out.txt")], capture_output=True,
-                          text=True, env=env))
+    hostile.write_text(
+        "# hostile inputs\nnan -nan inf -inf 1e308 -1e308 5e-324 0 -0 1e99999 0x1p-3\n"
+        + " ".join(["1.0"] * 5000)
+        + "\n\n1.0\n"
+    )
+    _check(
+        subprocess.run(
+            [str(build / "csim"), str(hostile), str(tmp_path / "out.txt")],
+            capture_output=True,
+            text=True,
+            env=env,
+        )
+    )

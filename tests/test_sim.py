@@ -22,11 +22,24 @@ from spill_hls.sim.sets import (
 SHORT = SpillConfig(cycles=40)
 
 
-@pytest.mark.parametrize("field, value", [
-    ("substeps", 0), ("cycles", 1), ("latency", 0), ("clip", -1.0), ("f_screen", 0.0),
-    ("transit_mean", 1e-6), ("slow_fraction", 1.5), ("ou_tau", 0.0), ("meas_noise", -0.1),
-    ("q_res", 9.0), ("harmonics", (60.0, 1e6)), ("transit_shape", 2.0), ("dt", float("nan")),
-])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("substeps", 0),
+        ("cycles", 1),
+        ("latency", 0),
+        ("clip", -1.0),
+        ("f_screen", 0.0),
+        ("transit_mean", 1e-6),
+        ("slow_fraction", 1.5),
+        ("ou_tau", 0.0),
+        ("meas_noise", -0.1),
+        ("q_res", 9.0),
+        ("harmonics", (60.0, 1e6)),
+        ("transit_shape", 2.0),
+        ("dt", float("nan")),
+    ],
+)
 def test_bad_config_names_field_and_range(field, value):
     with pytest.raises(ValueError, match=rf"SpillConfig\.{field}.* must be .*[\[(]"):
         SpillConfig(**{field: value})
@@ -46,13 +59,19 @@ def test_sets_are_disjoint_nested_and_bounded():
     for n in (1, 10, 1000):
         tr, va, ev = set(training_seeds(n)), set(validation_seeds(n)), set(evaluation_seeds(n))
         assert not (tr & va or tr & ev or va & ev)
-    full = [set(training_seeds(TRAINING_CAPACITY)), set(validation_seeds(VALIDATION_CAPACITY)),
-            set(evaluation_seeds(EVALUATION_CAPACITY))]
+    full = [
+        set(training_seeds(TRAINING_CAPACITY)),
+        set(validation_seeds(VALIDATION_CAPACITY)),
+        set(evaluation_seeds(EVALUATION_CAPACITY)),
+    ]
     assert sum(map(len, full)) == len(set.union(*full))
     assert training_seeds(100)[:10] == training_seeds(10)
     assert evaluation_seeds() == list(range(1_000_000, 1_001_000))
-    for f, cap in ((training_seeds, TRAINING_CAPACITY), (validation_seeds, VALIDATION_CAPACITY),
-                   (evaluation_seeds, EVALUATION_CAPACITY)):
+    for f, cap in (
+        (training_seeds, TRAINING_CAPACITY),
+        (validation_seeds, VALIDATION_CAPACITY),
+        (evaluation_seeds, EVALUATION_CAPACITY),
+    ):
         for bad in (0, cap + 1, 2.0):
             with pytest.raises(ValueError, match="set size"):
                 f(bad)
@@ -90,7 +109,7 @@ def test_transit_channels_conserve_mass_with_their_means():
         c = a @ c
     out = np.array(out)
     assert abs(out.sum() - 1.0) < 1e-9
-    mean_steps = (out * np.arange(1, len(out) + 1)).sum()   # out[0] leaves one sub-step later
+    mean_steps = (out * np.arange(1, len(out) + 1)).sum()  # out[0] leaves one sub-step later
     expect = sum(f * k / beta for f, k, beta in transit_chains(cfg))
     assert abs(mean_steps - expect) < 1e-6
     assert abs(expect * cfg.dt_sub - (0.5 * 1e-4 + 0.5 * 2.5e-3)) < 1e-12
@@ -105,8 +124,7 @@ def test_ramp_and_disturbance_free_spill_are_flat():
     model = SpillModel.for_spills(spills)
     st = model.initial_state(spills)
     e_start = float(st.e)
-    s = torch.stack([model.step(st, torch.zeros(1, dtype=torch.float64))
-                     for _ in range(cfg.cycles)], 1)
+    s = torch.stack([model.step(st, torch.zeros(1, dtype=torch.float64)) for _ in range(cfg.cycles)], 1)
     assert float(sdf(s)) > 0.99
     assert torch.allclose(s[0, -100:], torch.ones(100, dtype=torch.float64), atol=2e-3)
     # Mass: what left through the monitor plus what is in transit is what the separatrix released.
@@ -124,7 +142,7 @@ def test_intensity_gradient_matches_finite_differences():
     spills = SpillBatch.draw([11, 12], cfg, dtype=torch.float64)
     model = SpillModel.for_spills(spills)
     gen = torch.Generator().manual_seed(0)
-    actions = (0.5 * torch.randn(2, cfg.cycles, generator=gen, dtype=torch.float64))
+    actions = 0.5 * torch.randn(2, cfg.cycles, generator=gen, dtype=torch.float64)
     weights = torch.randn(2, cfg.cycles, generator=gen, dtype=torch.float64)
     actions.requires_grad_(True)
     (_trace(model, spills, actions) * weights).sum().backward()
@@ -137,8 +155,9 @@ def test_intensity_gradient_matches_finite_differences():
             up, down = actions.detach().clone(), actions.detach().clone()
             up[b, k] += eps
             down[b, k] -= eps
-            fd = float(((_trace(model, spills, up) - _trace(model, spills, down)) * weights).sum()
-                       / (2 * eps))
+            fd = float(
+                ((_trace(model, spills, up) - _trace(model, spills, down)) * weights).sum() / (2 * eps)
+            )
         assert abs(fd - float(grad[b, k])) <= 1e-5 * max(1.0, abs(fd)), (b, k, fd, grad[b, k])
         checked += abs(fd) > 1e-3
     assert checked >= 3

@@ -25,28 +25,45 @@ def test_simulate_prints_mean_and_std(capsys):
 
 
 def test_simulate_json_oracle_float64(capsys):
-    code, out, _ = run(capsys, "simulate", "--spills", "4", "--seed", "0", "--controller",
-                       "oracle", "--dtype", "float64", "--json")
+    code, out, _ = run(
+        capsys,
+        "simulate",
+        "--spills",
+        "4",
+        "--seed",
+        "0",
+        "--controller",
+        "oracle",
+        "--dtype",
+        "float64",
+        "--json",
+    )
     data = json.loads(out)
     assert code == 0 and data["spills"] == 4 and data["sdf_mean"] > 0.9 and data["sdf_std"] >= 0
 
 
 def test_simulate_plot_and_no_overwrite(capsys, tmp_path):
     png = tmp_path / "fig1.png"
-    code, _, _ = run(capsys, "simulate", "--spills", "1", "--controller", "oracle",
-                     "--plot", str(png))
+    code, _, _ = run(capsys, "simulate", "--spills", "1", "--controller", "oracle", "--plot", str(png))
     assert code == 0 and png.read_bytes()[:4] == b"\x89PNG"
     code, _, err = run(capsys, "simulate", "--spills", "1", "--plot", str(png))
     assert code == 2 and "--force" in err
 
 
-@pytest.mark.parametrize("argv", [
-    ["simulate", "--spills", "0"], ["simulate", "--spills", "x"],
-    ["simulate", "--controller", "gru"], ["simulate", "--dtype", "float16"],
-    ["simulate", "--device", "tpu"], ["simulate", "--seed", "-1"],
-    ["simulate", "--plot", "fig.jpg"], ["compare-reference", "--spills", "5000"],
-    ["compare-reference", "--reference-dir", "/no/such/dir"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["simulate", "--spills", "0"],
+        ["simulate", "--spills", "x"],
+        ["simulate", "--controller", "gru"],
+        ["simulate", "--dtype", "float16"],
+        ["simulate", "--device", "tpu"],
+        ["simulate", "--seed", "-1"],
+        ["simulate", "--plot", "fig.jpg"],
+        ["compare-reference", "--spills", "5000"],
+        ["compare-reference", "--reference-dir", "/no/such/dir"],
+    ],
+)
 def test_bad_arguments_exit_2_with_one_line(capsys, argv):
     code, out, err = run(capsys, *argv)
     lines = err.strip().splitlines()
@@ -72,8 +89,9 @@ def test_compare_reference_without_the_files_says_where_to_put_them(capsys, tmp_
     assert lines[0].startswith("error: reference spills") and "$SPILL_HLS_REFERENCE_DIR" in lines[0]
 
 
-@pytest.mark.parametrize("content", [b"", b"\xff\xfe\x00garbage\n", b"0 0\n1 nan\n2 3\n", b"0 0\n0.01 0\n",
-                                     b"1 2 3\n4 5 6\n"])
+@pytest.mark.parametrize(
+    "content", [b"", b"\xff\xfe\x00garbage\n", b"0 0\n1 nan\n2 3\n", b"0 0\n0.01 0\n", b"1 2 3\n4 5 6\n"]
+)
 def test_compare_reference_bad_file_is_one_line(capsys, tmp_path, content):
     (tmp_path / "Normal.txt").write_bytes(content)
     (tmp_path / "Pathological.txt").write_bytes(content)

@@ -22,13 +22,13 @@ def test_losses_on_a_flat_spill_are_zero():
     flat = torch.ones(3, 10)
     assert sl_loss(flat) == 0 and spill_loss(flat, 0.5) == 0 and surrogate_loss(flat) == 0
     assert sdf_loss(flat) == pytest.approx(0.0, abs=1e-6)
-    assert sdf_loss(torch.tensor([[2.0, 0.0]])) == pytest.approx(0.5)    # SDF = 1 / 2
+    assert sdf_loss(torch.tensor([[2.0, 0.0]])) == pytest.approx(0.5)  # SDF = 1 / 2
     assert reg_loss(torch.tensor([1.0, 2.0]), torch.tensor([0.5, 2.5])) == pytest.approx(1.0)
 
 
 def test_grid_batch_equals_separate_runs():
     seeds = training_seeds(2)
-    trip, score = grid_scores(TINY_GRID, seeds, max_batch=6)   # forces several pieces
+    trip, score = grid_scores(TINY_GRID, seeds, max_batch=6)  # forces several pieces
     assert trip.shape == (8, 3)
     with torch.no_grad():
         for k in (0, 5):
@@ -56,12 +56,14 @@ def test_pid_gd_moves_gains_and_keeps_them_nonnegative():
 @pytest.mark.parametrize("kind", ["gru", "tcn"])
 def test_supervised_is_deterministic_for_a_seed(kind):
     gru = kind == "gru"
-    cfg = SLConfig(kind=kind, hidden=4 if gru else 2, train_spills=2, steps=2 if gru else 1,
-                   val_spills=2, val_every=1)
+    cfg = SLConfig(
+        kind=kind, hidden=4 if gru else 2, train_spills=2, steps=2 if gru else 1, val_spills=2, val_every=1
+    )
     a = train_supervised(cfg, progress=False)
     b = train_supervised(cfg, progress=False)
-    for (ka, va), (kb, vb) in zip(a.controller.state_dict().items(),
-                                  b.controller.state_dict().items(), strict=True):
+    for (ka, va), (kb, vb) in zip(
+        a.controller.state_dict().items(), b.controller.state_dict().items(), strict=True
+    ):
         assert ka == kb and torch.equal(va, vb)
     assert a.history[0]["loss"] > 0 and a.provenance["train_spills"] == 2
     if gru:
@@ -73,7 +75,7 @@ def test_supervised_loss_choice():
     cfg = SLConfig(hidden=2, train_spills=2, steps=1, val_spills=2, loss="sdf")
     result = train_supervised(cfg, progress=False)
     assert result.provenance["loss"] == "1 - mean SDF" and 0 < result.history[0]["loss"] < 1
-    with pytest.raises(ValueError, match="loss must be"):            # refused before any work
+    with pytest.raises(ValueError, match="loss must be"):  # refused before any work
         SLConfig(loss="l3")
     with pytest.raises(ValueError, match="schedule must be"):
         SLConfig(schedule="step")
@@ -88,21 +90,21 @@ def test_experiment_cells_train_with_the_budgets_loss_and_rate():
     wide = Cell("gru", 2, hidden=32)
     prov = train_cell(wide, budget, torch.device("cpu"), progress=False).provenance
     assert prov["loss"].startswith("L_SL") and prov["training"]["schedule"] == "cosine"
-    assert prov["training"]["lr"] == pytest.approx(budget.sl_lr / 2 ** 0.5)   # sqrt(16 / 32)
-    prov = train_cell(Cell("tcn", 2, hidden=4), replace(budget, sl_loss="sdf"),
-                      torch.device("cpu"), progress=False).provenance
+    assert prov["training"]["lr"] == pytest.approx(budget.sl_lr / 2**0.5)  # sqrt(16 / 32)
+    prov = train_cell(
+        Cell("tcn", 2, hidden=4), replace(budget, sl_loss="sdf"), torch.device("cpu"), progress=False
+    ).provenance
     assert prov["loss"] == "1 - mean SDF" and prov["training"]["lr"] == budget.sl_lr
 
 
 def test_cli_train_then_evaluate(tmp_path, capsys):
     out = tmp_path / "g.pt"
-    argv = ["train", "gru", "--hidden", "4", "--train-spills", "2", "--steps", "1", "--quiet",
-            "-o", str(out)]
+    argv = ["train", "gru", "--hidden", "4", "--train-spills", "2", "--steps", "1", "--quiet", "-o", str(out)]
     assert main(argv) == 0
-    assert "181 parameters" in capsys.readouterr().out          # 9*16 + 9*4 + 1
+    assert "181 parameters" in capsys.readouterr().out  # 9*16 + 9*4 + 1
     payload = torch.load(out, weights_only=True)
     assert payload["provenance"]["command"].startswith("spill-hls train gru --hidden 4")
-    assert payload["provenance"]["loss"].startswith("L_SL")          # the paper's loss by default
+    assert payload["provenance"]["loss"].startswith("L_SL")  # the paper's loss by default
     sdf_out = tmp_path / "s.pt"
     assert main(argv[:-1] + [str(sdf_out), "--loss", "sdf", "--schedule", "cosine"]) == 0
     prov = torch.load(sdf_out, weights_only=True)["provenance"]
@@ -113,17 +115,20 @@ def test_cli_train_then_evaluate(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out)
     assert summary["spills"] == 3
     assert {"sdf_mean", "sdf_std", "open_loop_sdf_mean"} <= summary.keys()
-    assert main(argv) == 2                                      # exists, no --force
+    assert main(argv) == 2  # exists, no --force
     assert capsys.readouterr().err.strip().startswith("error: ")
 
 
-@pytest.mark.parametrize("argv", [
-    ["train", "gru", "--train-spills", "0", "-o", "x.pt"],
-    ["train", "gru", "--clip", "100", "-o", "x.pt"],
-    ["train", "gru", "-o", "x.txt"],
-    ["evaluate", "builtin:no-such"],
-    ["evaluate", "builtin:pid", "--spills", "2000"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["train", "gru", "--train-spills", "0", "-o", "x.pt"],
+        ["train", "gru", "--clip", "100", "-o", "x.pt"],
+        ["train", "gru", "-o", "x.txt"],
+        ["evaluate", "builtin:no-such"],
+        ["evaluate", "builtin:pid", "--spills", "2000"],
+    ],
+)
 def test_cli_bad_input_is_one_error_line(argv, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert main(argv) == 2
@@ -136,7 +141,8 @@ def test_cli_unknown_loss_is_one_usage_error(capsys):
         main(["train", "gru", "--loss", "l2", "-o", "x.pt"])
     assert exit_info.value.code == 2
     assert capsys.readouterr().err.strip() == (
-        "error: argument --loss: invalid choice: 'l2' (choose from 'sl', 'sdf')")
+        "error: argument --loss: invalid choice: 'l2' (choose from 'sl', 'sdf')"
+    )
 
 
 def test_evaluate_plot_draws_figure2(tmp_path, capsys):

@@ -16,10 +16,24 @@ from spill_hls.convert.api import convert
 from spill_hls.verify.csim import build_csim
 
 pytestmark = pytest.mark.skipif(
-    shutil.which("cmake") is None or shutil.which("g++") is None, reason="cmake and g++ build the csim")
+    shutil.which("cmake") is None or shutil.which("g++") is None, reason="cmake and g++ build the csim"
+)
 
-KEYS = {"bit_exact", "sdf_float_mean", "sdf_fixed_mean", "sdf_loss_mean", "sdf_loss_max", "latency_cycles",
-        "latency_us", "budget_us", "dsp", "lut", "ff", "bram", "overflows"}
+KEYS = {
+    "bit_exact",
+    "sdf_float_mean",
+    "sdf_fixed_mean",
+    "sdf_loss_mean",
+    "sdf_loss_max",
+    "latency_cycles",
+    "latency_us",
+    "budget_us",
+    "dsp",
+    "lut",
+    "ff",
+    "bram",
+    "overflows",
+}
 
 
 @pytest.fixture(scope="module")
@@ -44,8 +58,9 @@ def test_verify_json_and_report(project: Path, capsys: pytest.CaptureFixture) ->
     assert "bit-exact" in (project / "verify_report.md").read_text()
 
 
-def test_verify_fails_on_a_stale_project(project: Path, tmp_path: Path,
-                                         capsys: pytest.CaptureFixture) -> None:
+def test_verify_fails_on_a_stale_project(
+    project: Path, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
     stale = tmp_path / "stale"
     shutil.copytree(project, stale, symlinks=True)
     ir = json.loads((stale / "ir.json").read_text())

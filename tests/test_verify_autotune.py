@@ -34,8 +34,9 @@ def test_autotune_keeps_only_designs_within_tolerance(model: Path) -> None:
     assert "| # | change |" in r.table()
 
 
-def test_autotune_cli_writes_and_refuses_overwrite(model: Path, tmp_path: Path,
-                                                   capsys: pytest.CaptureFixture) -> None:
+def test_autotune_cli_writes_and_refuses_overwrite(
+    model: Path, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
     out = tmp_path / "hls.yaml"
     assert main(["autotune", str(model), "--spills", "4", "--step", "5", "-o", str(out)]) == 0
     assert config_from_dict(yaml.safe_load(out.read_text())) is not None

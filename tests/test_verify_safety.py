@@ -16,8 +16,10 @@ from _cli import one_error_line, run_cli
 
 from spill_hls.convert.api import convert
 
-pytestmark = pytest.mark.skipif(shutil.which("cmake") is None or shutil.which("g++") is None,
-                                reason="cmake and g++ are needed for the csim")
+pytestmark = pytest.mark.skipif(
+    shutil.which("cmake") is None or shutil.which("g++") is None,
+    reason="cmake and g++ are needed for the csim",
+)
 
 
 @pytest.fixture(scope="module")
@@ -76,8 +78,17 @@ def test_bad_arguments_are_one_line(capsys, pid_project, tmp_path):
     assert "not a folder" in one_error_line(capsys, "verify", model)
     for tol in ("nan", "inf", "-1"):
         assert "--tolerance" in one_error_line(capsys, "verify", pid_project, "--tolerance", tol)
-    code, _, _ = run_cli(capsys, "verify", _copy(pid_project, tmp_path / "t"), "--spills", "2",
-                         "--csim-spills", "0", "--threads", "10000000000")
+    code, _, _ = run_cli(
+        capsys,
+        "verify",
+        _copy(pid_project, tmp_path / "t"),
+        "--spills",
+        "2",
+        "--csim-spills",
+        "0",
+        "--threads",
+        "10000000000",
+    )
     assert code == 0  # D15: pybind's "incompatible constructor arguments"; now capped
 
 
@@ -115,8 +126,17 @@ def test_concurrent_verify_runs_share_one_build(pid_project, tmp_path):
     """D25: two verify runs of a project without build/ raced in CMake's try_compile."""
     p = _copy(pid_project, tmp_path / "c")
     shutil.rmtree(p / "build", ignore_errors=True)
-    cmd = [sys.executable, "-c", "import sys; from spill_hls.cli import main; sys.exit(main(sys.argv[1:]))",
-           "verify", str(p), "--spills", "2", "--csim-spills", "2"]
+    cmd = [
+        sys.executable,
+        "-c",
+        "import sys; from spill_hls.cli import main; sys.exit(main(sys.argv[1:]))",
+        "verify",
+        str(p),
+        "--spills",
+        "2",
+        "--csim-spills",
+        "2",
+    ]
     procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE) for _ in range(3)]
     results = [(pr.wait(), pr.stdout.read().decode(), pr.stderr.read().decode()) for pr in procs]
     for pr in procs:
@@ -143,11 +163,14 @@ def test_report_of_a_project_folder_with_a_non_utf8_name(capsys, pid_project, tm
     assert "PASS" in out and "bad?proj" in (p / "verify_report.md").read_text(encoding="utf-8")
 
 
-@pytest.mark.parametrize("expected, rc", [
-    ("# kind float\n# tolerance nan\n12345.0\n12345.0\n12345.0\n", 2),   # D21: PASS, rc 0
-    ("# kind float\n# tolerance inf\n0.0\n0.0\n0.0\n", 2),
-    ("# kind float\n# tolerance 1e9\nnan\nnan\nnan\n", 1),               # NaN expected values fail
-])
+@pytest.mark.parametrize(
+    "expected, rc",
+    [
+        ("# kind float\n# tolerance nan\n12345.0\n12345.0\n12345.0\n", 2),  # D21: PASS, rc 0
+        ("# kind float\n# tolerance inf\n0.0\n0.0\n0.0\n", 2),
+        ("# kind float\n# tolerance 1e9\nnan\nnan\nnan\n", 1),  # NaN expected values fail
+    ],
+)
 def test_testbench_refuses_nan_tolerance_and_values(pid_project, tmp_path, expected, rc):
     from spill_hls.verify.csim import build_csim
 

@@ -40,7 +40,7 @@ def resolve_model_path(spec: str | Path) -> Path:
     """A file path, or `builtin:NAME` for a shipped model; refuses what does not exist."""
     spec = str(spec)
     if spec.startswith(BUILTIN_PREFIX):
-        name = spec[len(BUILTIN_PREFIX):]
+        name = spec[len(BUILTIN_PREFIX) :]
         models = builtin_models()
         if name not in models:
             known = ", ".join(models) or "none"
@@ -72,8 +72,10 @@ def save_model(
     state = controller.state_dict()
     if controller.kind == "pid" and any(v.numel() != 1 for v in state.values()):
         raise ValueError("only a single PID (scalar gains) can be saved, not a batch of gains")
-    prov = {"date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-            "spill_hls_version": __version__}
+    prov = {
+        "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "spill_hls_version": __version__,
+    }
     prov.update(provenance or {})
     payload = {
         "format": FORMAT,
@@ -108,9 +110,7 @@ def _check_zip(path: Path) -> None:
     stores them; deflate lets a small file expand a thousandfold), or members, a pickle or a total
     beyond the bounds above."""
     if not zipfile.is_zipfile(path):
-        raise SpillHlsError(
-            f"{path}: not a model file (corrupt or truncated, or not written by torch.save)"
-        )
+        raise SpillHlsError(f"{path}: not a model file (corrupt or truncated, or not written by torch.save)")
     try:
         with zipfile.ZipFile(path) as z:
             infos = z.infolist()
@@ -122,11 +122,14 @@ def _check_zip(path: Path) -> None:
         raise SpillHlsError(f"{path}: not a model file (compressed zip members; torch.save stores them)")
     total = sum(i.file_size for i in infos)
     if total > MAX_MODEL_BYTES:
-        raise SpillHlsError(f"{path}: {total / 2**20:.0f} MiB of data, more than a model holds "
-                            f"(at most {MAX_MODEL_BYTES >> 20} MiB)")
+        raise SpillHlsError(
+            f"{path}: {total / 2**20:.0f} MiB of data, more than a model holds "
+            f"(at most {MAX_MODEL_BYTES >> 20} MiB)"
+        )
     if any(i.filename.endswith("data.pkl") and i.file_size > MAX_PICKLE_BYTES for i in infos):
-        raise SpillHlsError(f"{path}: its pickle is larger than {MAX_PICKLE_BYTES >> 20} MiB; "
-                            "not a model file")
+        raise SpillHlsError(
+            f"{path}: its pickle is larger than {MAX_PICKLE_BYTES >> 20} MiB; not a model file"
+        )
 
 
 def _check_tensors(path: Path, state: dict[str, Any]) -> None:
@@ -136,8 +139,9 @@ def _check_tensors(path: Path, state: dict[str, Any]) -> None:
         if not isinstance(v, torch.Tensor):
             raise SpillHlsError(f"{path}: model file's state_dict holds something other than tensors")
         if v.is_complex() or v.dtype == torch.bool or v.layout != torch.strided:
-            raise SpillHlsError(f"{path}: tensor {str(k)[:60]!r} is {v.dtype} ({v.layout}); "
-                                "a model holds real dense tensors")
+            raise SpillHlsError(
+                f"{path}: tensor {str(k)[:60]!r} is {v.dtype} ({v.layout}); a model holds real dense tensors"
+            )
         if v.is_floating_point() and not bool(torch.isfinite(v).all()):
             raise SpillHlsError(f"{path}: tensor {str(k)[:60]!r} holds NaN or infinite values")
 

@@ -15,8 +15,15 @@ from spill_hls.loop import LoopResult
 from spill_hls.sim.model import SpillModel
 
 
-def plot_spill(raw: LoopResult, corrected: LoopResult, model: SpillModel, path: str | Path,
-               *, index: int = 0, title: str = "") -> None:
+def plot_spill(
+    raw: LoopResult,
+    corrected: LoopResult,
+    model: SpillModel,
+    path: str | Path,
+    *,
+    index: int = 0,
+    title: str = "",
+) -> None:
     """Write Figure 1 for spill `index` of two runs of the same spills to a PNG at `path`."""
     import matplotlib
 
@@ -24,7 +31,7 @@ def plot_spill(raw: LoopResult, corrected: LoopResult, model: SpillModel, path: 
     import matplotlib.pyplot as plt
 
     cfg = model.config
-    t = (np.arange(cfg.cycles) + 1) * cfg.dt * 1e3                       # ms, end of each cycle
+    t = (np.arange(cfg.cycles) + 1) * cfg.dt * 1e3  # ms, end of each cycle
     s_raw = raw.intensity[index].detach().cpu().double().numpy()
     s_cor = corrected.intensity[index].detach().cpu().double().numpy()
     act = corrected.action[index].detach().cpu().double().numpy()
@@ -32,8 +39,7 @@ def plot_spill(raw: LoopResult, corrected: LoopResult, model: SpillModel, path: 
     ramp = model.ramp_cycle.detach().cpu().double().numpy()
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
     ax1.plot(t, s_raw, color="0.6", lw=0.8, label=f"raw (SDF {float(raw.sdf[index]):.3f})")
-    ax1.plot(t, s_cor, color="C0", lw=1.0,
-             label=f"corrected (SDF {float(corrected.sdf[index]):.3f})")
+    ax1.plot(t, s_cor, color="C0", lw=1.0, label=f"corrected (SDF {float(corrected.sdf[index]):.3f})")
     ax1.set_ylabel("normalised intensity s")
     ax1.legend(loc="upper left", fontsize=8)
     ax1b = ax1.twinx()

@@ -15,8 +15,7 @@ import numpy as np
 from spill_hls._core import fixed as _fx
 from spill_hls.errors import SpillHlsError
 
-Q_MODES = ("AP_RND", "AP_RND_ZERO", "AP_RND_MIN_INF", "AP_RND_INF", "AP_RND_CONV", "AP_TRN",
-           "AP_TRN_ZERO")
+Q_MODES = ("AP_RND", "AP_RND_ZERO", "AP_RND_MIN_INF", "AP_RND_INF", "AP_RND_CONV", "AP_TRN", "AP_TRN_ZERO")
 O_MODES = ("AP_SAT", "AP_SAT_ZERO", "AP_SAT_SYM", "AP_WRAP", "AP_WRAP_SM")
 MAX_WIDTH = int(_fx.MAX_WIDTH)
 
@@ -63,7 +62,7 @@ class Format:
     @property
     def lsb(self) -> float:
         """Value of one raw step, 2**-F."""
-        return float(2.0 ** -self.F)
+        return float(2.0**-self.F)
 
     @property
     def raw_min(self) -> int:
@@ -76,12 +75,12 @@ class Format:
     @property
     def min(self) -> float:
         """Smallest value the type holds (AP_SAT_SYM never produces it from a conversion)."""
-        return float(self.raw_min * 2.0 ** -self.F)
+        return float(self.raw_min * 2.0**-self.F)
 
     @property
     def max(self) -> float:
         """Largest value the type holds."""
-        return float(self.raw_max * 2.0 ** -self.F)
+        return float(self.raw_max * 2.0**-self.F)
 
     def __str__(self) -> str:
         """The canonical C++ spelling: ap_fixed/ap_ufixed with trailing default parameters
@@ -106,7 +105,8 @@ def _parse(text: str) -> Format:
     m = _TYPE.match(text)
     if not m:
         raise FixedFormatError(
-            f"not a fixed-point type: {text!r} (expected e.g. 'ap_fixed<16,6,AP_RND,AP_SAT>')")
+            f"not a fixed-point type: {text!r} (expected e.g. 'ap_fixed<16,6,AP_RND,AP_SAT>')"
+        )
     kind, params = m.group(1), [p.strip() for p in m.group(2).split(",")]
     if kind in ("ap_int", "ap_uint"):
         if len(params) != 1:
@@ -119,11 +119,9 @@ def _parse(text: str) -> Format:
     q = params[2] if len(params) > 2 else "AP_TRN"
     o = params[3] if len(params) > 3 else "AP_WRAP"
     if q not in Q_MODES:
-        raise FixedFormatError(f"{text!r}: unknown quantisation mode {q!r} "
-                               f"(one of {', '.join(Q_MODES)})")
+        raise FixedFormatError(f"{text!r}: unknown quantisation mode {q!r} (one of {', '.join(Q_MODES)})")
     if o not in O_MODES:
-        raise FixedFormatError(f"{text!r}: unknown overflow mode {o!r} "
-                               f"(one of {', '.join(O_MODES)})")
+        raise FixedFormatError(f"{text!r}: unknown overflow mode {o!r} (one of {', '.join(O_MODES)})")
     n = _literal(text, "N", params[4]) if len(params) > 4 else 0
     return _make(text, w, i, kind == "ap_fixed", q, o, n)
 
@@ -173,8 +171,9 @@ def _doubles(x: np.typing.ArrayLike) -> np.ndarray:
     convert silently but wrongly: masked arrays (the mask would be ignored), complex, datetime,
     structured or None values, and integers beyond 2^53 (rounded through double)."""
     if isinstance(x, np.ma.MaskedArray):
-        raise TypeError("quantize: a masked array's mask would be ignored; pass x.filled(v) or "
-                        "x.compressed()")
+        raise TypeError(
+            "quantize: a masked array's mask would be ignored; pass x.filled(v) or x.compressed()"
+        )
     a = np.asarray(x)
     kind = a.dtype.kind
     if kind in "cMmV":  # complex, datetime, timedelta, structured (strings are parsed as numbers)

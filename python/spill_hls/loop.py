@@ -20,14 +20,17 @@ from spill_hls.sim.sdf import sdf
 class LoopResult:
     """Traces of a closed-loop run, each (B, T), and the SDF of each spill (B,)."""
 
-    intensity: torch.Tensor   #: observed normalised intensity s_k
-    action: torch.Tensor      #: controller output a_k (A), given after reading s_k
-    current: torch.Tensor     #: commanded quadrupole current at the end of cycle k (A)
+    intensity: torch.Tensor  #: observed normalised intensity s_k
+    action: torch.Tensor  #: controller output a_k (A), given after reading s_k
+    current: torch.Tensor  #: commanded quadrupole current at the end of cycle k (A)
     sdf: torch.Tensor
 
 
 def run_loop(
-    controller: Controller, spills: SpillBatch, model: SpillModel | None = None, *,
+    controller: Controller,
+    spills: SpillBatch,
+    model: SpillModel | None = None,
+    *,
     truncate: int | None = None,
 ) -> LoopResult:
     """Run all cycles of `controller` against `spills`; differentiable when grad is enabled.

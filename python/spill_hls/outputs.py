@@ -39,8 +39,9 @@ def probe_writable(folder: Path, what: Path | None = None) -> None:
         raise SpillHlsError(f"{what or folder}: cannot write in {folder} ({exc.strerror})") from None
 
 
-def check_output_file(path: str | Path, force: bool, suffixes: tuple[str, ...] = (),
-                      option: str = "-o", parents: bool = False) -> Path:
+def check_output_file(
+    path: str | Path, force: bool, suffixes: tuple[str, ...] = (), option: str = "-o", parents: bool = False
+) -> Path:
     """Refuse an output file that exists (without --force), is not a file, is a link, has the
     wrong suffix, or lies in a folder that cannot be written (or does not exist, unless the
     writer creates it: `parents`). Returns it as a Path."""

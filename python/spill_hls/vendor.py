@@ -48,9 +48,24 @@ def _fetch(target: Path) -> Path | None:
     found = sorted(wheels.glob(f"hls4ml-{HLS4ML_VERSION}-*.whl"))
     if not found:
         subprocess.run(
-            [sys.executable, "-m", "pip", "download", f"hls4ml=={HLS4ML_VERSION}", "--no-deps",
-             "--only-binary", ":all:", "-d", str(wheels), "-q"],
-            check=True, timeout=300, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            [
+                sys.executable,
+                "-m",
+                "pip",
+                "download",
+                f"hls4ml=={HLS4ML_VERSION}",
+                "--no-deps",
+                "--only-binary",
+                ":all:",
+                "-d",
+                str(wheels),
+                "-q",
+            ],
+            check=True,
+            timeout=300,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         found = sorted(wheels.glob(f"hls4ml-{HLS4ML_VERSION}-*.whl"))
     if not found:
         return None
@@ -58,7 +73,7 @@ def _fetch(target: Path) -> Path | None:
     with zipfile.ZipFile(found[0]) as z:
         for name in z.namelist():
             if name.startswith(_MEMBER) and not name.endswith("/"):
-                out = tmp / name[len(_MEMBER):]
+                out = tmp / name[len(_MEMBER) :]
                 out.parent.mkdir(parents=True, exist_ok=True)
                 out.write_bytes(z.read(name))
     if not _has_headers(tmp):

@@ -52,8 +52,9 @@ def _is_allocation_failure(exc: BaseException) -> bool:
     if isinstance(exc, MemoryError):
         return True
     text = str(exc)
-    return isinstance(exc, RuntimeError) and ("can't allocate memory" in text or "out of memory" in text
-                                              or "DefaultCPUAllocator" in text)
+    return isinstance(exc, RuntimeError) and (
+        "can't allocate memory" in text or "out of memory" in text or "DefaultCPUAllocator" in text
+    )
 
 
 def _tolerant_streams() -> None:
@@ -79,8 +80,9 @@ def main(argv: list[str] | None = None) -> int:
     except (MemoryError, RuntimeError) as exc:
         if not _is_allocation_failure(exc):
             raise
-        sys.stderr.write(f"error: out of memory ({type(exc).__name__}); try fewer spills or a smaller "
-                         "batch\n")
+        sys.stderr.write(
+            f"error: out of memory ({type(exc).__name__}); try fewer spills or a smaller batch\n"
+        )
         return 2
     except BrokenPipeError:  # the reader went away (`spill-hls ... | head`): not an error of ours
         sys.stderr.close()

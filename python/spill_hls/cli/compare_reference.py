@@ -19,13 +19,22 @@ PERCENT = {"below_0.1", "above_2", "power_60_1000Hz"}
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("compare-reference", help="open-loop model vs the reference spills",
-                              description=__doc__)
-    p.add_argument("--spills", type=int, default=1000,
-                   help="open-loop spills of the evaluation set to average (default 1000)")
-    p.add_argument("--reference-dir", metavar="DIR", help="folder with Normal.txt and "
-                   "Pathological.txt (default: $SPILL_HLS_REFERENCE_DIR, else "
-                   "../shared/reference-spills)")
+    p = subparsers.add_parser(
+        "compare-reference", help="open-loop model vs the reference spills", description=__doc__
+    )
+    p.add_argument(
+        "--spills",
+        type=int,
+        default=1000,
+        help="open-loop spills of the evaluation set to average (default 1000)",
+    )
+    p.add_argument(
+        "--reference-dir",
+        metavar="DIR",
+        help="folder with Normal.txt and "
+        "Pathological.txt (default: $SPILL_HLS_REFERENCE_DIR, else "
+        "../shared/reference-spills)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=run)
 
@@ -46,9 +55,14 @@ def compare(spills: int, reference_dir: str | Path | None = None) -> dict:
     with torch.no_grad():
         trace = run_loop(OpenLoop(), batch).intensity.numpy()
     st = spill_stats(trace)
-    model = {q: {k: float(f(v)) for k, v in st.items()}
-             for q, f in (("mean", np.mean), ("p10", lambda v: np.percentile(v, 10)),
-                          ("p90", lambda v: np.percentile(v, 90)))}
+    model = {
+        q: {k: float(f(v)) for k, v in st.items()}
+        for q, f in (
+            ("mean", np.mean),
+            ("p10", lambda v: np.percentile(v, 10)),
+            ("p90", lambda v: np.percentile(v, 90)),
+        )
+    }
     return {"spills": spills, "reference": ref, "model": model}
 
 
@@ -73,11 +87,19 @@ def run(args: argparse.Namespace) -> int:
     rows = []
     for key, label in LABELS.items():
         m = out["model"]
-        rows.append([label, *(fmt(key, out["reference"][n][key]) for n in names),
-                     fmt(key, m["mean"][key]), f"{fmt(key, m['p10'][key])} .. "
-                     f"{fmt(key, m['p90'][key])}"])
+        rows.append(
+            [
+                label,
+                *(fmt(key, out["reference"][n][key]) for n in names),
+                fmt(key, m["mean"][key]),
+                f"{fmt(key, m['p10'][key])} .. {fmt(key, m['p90'][key])}",
+            ]
+        )
     widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head))]
     for r in [head, *rows]:
-        print("  ".join(c.ljust(w) if i == 0 else c.rjust(w)
-                        for i, (c, w) in enumerate(zip(r, widths, strict=True))))
+        print(
+            "  ".join(
+                c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths, strict=True))
+            )
+        )
     return 0

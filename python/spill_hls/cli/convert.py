@@ -17,8 +17,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--precision", metavar="TYPE", help='default precision, e.g. "ap_fixed<16,6,AP_RND,AP_SAT>"'
     )
     p.add_argument("--reuse-factor", type=int, metavar="N", help="reuse factor of every layer")
-    p.add_argument("--recurrent-reuse-factor", type=int, metavar="N",
-                   help="reuse factor of a GRU's recurrent matrix W_hh (default: its --reuse-factor)")
+    p.add_argument(
+        "--recurrent-reuse-factor",
+        type=int,
+        metavar="N",
+        help="reuse factor of a GRU's recurrent matrix W_hh (default: its --reuse-factor)",
+    )
     p.add_argument("--part", help="FPGA part for Vitis HLS")
     p.add_argument("--clock-period", type=float, metavar="NS", help="clock period in ns")
     p.add_argument("--table-size", type=int, metavar="N", help="entries of the sigmoid and tanh tables")

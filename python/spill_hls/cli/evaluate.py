@@ -10,8 +10,9 @@ from spill_hls.outputs import check_output_file
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("evaluate", help="SDF of a model on the 1000-spill evaluation set",
-                       description=__doc__)
+    p = sub.add_parser(
+        "evaluate", help="SDF of a model on the 1000-spill evaluation set", description=__doc__
+    )
     p.add_argument("model", help="model file, or builtin:NAME (see `spill-hls models`)")
     p.add_argument("--spills", type=int, default=1000, help="first N evaluation spills (1000)")
     p.add_argument("--plot", default=None, help="write Figure 2 (SDF before vs after) as PNG")
@@ -33,20 +34,28 @@ def run(args: argparse.Namespace) -> int:
     controller, payload = load_model_with_payload(args.model)
     tune_threads()
     result = evaluate(controller, args.spills, device=resolve_device(args.device))
-    summary = dict(result.summary(), model=str(args.model), kind=payload["kind"],
-                   parameters=controller.parameter_count())
+    summary = dict(
+        result.summary(), model=str(args.model), kind=payload["kind"], parameters=controller.parameter_count()
+    )
     if args.plot is not None:
         from spill_hls.training.plots import sdf_scatter
-        sdf_scatter(args.plot, result.open_loop_sdf, {controller.summary(): result.sdf},
-                    title=f"{args.model}: {args.spills} evaluation spills")
+
+        sdf_scatter(
+            args.plot,
+            result.open_loop_sdf,
+            {controller.summary(): result.sdf},
+            title=f"{args.model}: {args.spills} evaluation spills",
+        )
         summary["plot"] = str(args.plot)
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
     print(controller.summary())
-    print(f"SDF on {summary['spills']} evaluation spills: {summary['sdf_mean']:.3f} +- "
-          f"{summary['sdf_std']:.3f}   (open loop {summary['open_loop_sdf_mean']:.3f} +- "
-          f"{summary['open_loop_sdf_std']:.3f})")
+    print(
+        f"SDF on {summary['spills']} evaluation spills: {summary['sdf_mean']:.3f} +- "
+        f"{summary['sdf_std']:.3f}   (open loop {summary['open_loop_sdf_mean']:.3f} +- "
+        f"{summary['open_loop_sdf_std']:.3f})"
+    )
     if args.plot is not None:
         print(f"wrote {args.plot}")
     return 0

@@ -14,14 +14,17 @@ CONTROLLERS = ("none", "oracle")
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("simulate", help="simulate spills and print their SDF",
-                              description=__doc__)
+    p = subparsers.add_parser("simulate", help="simulate spills and print their SDF", description=__doc__)
     p.add_argument("--spills", type=int, default=100, help="number of spills (default 100)")
-    p.add_argument("--seed", type=int, default=1_000_000,
-                   help="seed of the first spill; spills are SEED..SEED+N-1 "
-                        "(default 1000000, the evaluation set)")
-    p.add_argument("--controller", default="none",
-                   help="none (open loop), oracle, or a model file / builtin:NAME")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=1_000_000,
+        help="seed of the first spill; spills are SEED..SEED+N-1 (default 1000000, the evaluation set)",
+    )
+    p.add_argument(
+        "--controller", default="none", help="none (open loop), oracle, or a model file / builtin:NAME"
+    )
     p.add_argument("--plot", metavar="FILE.png", help="draw Figure 1 for the first spill")
     p.add_argument("--force", action="store_true", help="overwrite the --plot file")
     p.add_argument("--device", default="cpu", help="cpu or cuda")
@@ -83,30 +86,41 @@ def run(args: argparse.Namespace) -> int:
         controller = load_model_with_payload(args.controller)[0]
     with torch.no_grad():
         result = run_loop(controller, spills, model)
-        raw = run_loop(OpenLoop(), spills, model) if args.plot and args.controller != "none" \
-            else result
+        raw = run_loop(OpenLoop(), spills, model) if args.plot and args.controller != "none" else result
     mean, std = summarize(result.sdf)
     seconds = time.perf_counter() - t0
     if args.plot:
         from spill_hls.figure_spill import plot_spill
 
-        plot_spill(raw, result, model, args.plot,
-                   title=f"spill seed {args.seed}, controller {args.controller}")
+        plot_spill(
+            raw, result, model, args.plot, title=f"spill seed {args.seed}, controller {args.controller}"
+        )
     if args.json:
-        print(json.dumps({
-            "spills": args.spills, "seed": args.seed, "controller": args.controller,
-            "sdf_mean": round(mean, 6), "sdf_std": round(std, 6),
-            "sdf_min": round(float(result.sdf.min()), 6),
-            "sdf_max": round(float(result.sdf.max()), 6),
-            "device": args.device, "dtype": args.dtype, "seconds": round(seconds, 3),
-            **({"plot": args.plot} if args.plot else {}),
-        }))
+        print(
+            json.dumps(
+                {
+                    "spills": args.spills,
+                    "seed": args.seed,
+                    "controller": args.controller,
+                    "sdf_mean": round(mean, 6),
+                    "sdf_std": round(std, 6),
+                    "sdf_min": round(float(result.sdf.min()), 6),
+                    "sdf_max": round(float(result.sdf.max()), 6),
+                    "device": args.device,
+                    "dtype": args.dtype,
+                    "seconds": round(seconds, 3),
+                    **({"plot": args.plot} if args.plot else {}),
+                }
+            )
+        )
     else:
         label = "open loop" if args.controller == "none" else args.controller
-        print(f"{args.spills} spills (seeds {args.seed}..{args.seed + args.spills - 1}), "
-              f"{label}: SDF {mean:.3f} +- {std:.3f} "
-              f"(min {float(result.sdf.min()):.3f}, max {float(result.sdf.max()):.3f}; "
-              f"{seconds:.2f} s on {args.device}, {args.dtype})")
+        print(
+            f"{args.spills} spills (seeds {args.seed}..{args.seed + args.spills - 1}), "
+            f"{label}: SDF {mean:.3f} +- {std:.3f} "
+            f"(min {float(result.sdf.min()):.3f}, max {float(result.sdf.max()):.3f}; "
+            f"{seconds:.2f} s on {args.device}, {args.dtype})"
+        )
         if args.plot:
             print(f"wrote {args.plot}")
     return 0

@@ -13,50 +13,97 @@ METHODS = ("pid-grid", "pid-gd", "gru", "tcn", "observer", "observer-gru")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("train", help="train a controller (PID grid/GD, GRU+SL, TCN+SL, harmonic observer, "
-                            "a residual GRU on an observer)",
-                       description=__doc__)
+    p = sub.add_parser(
+        "train",
+        help="train a controller (PID grid/GD, GRU+SL, TCN+SL, harmonic observer, "
+        "a residual GRU on an observer)",
+        description=__doc__,
+    )
     p.add_argument("method", choices=METHODS)
     p.add_argument("--hidden", type=int, default=16, help="GRU hidden size / TCN channels (16)")
     p.add_argument("--train-spills", type=int, default=100, help="training set size (100)")
     p.add_argument("--clip", type=float, default=None, help="action clip in A (default none)")
-    p.add_argument("--epochs", type=int, default=None,
-                   help="passes over the training set (default: --steps Adam steps)")
+    p.add_argument(
+        "--epochs", type=int, default=None, help="passes over the training set (default: --steps Adam steps)"
+    )
     p.add_argument("--steps", type=int, default=None, help="Adam steps (gru/tcn 300, pid-gd 60)")
     p.add_argument("--batch", type=int, default=32, help="spills per Adam step (32)")
     p.add_argument("--lr", type=float, default=None, help="Adam learning rate")
-    p.add_argument("--loss", choices=("sl", "sdf"), default="sl",
-                   help="gru/tcn training loss: sl, the paper's mean |I - 1| (default); "
-                        "sdf, 1 - mean SDF (what the experiment tables use)")
-    p.add_argument("--schedule", choices=("constant", "cosine"), default="constant",
-                   help="gru/tcn learning rate: constant (default) or cosine decay to lr/10")
-    p.add_argument("--rounds", type=int, default=2,
-                   help="observer: passes of the coordinate search over its constants; "
-                        "gru/tcn --teacher: DAgger rounds (2)")
-    p.add_argument("--val-spills", type=int, default=200,
-                   help="observer: validation spills that score the tuned constants (200)")
-    p.add_argument("--hypotheses", default=None, metavar="SPEC",
-                   help="observer: carry what is not known exactly as hypotheses mixed by likelihood "
-                        "(the self-calibrating observer), e.g. 'latency=0,1 slow_fraction=0.7,1,1.3 "
-                        "machine_temper=0.03': latency offsets in cycles, factors on f_screen, "
-                        "slow_fraction, slow_mean (default: none, the fixed observer)")
-    p.add_argument("--randomize", default=None, metavar="SPEC",
-                   help="observer: tune over a distribution of machines (domain randomisation), "
-                        "e.g. 'latency=2|3 slow_fraction=0.7:1.3 f_screen=0.7:1.5': FIELD=LO:HI "
-                        "multiplies the nominal value by U(LO, HI), FIELD=A|B picks a value")
-    p.add_argument("--machines", type=int, default=8,
-                   help="observer --randomize: machines drawn; the training spills are split "
-                        "among them (8)")
-    p.add_argument("--base", default="builtin:observer",
-                   help="observer-gru: the observer model the GRU corrects (builtin:observer)")
-    p.add_argument("--teacher", default=None, metavar="MODEL",
-                   help="gru/tcn: distil from this observer (DAgger, --rounds rounds) instead of "
-                        "backpropagation through the loop")
-    p.add_argument("--init", default=None, metavar="MODEL",
-                   help="gru/tcn/observer-gru: start from this model's weights (fine-tuning)")
-    p.add_argument("--truncate", type=int, default=None, metavar="K",
-                   help="gru/tcn/observer-gru through the loop: backpropagate at most K cycles "
-                        "(truncated BPTT; default: all 430)")
+    p.add_argument(
+        "--loss",
+        choices=("sl", "sdf"),
+        default="sl",
+        help="gru/tcn training loss: sl, the paper's mean |I - 1| (default); "
+        "sdf, 1 - mean SDF (what the experiment tables use)",
+    )
+    p.add_argument(
+        "--schedule",
+        choices=("constant", "cosine"),
+        default="constant",
+        help="gru/tcn learning rate: constant (default) or cosine decay to lr/10",
+    )
+    p.add_argument(
+        "--rounds",
+        type=int,
+        default=2,
+        help="observer: passes of the coordinate search over its constants; "
+        "gru/tcn --teacher: DAgger rounds (2)",
+    )
+    p.add_argument(
+        "--val-spills",
+        type=int,
+        default=200,
+        help="observer: validation spills that score the tuned constants (200)",
+    )
+    p.add_argument(
+        "--hypotheses",
+        default=None,
+        metavar="SPEC",
+        help="observer: carry what is not known exactly as hypotheses mixed by likelihood "
+        "(the self-calibrating observer), e.g. 'latency=0,1 slow_fraction=0.7,1,1.3 "
+        "machine_temper=0.03': latency offsets in cycles, factors on f_screen, "
+        "slow_fraction, slow_mean (default: none, the fixed observer)",
+    )
+    p.add_argument(
+        "--randomize",
+        default=None,
+        metavar="SPEC",
+        help="observer: tune over a distribution of machines (domain randomisation), "
+        "e.g. 'latency=2|3 slow_fraction=0.7:1.3 f_screen=0.7:1.5': FIELD=LO:HI "
+        "multiplies the nominal value by U(LO, HI), FIELD=A|B picks a value",
+    )
+    p.add_argument(
+        "--machines",
+        type=int,
+        default=8,
+        help="observer --randomize: machines drawn; the training spills are split among them (8)",
+    )
+    p.add_argument(
+        "--base",
+        default="builtin:observer",
+        help="observer-gru: the observer model the GRU corrects (builtin:observer)",
+    )
+    p.add_argument(
+        "--teacher",
+        default=None,
+        metavar="MODEL",
+        help="gru/tcn: distil from this observer (DAgger, --rounds rounds) instead of "
+        "backpropagation through the loop",
+    )
+    p.add_argument(
+        "--init",
+        default=None,
+        metavar="MODEL",
+        help="gru/tcn/observer-gru: start from this model's weights (fine-tuning)",
+    )
+    p.add_argument(
+        "--truncate",
+        type=int,
+        default=None,
+        metavar="K",
+        help="gru/tcn/observer-gru through the loop: backpropagate at most K cycles "
+        "(truncated BPTT; default: all 430)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
     p.add_argument("-o", "--output", required=True, help="model file to write (model.pt)")
@@ -77,8 +124,12 @@ def command_line(args: argparse.Namespace) -> str:
     if args.init is not None:
         parts += ["--init", str(args.init)]
     parts += ["--train-spills", str(args.train_spills)]
-    for flag, value in (("--clip", args.clip), ("--epochs", args.epochs), ("--steps", args.steps),
-                        ("--lr", args.lr)):
+    for flag, value in (
+        ("--clip", args.clip),
+        ("--epochs", args.epochs),
+        ("--steps", args.steps),
+        ("--lr", args.lr),
+    ):
         if value is not None:
             parts += [flag, f"{value:g}" if isinstance(value, float) else str(value)]
     if args.method in ("gru", "tcn", "observer-gru") and args.teacher is None:
@@ -232,40 +283,73 @@ def run(args: argparse.Namespace) -> int:
     progress = not args.quiet
     if args.method == "pid-grid":
         from spill_hls.training.grid import train_pid_grid
+
         result = train_pid_grid(args.train_spills, clip=args.clip, device=device)
     elif args.method == "pid-gd":
         from spill_hls.training.pid_gd import PIDGDConfig, train_pid_gd
-        pcfg = PIDGDConfig(train_spills=args.train_spills, clip=args.clip, batch=args.batch,
-                           seed=args.seed, steps=args.steps or PIDGDConfig.steps,
-                           lr=args.lr or PIDGDConfig.lr)
+
+        pcfg = PIDGDConfig(
+            train_spills=args.train_spills,
+            clip=args.clip,
+            batch=args.batch,
+            seed=args.seed,
+            steps=args.steps or PIDGDConfig.steps,
+            lr=args.lr or PIDGDConfig.lr,
+        )
         result = train_pid_gd(pcfg, device=device, progress=progress)
     elif args.teacher is not None:
         from spill_hls.training.distill import DistillConfig, distill
-        dcfg = DistillConfig(kind=args.method, hidden=args.hidden, train_spills=args.train_spills, rounds=args.rounds,
-                             batch=args.batch, lr=args.lr or DistillConfig.lr, teacher=args.teacher,
-                             clip=args.clip, seed=args.seed)
+
+        dcfg = DistillConfig(
+            kind=args.method,
+            hidden=args.hidden,
+            train_spills=args.train_spills,
+            rounds=args.rounds,
+            batch=args.batch,
+            lr=args.lr or DistillConfig.lr,
+            teacher=args.teacher,
+            clip=args.clip,
+            seed=args.seed,
+        )
         result = distill(dcfg, device=device, progress=progress)
     elif args.method == "observer":
         from spill_hls.training.observer_tune import ObserverTuneConfig, train_observer
-        tune = ObserverTuneConfig(train_spills=args.train_spills, rounds=args.rounds,
-                                  val_spills=args.val_spills, clip=args.clip,
-                                  hypotheses=parse_hypotheses(args.hypotheses),
-                                  randomize=parse_randomize(args.randomize, args.machines,
-                                                            args.train_spills))
+
+        tune = ObserverTuneConfig(
+            train_spills=args.train_spills,
+            rounds=args.rounds,
+            val_spills=args.val_spills,
+            clip=args.clip,
+            hypotheses=parse_hypotheses(args.hypotheses),
+            randomize=parse_randomize(args.randomize, args.machines, args.train_spills),
+        )
         result = train_observer(tune, device=device, progress=progress)
     else:
         from spill_hls.training.supervised import SLConfig, train_supervised
-        cfg = SLConfig(kind=args.method, hidden=args.hidden, train_spills=args.train_spills,
-                       clip=args.clip, epochs=args.epochs, steps=args.steps or SLConfig.steps,
-                       batch=args.batch, lr=args.lr or SLConfig.lr, seed=args.seed,
-                       loss=args.loss, schedule=args.schedule,
-                       base=args.base if args.method == "observer-gru" else None, init=args.init,
-                       truncate=args.truncate)
+
+        cfg = SLConfig(
+            kind=args.method,
+            hidden=args.hidden,
+            train_spills=args.train_spills,
+            clip=args.clip,
+            epochs=args.epochs,
+            steps=args.steps or SLConfig.steps,
+            batch=args.batch,
+            lr=args.lr or SLConfig.lr,
+            seed=args.seed,
+            loss=args.loss,
+            schedule=args.schedule,
+            base=args.base if args.method == "observer-gru" else None,
+            init=args.init,
+            truncate=args.truncate,
+        )
         result = train_supervised(cfg, device=device, progress=progress)
     prov = dict(result.provenance, command=command_line(args))
     path = save_model(args.output, result.controller, prov, force=args.force)
     print(result.controller.summary())
-    print(f"validation SDF {prov['validation_sdf']:.4f} on {prov.get('validation_spills', 64)} "
-          f"spills; trained on {args.train_spills} spills in {result.wall_s:.1f} s")
+    print(
+        f"validation SDF {prov['validation_sdf']:.4f} on {prov.get('validation_spills', 64)} "
+        f"spills; trained on {args.train_spills} spills in {result.wall_s:.1f} s"
+    )
     print(f"wrote {path}")
     return 0

@@ -17,15 +17,27 @@ MAX_THREADS = 1024
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("verify", help="verify a converted project (SDF fixed vs float, bit accuracy, budget)",
-                       description=__doc__)
+    p = sub.add_parser(
+        "verify",
+        help="verify a converted project (SDF fixed vs float, bit accuracy, budget)",
+        description=__doc__,
+    )
     p.add_argument("project", metavar="PROJECT_DIR", help="a folder written by spill-hls convert")
-    p.add_argument("--spills", type=int, default=1000,
-                   help="evaluation spills in the closed loop (default 1000)")
-    p.add_argument("--tolerance", type=float, default=0.005,
-                   help="largest acceptable mean SDF loss, float minus fixed (default 0.005)")
-    p.add_argument("--csim-spills", type=int, default=20,
-                   help="spills whose raw action words are compared with the csim (default 20; 0 skips)")
+    p.add_argument(
+        "--spills", type=int, default=1000, help="evaluation spills in the closed loop (default 1000)"
+    )
+    p.add_argument(
+        "--tolerance",
+        type=float,
+        default=0.005,
+        help="largest acceptable mean SDF loss, float minus fixed (default 0.005)",
+    )
+    p.add_argument(
+        "--csim-spills",
+        type=int,
+        default=20,
+        help="spills whose raw action words are compared with the csim (default 20; 0 skips)",
+    )
     p.add_argument("--threads", type=int, default=1, help="emulator threads (default 1)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
     p.set_defaults(run=run)

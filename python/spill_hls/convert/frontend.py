@@ -220,8 +220,17 @@ def _pid(c: PIDController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
     out = b.tensor("pid_out", 1, b.out, "activation")
     gains = b.const(torch.cat([c.gp, c.gi, c.gd]), [3], w_p, "pid.gains")
     limit = b.const([c.integral_limit], [1], st_p, "pid.integral_limit")
-    pid = PID(name="pid", inputs=["e"], output=out, integral=integral, prev_error=prev_e, accum=accum,
-              gains=gains, integral_limit=limit, reuse_factor=cfg.reuse_for("pid"))
+    pid = PID(
+        name="pid",
+        inputs=["e"],
+        output=out,
+        integral=integral,
+        prev_error=prev_e,
+        accum=accum,
+        gains=gains,
+        integral_limit=limit,
+        reuse_factor=cfg.reuse_for("pid"),
+    )
     return [pid], [], out, None
 
 

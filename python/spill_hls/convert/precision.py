@@ -102,8 +102,10 @@ class HLSConfig:
     def check_layers(self, known: dict[str, str]) -> None:
         """Refuse LayerName entries that name no layer, or classes the layer does not have."""
         if self.recurrent_reuse_factor is not None and "gru" not in known.values():
-            raise SpillHlsError("config: RecurrentReuseFactor (--recurrent-reuse-factor): the model has no "
-                                "gru layer, so no recurrent matrix")
+            raise SpillHlsError(
+                "config: RecurrentReuseFactor (--recurrent-reuse-factor): the model has no "
+                "gru layer, so no recurrent matrix"
+            )
         for name, lc in self.layers.items():
             if name not in known:
                 raise SpillHlsError(f"config: LayerName.{name}: no such layer (layers: {', '.join(known)})")
@@ -231,8 +233,14 @@ def _table_size(v: Any, where: str) -> int:
 
 
 def _table_range(r: Any, where: str) -> float:
-    ok = (not isinstance(r, bool) and isinstance(r, (int, float)) and math.isfinite(r) and r >= 1
-          and int(r) == r and not int(r) & (int(r) - 1))
+    ok = (
+        not isinstance(r, bool)
+        and isinstance(r, (int, float))
+        and math.isfinite(r)
+        and r >= 1
+        and int(r) == r
+        and not int(r) & (int(r) - 1)
+    )
     if not ok:
         raise SpillHlsError(f"config: {where} must be a power of two >= 1, got {shown(r)}")
     return float(r)
@@ -240,8 +248,10 @@ def _table_range(r: Any, where: str) -> float:
 
 def _clock(v: Any, where: str) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not CLOCK_MIN_NS <= v < CLOCK_MAX_NS:
-        raise SpillHlsError(f"config: {where} must be a clock period in ns in [{CLOCK_MIN_NS:g}, "
-                            f"{CLOCK_MAX_NS:g}), got {shown(v)}")
+        raise SpillHlsError(
+            f"config: {where} must be a clock period in ns in [{CLOCK_MIN_NS:g}, "
+            f"{CLOCK_MAX_NS:g}), got {shown(v)}"
+        )
     return float(v)
 
 

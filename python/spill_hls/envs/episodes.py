@@ -52,7 +52,7 @@ class SpillEpisodes:
 
     def observation(self) -> np.ndarray:
         b = self.spills.size
-        recent = self.samples[-self.history:]
+        recent = self.samples[-self.history :]
         pad = [torch.ones(b, dtype=torch.float64)] * (self.history - len(recent))
         return torch.stack(pad + recent, 1).numpy().astype(np.float32)
 

@@ -35,8 +35,9 @@ class SpillEnv(gym.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, config: SpillConfig | None = None, clip: float | None = None,
-                 history: int = 1) -> None:
+    def __init__(
+        self, config: SpillConfig | None = None, clip: float | None = None, history: int = 1
+    ) -> None:
         self.config = config or SpillConfig()
         self.bound = action_bound(self.config, clip)
         self._episodes = SpillEpisodes(self.config, history)

@@ -23,8 +23,13 @@ class SpillVectorEnv(VectorEnv):
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 8, config: SpillConfig | None = None,
-                 clip: float | None = None, history: int = 1) -> None:
+    def __init__(
+        self,
+        num_envs: int = 8,
+        config: SpillConfig | None = None,
+        clip: float | None = None,
+        history: int = 1,
+    ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.num_envs = num_envs

@@ -67,8 +67,10 @@ def check_destination(out: Path, force: bool) -> None:
         raise SpillHlsError(f"{out} {why}; convert writes a project folder of its own, choose another")
     if out.is_dir() and any(out.iterdir()):
         if not is_project(out):
-            raise SpillHlsError(f"{out} exists and is not a spill-hls project (no ir.json written by "
-                                "spill-hls); choose an empty or new folder")
+            raise SpillHlsError(
+                f"{out} exists and is not a spill-hls project (no ir.json written by "
+                "spill-hls); choose an empty or new folder"
+            )
         if not force:
             raise SpillHlsError(f"{out} holds a spill-hls project; pass --force to replace it")
     parent = resolved.parent

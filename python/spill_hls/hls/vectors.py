@@ -119,7 +119,9 @@ def _tcn_bound(c: TCNController, ir: IR, intensity: np.ndarray) -> float:
     eps = _input_error(ir, intensity)
     with torch.no_grad():
         for conv, ly in zip(c.convs, ir.layers[: len(c.convs)], strict=True):
-            assert isinstance(ly, Conv1DStream) and isinstance(conv, torch.nn.Conv1d) and conv.bias is not None
+            assert (
+                isinstance(ly, Conv1DStream) and isinstance(conv, torch.nn.Conv1d) and conv.bias is not None
+            )
             pad = (conv.kernel_size[0] - 1) * conv.dilation[0]
             y = torch.relu(
                 torch.nn.functional.conv1d(

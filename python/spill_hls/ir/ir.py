@@ -200,6 +200,8 @@ def validate(ir: IR) -> None:
         fb = ir.tensor(out.feedback)
         check(fb.role == "state" and fb.precision == out.precision and fb.size == 1, "output feedback tensor")
     clock = ir.target.clock_period_ns
-    check(CLOCK_MIN_NS <= clock < CLOCK_MAX_NS,
-          f"clock period {clock:g} ns outside [{CLOCK_MIN_NS:g}, {CLOCK_MAX_NS:g})")
+    check(
+        CLOCK_MIN_NS <= clock < CLOCK_MAX_NS,
+        f"clock period {clock:g} ns outside [{CLOCK_MIN_NS:g}, {CLOCK_MAX_NS:g})",
+    )
     emulator(ir.to_dict(), 1)  # what only the emulator knows (its 126-bit intermediates), by its own rule

@@ -59,4 +59,3 @@ def build_table(
         index_precision=index_precision(size, range_, indexing),
         values=values,
     )
-

@@ -80,19 +80,24 @@ class TuneResult:
     spills: int = 0
 
     def table(self) -> str:
-        rows = ["| # | change | DSP | LUT | FF | BRAM | cost (sum of shares) | SDF loss mean | worst "
-                "| kept |",
-                "|---|---|---|---|---|---|---|---|---|---|"]
+        rows = [
+            "| # | change | DSP | LUT | FF | BRAM | cost (sum of shares) | SDF loss mean | worst | kept |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
         for i, t in enumerate(self.trials):
             r = t.resources
-            rows.append(f"| {i} | {t.change} | {r['dsp']} | {r['lut']} | {r['ff']} | {r['bram']} | "
-                        f"{t.cost:.4f} | {t.loss_mean:+.5f} | {t.loss_max:+.5f} | "
-                        f"{'yes' if t.accepted else 'no'} |")
+            rows.append(
+                f"| {i} | {t.change} | {r['dsp']} | {r['lut']} | {r['ff']} | {r['bram']} | "
+                f"{t.cost:.4f} | {t.loss_mean:+.5f} | {t.loss_max:+.5f} | "
+                f"{'yes' if t.accepted else 'no'} |"
+            )
         return "\n".join(rows)
 
     def yaml(self) -> str:
-        head = (f"# spill-hls autotune: the cheapest design tried whose mean SDF loss over {self.spills} "
-                f"validation spills is <= {self.tolerance:g}\n")
+        head = (
+            f"# spill-hls autotune: the cheapest design tried whose mean SDF loss over {self.spills} "
+            f"validation spills is <= {self.tolerance:g}\n"
+        )
         return head + yaml.safe_dump(self.best.config(), sort_keys=False)
 
 
@@ -116,8 +121,15 @@ class _Evaluator:
         return Trial(change, copy.deepcopy(d), cost, res, float(loss.mean()), float(np.max(loss)), ok)
 
 
-def autotune(model: str, tolerance: float = 0.002, spills: int = 200, step: int = 2, min_frac: int = 2,
-             threads: int = 1, progress: bool = False) -> TuneResult:
+def autotune(
+    model: str,
+    tolerance: float = 0.002,
+    spills: int = 200,
+    step: int = 2,
+    min_frac: int = 2,
+    threads: int = 1,
+    progress: bool = False,
+) -> TuneResult:
     """Search per-class fraction bits and table sizes of `model` (a model.pt or builtin:NAME)."""
     controller = load_model(model).eval()
     base = build_ir(controller, HLSConfig(), "autotune", {})  # the converter's defaults
@@ -129,8 +141,11 @@ def autotune(model: str, tolerance: float = 0.002, spills: int = 200, step: int 
     def log(t: Trial) -> None:
         result.trials.append(t)
         if progress:
-            print(f"  {len(result.trials) - 1:3d} {t.change:28s} cost {t.cost:.4f} loss {t.loss_mean:+.5f} "
-                  f"{'kept' if t.accepted else '-'}", flush=True)
+            print(
+                f"  {len(result.trials) - 1:3d} {t.change:28s} cost {t.cost:.4f} loss {t.loss_mean:+.5f} "
+                f"{'kept' if t.accepted else '-'}",
+                flush=True,
+            )
 
     first = ev("start (converter defaults)", design, float("inf"), None)
     first.accepted = True

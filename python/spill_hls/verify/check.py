@@ -31,9 +31,9 @@ class VerifyResult:
     name: str
     spills: int
     tolerance: float
-    sdf_float: np.ndarray       # (spills,)
+    sdf_float: np.ndarray  # (spills,)
     sdf_fixed: np.ndarray
-    action_float: np.ndarray    # (spills, T)
+    action_float: np.ndarray  # (spills, T)
     action_fixed: np.ndarray
     intensity_float: np.ndarray
     intensity_fixed: np.ndarray
@@ -74,22 +74,43 @@ class VerifyResult:
         """The --json object (and report.json's top level)."""
         f, x = summarize(torch.as_tensor(self.sdf_float)), summarize(torch.as_tensor(self.sdf_fixed))
         d: dict[str, Any] = {
-            "project": self.project, "name": self.name, "spills": self.spills,
+            "project": self.project,
+            "name": self.name,
+            "spills": self.spills,
             "csim_checked": self.bit is not None,
             "bit_exact": None if self.bit is None else self.bit.bit_exact,
             "csim_spills": None if self.bit is None else self.bit.spills,
             "csim_mismatches": None if self.bit is None else self.bit.mismatches,
             "first_mismatch": (None if self.bit is None or self.bit.bit_exact else vars(self.bit.first[0])),
-            "sdf_float_mean": f[0], "sdf_float_std": f[1], "sdf_fixed_mean": x[0], "sdf_fixed_std": x[1],
-            "sdf_loss_mean": float(self.sdf_loss.mean()), "sdf_loss_max": float(self.sdf_loss.max()),
-            "sdf_loss_worst_spill": self.worst_spill, "tolerance": self.tolerance,
+            "sdf_float_mean": f[0],
+            "sdf_float_std": f[1],
+            "sdf_fixed_mean": x[0],
+            "sdf_fixed_std": x[1],
+            "sdf_loss_mean": float(self.sdf_loss.mean()),
+            "sdf_loss_max": float(self.sdf_loss.max()),
+            "sdf_loss_worst_spill": self.worst_spill,
+            "tolerance": self.tolerance,
             "overflows": self.overflow_total,
-            "overflows_by_tensor": {k: {"saturations": s, "wraps": w} for k, (s, w) in self.overflows.items()
-                                    if s or w},
+            "overflows_by_tensor": {
+                k: {"saturations": s, "wraps": w} for k, (s, w) in self.overflows.items() if s or w
+            },
         }
         if self.estimate is not None:
-            for k in ("latency_cycles", "latency_us", "budget_us", "dsp", "lut", "ff", "bram", "lutram",
-                      "part", "clock_period_ns", "share", "units", "error_bands"):
+            for k in (
+                "latency_cycles",
+                "latency_us",
+                "budget_us",
+                "dsp",
+                "lut",
+                "ff",
+                "bram",
+                "lutram",
+                "part",
+                "clock_period_ns",
+                "share",
+                "units",
+                "error_bands",
+            ):
                 if k in self.estimate:
                     d[k] = self.estimate[k]
             d["layers"] = self.estimate.get("layers")
@@ -115,15 +136,22 @@ def float_model(ir: IR, project: Path) -> tuple[TorchController, list[str]]:
             continue
         digest = hashlib.sha256(path.read_bytes()).hexdigest()
         if ir.source.get("sha256") and digest != ir.source["sha256"]:
-            raise SpillHlsError(f"{path} has changed since the project was converted (sha256 differs); "
-                                "convert it again")
+            raise SpillHlsError(
+                f"{path} has changed since the project was converted (sha256 differs); convert it again"
+            )
         notes.append(f"float model: {c}" + (f" (copy of {src})" if c == candidates[0] else ""))
         return load_model(c), notes
     raise SpillHlsError(f"the source model {src} of {project} is not found, nor its {MODEL_FILE}")
 
 
-def verify_project(project: str | Path, spills: int = 1000, tolerance: float = 0.005, csim_spills: int = 20,
-                   threads: int = 1, estimate: bool = True) -> VerifyResult:
+def verify_project(
+    project: str | Path,
+    spills: int = 1000,
+    tolerance: float = 0.005,
+    csim_spills: int = 20,
+    threads: int = 1,
+    estimate: bool = True,
+) -> VerifyResult:
     """Run every check of `spill-hls verify` on a project folder."""
     project = Path(project)
     ir = load_ir(project)
@@ -145,8 +173,18 @@ def verify_project(project: str | Path, spills: int = 1000, tolerance: float = 0
 
         est = estimate_to_dict(_estimate(ir))
     return VerifyResult(
-        project=str(project), name=ir.name, spills=spills, tolerance=tolerance,
-        sdf_float=ref.sdf.double().numpy(), sdf_fixed=fix.sdf.double().numpy(),
-        action_float=ref.action.double().numpy(), action_fixed=fix.action.double().numpy(),
-        intensity_float=ref.intensity.double().numpy(), intensity_fixed=fix.intensity.double().numpy(),
-        overflows=emu.overflows(), bit=bit, estimate=est, notes=notes + list(ir.warnings))
+        project=str(project),
+        name=ir.name,
+        spills=spills,
+        tolerance=tolerance,
+        sdf_float=ref.sdf.double().numpy(),
+        sdf_fixed=fix.sdf.double().numpy(),
+        action_float=ref.action.double().numpy(),
+        action_fixed=fix.action.double().numpy(),
+        intensity_float=ref.intensity.double().numpy(),
+        intensity_fixed=fix.intensity.double().numpy(),
+        overflows=emu.overflows(),
+        bit=bit,
+        estimate=est,
+        notes=notes + list(ir.warnings),
+    )

@@ -46,8 +46,10 @@ class BitAccuracy:
         if self.bit_exact:
             return f"bit-exact: {self.spills} spills x {self.steps} steps, every raw word equal"
         m = self.first[0]
-        return (f"NOT bit-exact: {self.mismatches} of {self.spills * self.steps} words differ; "
-                f"first at spill {m.spill}, step {m.step}: emulator {m.emulator}, csim {m.csim}")
+        return (
+            f"NOT bit-exact: {self.mismatches} of {self.spills * self.steps} words differ; "
+            f"first at spill {m.spill}, step {m.step}: emulator {m.emulator}, csim {m.csim}"
+        )
 
 
 def _cmake_home(build: Path) -> Path | None:
@@ -146,8 +148,9 @@ def compare(emulator_raw: np.ndarray, csim_raw: np.ndarray) -> BitAccuracy:
     return BitAccuracy(a.shape[0], a.shape[1], int(len(bad)), first)
 
 
-def check_bit_accuracy(project: str | Path, intensity: np.ndarray, emulator_raw: np.ndarray,
-                       build_type: str = "Release") -> BitAccuracy:
+def check_bit_accuracy(
+    project: str | Path, intensity: np.ndarray, emulator_raw: np.ndarray, build_type: str = "Release"
+) -> BitAccuracy:
     """Build (if needed) and run the project's csim on `intensity`; compare with the emulator's words."""
     exe = build_csim(project, build_type)
     return compare(emulator_raw, run_csim(exe, intensity))

@@ -26,9 +26,17 @@ def summary_lines(r: VerifyResult) -> list[str]:
         f"  SDF fixed  {s['sdf_fixed_mean']:.4f} +- {s['sdf_fixed_std']:.4f}",
         f"  SDF loss   mean {s['sdf_loss_mean']:+.5f}, worst {s['sdf_loss_max']:+.5f} "
         f"(spill {s['sdf_loss_worst_spill']}); tolerance {r.tolerance:g}",
-        f"  overflows  {s['overflows']}" + (
-            " (" + ", ".join(f"{k}: {v['saturations']} sat / {v['wraps']} wrap"
-                             for k, v in s["overflows_by_tensor"].items()) + ")" if s["overflows"] else ""),
+        f"  overflows  {s['overflows']}"
+        + (
+            " ("
+            + ", ".join(
+                f"{k}: {v['saturations']} sat / {v['wraps']} wrap"
+                for k, v in s["overflows_by_tensor"].items()
+            )
+            + ")"
+            if s["overflows"]
+            else ""
+        ),
         "  bit accuracy vs csim: " + (NOT_CHECKED if r.bit is None else r.bit.summary()),
     ]
     if r.estimate is not None:
@@ -41,17 +49,24 @@ def summary_lines(r: VerifyResult) -> list[str]:
             median, worst, _ = ERROR_BANDS[k]
             return f"median {100 * median:.0f} % / worst {100 * worst:.0f} %"
 
-        lines.append(f"  latency    {e['latency_cycles']} cycles at {e['clock_period_ns']:g} ns = "
-                     f"{e['latency_us']:.3f} us of {e['budget_us']:g} us (estimate, error {band('cycles')})")
-        lines.append(f"  resources  on {e['part']}, estimates; the rules' error on public hls4ml reports, "
-                     "median / worst:")
+        lines.append(
+            f"  latency    {e['latency_cycles']} cycles at {e['clock_period_ns']:g} ns = "
+            f"{e['latency_us']:.3f} us of {e['budget_us']:g} us (estimate, error {band('cycles')})"
+        )
+        lines.append(
+            f"  resources  on {e['part']}, estimates; the rules' error on public hls4ml reports, "
+            "median / worst:"
+        )
         for k, unit in (("dsp", u["dsp"]), ("lut", u["lut"]), ("ff", "FF"), ("bram", u["bram"])):
             lines.append(f"    {unit:<8} {e[k]:>8} ({100 * e['share'][k]:4.1f} %)  {band(k)}")
     if r.failures:
         lines.append("  FAIL: " + "; ".join(r.failures))
     else:  # a skipped csim is no evidence of bit accuracy: say so on the verdict line too
-        lines.append("  PASS" if r.bit is not None else "  PASS (SDF, latency, resources only; "
-                     "not checked against the csim)")
+        lines.append(
+            "  PASS"
+            if r.bit is not None
+            else "  PASS (SDF, latency, resources only; not checked against the csim)"
+        )
     return lines
 
 
@@ -74,8 +89,14 @@ def _markdown(r: VerifyResult) -> str:
         out += ["## Overflows", "", "| variable | saturations | wraps |", "|---|---|---|"]
         out += [f"| {k} | {s} | {w} |" for k, (s, w) in r.overflows.items() if s or w]
         out.append("")
-    out += ["## Figures", "", "![SDF per spill](verify_sdf.png)", "",
-            "![worst spill](verify_worst_spill.png)", ""]
+    out += [
+        "## Figures",
+        "",
+        "![SDF per spill](verify_sdf.png)",
+        "",
+        "![worst spill](verify_worst_spill.png)",
+        "",
+    ]
     if r.notes:
         out += ["## Notes", "", *[f"- {n}" for n in r.notes], ""]
     return "\n".join(out)

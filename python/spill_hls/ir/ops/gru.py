@@ -69,8 +69,10 @@ class GRU(Op):
     def check(self, ir: IR, n_in: int) -> None:
         h = self.hidden
         rr = self.recurrent_reuse_factor
-        check(rr is None or 1 <= rr <= MAX_REUSE,
-              f"{self.name}: recurrent reuse factor {rr} outside [1, {MAX_REUSE}]")
+        check(
+            rr is None or 1 <= rr <= MAX_REUSE,
+            f"{self.name}: recurrent reuse factor {rr} outside [1, {MAX_REUSE}]",
+        )
         check(n_in == self.n_in and ir.tensor(self.output).size == h, f"{self.name}: sizes")
         check(ir.tensor(self.output).role == "state", f"{self.name}: hidden state must be a state tensor")
         for k, shape in (
