@@ -3,8 +3,9 @@
 // tables named, precisions as strings, constants with their raw words); numpy batches in and out.
 // Every field that takes part in the arithmetic is required: a missing, null or mistyped one is a
 // ValueError naming it, never a default that would compute something else. Reuse factors set
-// pragmas and the estimate only (IR.md: they never change a value) and are not read. Precision strings are parsed by
-// the one parser, spill_hls.fixed.parse_format; each op reads its own fields (emulator/ops/<op>.hpp).
+// pragmas and the estimate only (IR.md: they never change a value) and are not read. Precision strings are
+// parsed by the one parser, spill_hls.fixed.parse_format; each op reads its own fields
+// (emulator/ops/<op>.hpp).
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -29,7 +30,8 @@ using Names = std::map<std::string, int>;
 /// The fields of one ir.json object, read by name; `where` names the object in every refusal.
 class Fields {
   public:
-    Fields(const py::handle& h, std::string where, const Names* tensors = nullptr, const Names* tables = nullptr)
+    Fields(const py::handle& h, std::string where, const Names* tensors = nullptr,
+           const Names* tables = nullptr)
         : where_(std::move(where)), tensors_(tensors), tables_(tables) {
         if (!py::isinstance<py::dict>(h)) throw py::value_error(where_ + ": expected a mapping");
         d_ = py::reinterpret_borrow<py::dict>(h);
@@ -79,12 +81,19 @@ class Fields {
         if (!py::isinstance<py::str>(v)) fail(k, "a precision must be a string like 'ap_fixed<16,6>'");
         FormatTuple t;
         try {
-            t = py::module_::import("spill_hls.fixed").attr("parse_format")(v).attr("spec").cast<FormatTuple>();
+            t = py::module_::import("spill_hls.fixed")
+                    .attr("parse_format")(v)
+                    .attr("spec")
+                    .cast<FormatTuple>();
         } catch (py::error_already_set& e) {
             fail(k, py::str(e.value()).cast<std::string>());
         }
-        Format f{std::get<0>(t), std::get<1>(t), std::get<2>(t), spill_hls::fx::QMode(std::get<3>(t)),
-                 spill_hls::fx::OMode(std::get<4>(t)), std::get<5>(t)};
+        Format f{std::get<0>(t),
+                 std::get<1>(t),
+                 std::get<2>(t),
+                 spill_hls::fx::QMode(std::get<3>(t)),
+                 spill_hls::fx::OMode(std::get<4>(t)),
+                 std::get<5>(t)};
         if (const char* e = spill_hls::fx::format_error(f)) fail(k, e);
         return f;
     }
@@ -110,7 +119,8 @@ class Fields {
     int table(const char* k) const { return ref(k, tables_, "table"); }
     std::vector<int> tensor_list(const char* k) const {
         std::vector<int> out;
-        for (const std::string& n : as<std::vector<std::string>>(k)) out.push_back(lookup(k, tensors_, "tensor", n));
+        for (const std::string& n : as<std::vector<std::string>>(k))
+            out.push_back(lookup(k, tensors_, "tensor", n));
         return out;
     }
 
@@ -153,7 +163,8 @@ Program to_program(const py::handle& h) {
         s.size = t.integer("size");
         s.precision = t.precision("precision");
         s.role = t.text("role");
-        if (!tensors.emplace(s.name, int(p.tensors.size())).second) t.fail("name", "a second tensor of this name");
+        if (!tensors.emplace(s.name, int(p.tensors.size())).second)
+            t.fail("name", "a second tensor of this name");
         p.tensors.push_back(s);
     }
     for (const auto& th : top.list("tables")) {
@@ -162,11 +173,13 @@ Program to_program(const py::handle& h) {
         const Fields t(th, "table " + s.name);
         s.size = t.integer("size");
         const double r = t.number("range");
-        if (!(r >= 1 && r <= double(1 << 30) && double(int(r)) == r)) t.fail("range", "not an integer in [1, 2^30]");
+        if (!(r >= 1 && r <= double(1 << 30) && double(int(r)) == r))
+            t.fail("range", "not an integer in [1, 2^30]");
         s.range = int(r);
         s.index_precision = t.precision("index_precision");
         s.values = t.constant("values");
-        if (!tables.emplace(s.name, int(p.tables.size())).second) t.fail("name", "a second table of this name");
+        if (!tables.emplace(s.name, int(p.tables.size())).second)
+            t.fail("name", "a second table of this name");
         p.tables.push_back(s);
     }
     for (const auto& lh : top.list("layers")) {
@@ -217,7 +230,8 @@ py::tuple step(Emulator& em, InD s) {
 py::dict counters(Emulator& em) {
     py::dict d;
     const Counters& c = em.counters();
-    for (size_t i = 0; i < c.names.size(); ++i) d[py::str(c.names[i])] = py::make_tuple(c.saturations[i], c.wraps[i]);
+    for (size_t i = 0; i < c.names.size(); ++i)
+        d[py::str(c.names[i])] = py::make_tuple(c.saturations[i], c.wraps[i]);
     return d;
 }
 
@@ -239,7 +253,8 @@ void bind_emulator(pybind11::module_& m) {
              "The emulator of an IR's mapping (spill_hls.ir.IR.to_dict(), the ir.json schema).")
         .def_property_readonly("batch", &Emulator::batch)
         .def("reset", &Emulator::reset, py::arg("spills"), "Clear the state of the listed spills.")
-        .def("step", &step, py::arg("s"), "Advance every spill one tick: s (batch,) -> (action float64, raw int64).")
+        .def("step", &step, py::arg("s"),
+             "Advance every spill one tick: s (batch,) -> (action float64, raw int64).")
         .def("counters", &counters, "{variable: (saturations, wraps)} since the last clear.")
         .def("clear_counters", [](Emulator& em) { em.counters().clear(); })
         .def_property("misround", &Emulator::misround, &Emulator::set_misround,

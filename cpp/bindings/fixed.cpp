@@ -21,8 +21,11 @@ namespace {
 using FormatTuple = std::tuple<int, int, bool, int, int, int>;  // W, I, signed, q, o, N
 
 Format to_format(const FormatTuple& t) {
-    Format f{std::get<0>(t), std::get<1>(t), std::get<2>(t),
-             spill_hls::fx::QMode(std::get<3>(t)), spill_hls::fx::OMode(std::get<4>(t)),
+    Format f{std::get<0>(t),
+             std::get<1>(t),
+             std::get<2>(t),
+             spill_hls::fx::QMode(std::get<3>(t)),
+             spill_hls::fx::OMode(std::get<4>(t)),
              std::get<5>(t)};
     if (const char* e = spill_hls::fx::format_error(f)) throw py::value_error(e);
     return f;
@@ -113,14 +116,17 @@ py::array_t<double> raw_to_double(InI raw, const FormatTuple& ft) {
     if (f.W > 64) throw py::value_error("raw integers are limited to 64 bits");
     auto out = like<double>(raw);
     for (py::ssize_t i = 0; i < raw.size(); ++i)
-        out.mutable_data()[i] = spill_hls::fx::bits_to_double(
-            u128((unsigned long long)raw.data()[i]), f.W, f.F(), f.S);
+        out.mutable_data()[i] =
+            spill_hls::fx::bits_to_double(u128((unsigned long long)raw.data()[i]), f.W, f.F(), f.S);
     return out;
 }
 
 py::object format_error(const FormatTuple& ft) {
-    Format f{std::get<0>(ft), std::get<1>(ft), std::get<2>(ft),
-             spill_hls::fx::QMode(std::get<3>(ft)), spill_hls::fx::OMode(std::get<4>(ft)),
+    Format f{std::get<0>(ft),
+             std::get<1>(ft),
+             std::get<2>(ft),
+             spill_hls::fx::QMode(std::get<3>(ft)),
+             spill_hls::fx::OMode(std::get<4>(ft)),
              std::get<5>(ft)};
     const char* e = spill_hls::fx::format_error(f);
     return e ? py::object(py::str(e)) : py::object(py::none());
@@ -132,15 +138,15 @@ namespace spill_hls {
 void bind_fixed(pybind11::module_& m) {
     auto f = m.def_submodule("fixed", "fixed-point core (run-time quantiser)");
     f.doc() = "Formats are tuples (W, I, signed, q, o, N) with the vendor's mode numbers.";
-    f.def("quantize_raw", &quantize_raw, py::arg("x"), py::arg("format"),
-          py::arg("general") = false,
+    f.def("quantize_raw", &quantize_raw, py::arg("x"), py::arg("format"), py::arg("general") = false,
           "Quantise doubles to raw integers: int64 for W <= 64, else (low 64 bits as uint64, "
           "high 64 bits as int64). general=True forces the general path (tests).");
     f.def("quantize", &quantize, py::arg("x"), py::arg("format"), py::arg("general") = false,
           "Quantise doubles; returns the represented values (nearest double). general=True "
           "forces the general path (tests).");
-    f.def("fast_format", [](const FormatTuple& ft) { return fx::fast_format(to_format(ft)); },
-          py::arg("format"), "Does quantize take the fast path for this format?");
+    f.def(
+        "fast_format", [](const FormatTuple& ft) { return fx::fast_format(to_format(ft)); },
+        py::arg("format"), "Does quantize take the fast path for this format?");
     f.def("convert_raw", &convert_raw, py::arg("raw"), py::arg("src"), py::arg("dst"),
           "Fixed-to-fixed assignment of raw integers; returns (lo, hi) halves.");
     f.def("raw_to_double", &raw_to_double, py::arg("raw"), py::arg("format"));

@@ -165,8 +165,15 @@ class Mac {
     Mac() = default;
     Mac(const Const& w, const Const& b, const Format& accum, const Format& x, int n_out_, int n_in_,
         int counter, const std::string& where)
-        : n_out(n_out_), n_in(n_in_), wf_(w.precision), bf_(b.raw.empty() ? w.precision : b.precision), af_(accum), xf_(x),
-          w_(w.raw), b_(b.raw), counter_(counter) {
+        : n_out(n_out_),
+          n_in(n_in_),
+          wf_(w.precision),
+          bf_(b.raw.empty() ? w.precision : b.precision),
+          af_(accum),
+          xf_(x),
+          w_(w.raw),
+          b_(b.raw),
+          counter_(counter) {
         if (int(w_.size()) != n_out * n_in) throw std::invalid_argument(where + ": weight size");
         if (b_.empty()) b_.assign(n_out, 0);
         if (int(b_.size()) != n_out) throw std::invalid_argument(where + ": bias size");

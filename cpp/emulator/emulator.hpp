@@ -35,10 +35,12 @@ class Emulator {
         c_s_ = counters_.add("s");
         c_out_ = counters_.add("output");
         e_ = find("e");
-        if (p_.tensors[e_].precision.W != p_.input_precision.W || p_.tensors[e_].precision.I != p_.input_precision.I)
+        if (p_.tensors[e_].precision.W != p_.input_precision.W ||
+            p_.tensors[e_].precision.I != p_.input_precision.I)
             throw std::invalid_argument("tensor e must hold the input precision");
         for (const auto& tb : p_.tables) {
-            if (int(tb.values.raw.size()) != tb.size) throw std::invalid_argument("table " + tb.name + ": size");
+            if (int(tb.values.raw.size()) != tb.size)
+                throw std::invalid_argument("table " + tb.name + ": size");
             const Format& ix = tb.index_precision;
             if (tb.size < 2 || ix.S || ix.W > 30 || (int64_t(1) << ix.W) != tb.size)
                 throw std::invalid_argument("table " + tb.name + ": index format");
@@ -46,7 +48,8 @@ class Emulator {
         for (const auto& ly : p_.layers) build(ly);
         chk(p_.output.source, "output source");
         if (p_.output.feedback >= 0) chk(p_.output.feedback, "output feedback");
-        if (p_.output.precision.W > 53 || !p_.output.precision.S) throw std::invalid_argument("output format");
+        if (p_.output.precision.W > 53 || !p_.output.precision.S)
+            throw std::invalid_argument("output format");
         scratch_ = std::max(scratch_, 16);
     }
 
@@ -145,7 +148,8 @@ class Emulator {
         for (int b = b0; b < b1; ++b) {
             const i128 sq = q.from_double(inf, s[b], c_s_);
             data_[e_][b] = int64_t(q(inf, sub(Val{sq, inf.F()}, Val{1, 0}), e_));
-            Tick tick{p_.tensors, p_.tables, p_.output, data_, b, q, acc.data(), acc2.data(), tmp.data(), gate.data()};
+            Tick tick{p_.tensors, p_.tables,  p_.output,   data_,      b,
+                      q,          acc.data(), acc2.data(), tmp.data(), gate.data()};
             for (size_t li = 0; li < layers_.size(); ++li) {
                 const LayerSpec& ly = p_.layers[li];
                 int n = 0;  // gather the inputs (one precision: a copy)

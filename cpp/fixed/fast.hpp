@@ -26,8 +26,7 @@ constexpr int kFastMaxWidth = 53;
 
 /// Can the fast path take format f? (otherwise every value goes through quantise_double)
 constexpr bool fast_format(const Format& f) {
-    return format_error(f) == nullptr && f.W <= kFastMaxWidth && f.F() >= -1022 &&
-           f.F() <= 1022;
+    return format_error(f) == nullptr && f.W <= kFastMaxWidth && f.F() >= -1022 && f.F() <= 1022;
 }
 
 /// How the vector loop treats an out-of-range quantised integer: clamp to the rails (AP_SAT,
@@ -38,9 +37,9 @@ enum OverflowClass : int { kClamp = 0, kZero, kScalar };
 struct FastFormat {
     Format f;
     double scale = 1, scale2 = 1, inv_scale = 1;  // 2^F, 2^(F+1), 2^-F (all normal doubles)
-    int64_t kmax = 0, kmin = 0;  // kmin: quantised integers below it are "under"
-    double kmax_d = 0, kmin_d = 0;  // the same as doubles (exact: W <= 53)
-    double rail_hi = 0, rail_lo = 0;  // AP_SAT / AP_SAT_SYM results above kmax and below kmin
+    int64_t kmax = 0, kmin = 0;                   // kmin: quantised integers below it are "under"
+    double kmax_d = 0, kmin_d = 0;                // the same as doubles (exact: W <= 53)
+    double rail_hi = 0, rail_lo = 0;              // AP_SAT / AP_SAT_SYM results above kmax and below kmin
     int oc = kScalar;
 
     explicit FastFormat(const Format& g) : f(g) {
@@ -93,7 +92,7 @@ static_assert(round_up_bits_agree<RND>() && round_up_bits_agree<RND_ZERO>() &&
 template <QMode Q, bool NegF>
 inline bool fast_raw(const FastFormat& ff, double x, int64_t& out) {
     constexpr uint64_t kLimit = uint64_t(1023 + 63) << 52;  // bits of 2^63
-    const double y2 = x * ff.scale2;  // 2 x 2^F: exact unless it left [2^-1074, 2^63)
+    const double y2 = x * ff.scale2;                        // 2 x 2^F: exact unless it left [2^-1074, 2^63)
     uint64_t b;
     __builtin_memcpy(&b, &y2, sizeof b);
     const uint64_t neg = b >> 63;
@@ -161,9 +160,8 @@ template <QMode Q, bool NegF, int OC>
     const __m128d neg = _mm_cmplt_pd(y, _mm_setzero_pd());  // -0 rounds to 0 in every mode
     const __m128d a = _mm_andnot_pd(sgn, y);
     __m128d ok = _mm_cmplt_pd(a, _mm_set1_pd(0x1p51));  // false for NaN and infinity
-    if constexpr (NegF)  // a zero y from a nonzero x underflowed
-        ok = _mm_and_pd(ok, _mm_or_pd(_mm_cmpneq_pd(a, _mm_setzero_pd()),
-                                      _mm_cmpeq_pd(x, _mm_setzero_pd())));
+    if constexpr (NegF)                                 // a zero y from a nonzero x underflowed
+        ok = _mm_and_pd(ok, _mm_or_pd(_mm_cmpneq_pd(a, _mm_setzero_pd()), _mm_cmpeq_pd(x, _mm_setzero_pd())));
     const __m128d big = _mm_set1_pd(0x1p52);
     const __m128d n = _mm_sub_pd(_mm_add_pd(a, big), big);
     const __m128d fl = _mm_sub_pd(n, _mm_and_pd(_mm_cmpgt_pd(n, a), one));
@@ -197,7 +195,6 @@ template <QMode Q, bool NegF, int OC>
     return ok;
 }
 
-
 /// Quantise n doubles of a fast format to raw integers (sign-extended int64).
 template <QMode Q, bool NegF, int OC>
 void fast_raw_loop(const FastFormat& fmt, const double* in, int64_t* out, long n) {
@@ -208,11 +205,9 @@ void fast_raw_loop(const FastFormat& fmt, const double* in, int64_t* out, long n
         __m128d k;
         const __m128d ok = vec_k<Q, NegF, OC>(ff, in + i, k);
         // |k| < 2^51: its integer is the low mantissa bits of k + 1.5 2^52, less those of 1.5 2^52
-        const __m128i r = _mm_sub_epi64(_mm_castpd_si128(_mm_add_pd(k, magic)),
-                                        _mm_castpd_si128(magic));
+        const __m128i r = _mm_sub_epi64(_mm_castpd_si128(_mm_add_pd(k, magic)), _mm_castpd_si128(magic));
         _mm_storeu_si128(reinterpret_cast<__m128i*>(out + i), r);
-        if (__builtin_expect(_mm_movemask_pd(ok) != 3, 0))
-            scalar_raw_loop<Q, NegF>(ff, in + i, out + i, 2);
+        if (__builtin_expect(_mm_movemask_pd(ok) != 3, 0)) scalar_raw_loop<Q, NegF>(ff, in + i, out + i, 2);
     }
     scalar_raw_loop<Q, NegF>(ff, in + i, out + i, n - i);
 }
@@ -228,8 +223,7 @@ void fast_value_loop(const FastFormat& fmt, const double* in, double* out, long 
         const __m128d ok = vec_k<Q, NegF, OC>(ff, in + i, k);
         // -0 + 0 = +0, as the general path gives
         _mm_storeu_pd(out + i, _mm_mul_pd(_mm_add_pd(k, _mm_setzero_pd()), inv));
-        if (__builtin_expect(_mm_movemask_pd(ok) != 3, 0))
-            scalar_value_loop<Q, NegF>(ff, in + i, out + i, 2);
+        if (__builtin_expect(_mm_movemask_pd(ok) != 3, 0)) scalar_value_loop<Q, NegF>(ff, in + i, out + i, 2);
     }
     scalar_value_loop<Q, NegF>(ff, in + i, out + i, n - i);
 }
@@ -259,12 +253,15 @@ template <QMode Q, class Out>
 void fast_loop(const FastFormat& ff, const double* in, Out* out, long n) {
     const bool negf = ff.f.F() < 0;
     switch (ff.oc) {
-        case kClamp: return negf ? fast_loop3<Q, true, kClamp>(ff, in, out, n)
-                                 : fast_loop3<Q, false, kClamp>(ff, in, out, n);
-        case kZero: return negf ? fast_loop3<Q, true, kZero>(ff, in, out, n)
-                                : fast_loop3<Q, false, kZero>(ff, in, out, n);
-        default: return negf ? fast_loop3<Q, true, kScalar>(ff, in, out, n)
-                             : fast_loop3<Q, false, kScalar>(ff, in, out, n);
+        case kClamp:
+            return negf ? fast_loop3<Q, true, kClamp>(ff, in, out, n)
+                        : fast_loop3<Q, false, kClamp>(ff, in, out, n);
+        case kZero:
+            return negf ? fast_loop3<Q, true, kZero>(ff, in, out, n)
+                        : fast_loop3<Q, false, kZero>(ff, in, out, n);
+        default:
+            return negf ? fast_loop3<Q, true, kScalar>(ff, in, out, n)
+                        : fast_loop3<Q, false, kScalar>(ff, in, out, n);
     }
 }
 

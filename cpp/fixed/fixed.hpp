@@ -95,7 +95,8 @@ class RangeRef {
     template <class V, std::enable_if_t<is_cint_v<V> || is_num_v<V>, int> = 0>
     constexpr RangeRef& operator=(const V& v) {
         u128 x;
-        if constexpr (is_num_v<V>) x = v.bits(); else x = u128(v);
+        if constexpr (is_num_v<V>) x = v.bits();
+        else x = u128(v);
         if (empty()) return *this;
         const u128 m = low_mask(hi_ - lo_ + 1) << lo_;
         t_->set_bits((t_->bits() & ~m) | ((x << lo_) & m));
@@ -131,9 +132,8 @@ class Num {
     static constexpr bool is_signed = S, is_int = IsInt;
     static constexpr Format format{W, I, S, Q, O, N};
     /// The raw integer, sign- or zero-extended from W bits (public, as hls4ml-style code uses .V).
-    using raw_t = std::conditional_t<
-        (W <= 64), std::conditional_t<S, long long, unsigned long long>,
-        std::conditional_t<S, i128, u128>>;
+    using raw_t = std::conditional_t<(W <= 64), std::conditional_t<S, long long, unsigned long long>,
+                                     std::conditional_t<S, i128, u128>>;
     raw_t V = 0;
 
     constexpr Num() = default;
@@ -169,8 +169,9 @@ class Num {
     float to_float() const { return float(to_double()); }
     /// Integer part, truncated toward zero (as the vendor's to_int), as a 128-bit integer.
     constexpr i128 to_i128() const {
-        return extend(quantise(Format{128, 128, true, TRN_ZERO, WRAP, 0},
-                               exact_from_bits(bits(), W, W - I, S)), 128, true);
+        return extend(
+            quantise(Format{128, 128, true, TRN_ZERO, WRAP, 0}, exact_from_bits(bits(), W, W - I, S)), 128,
+            true);
     }
     constexpr int to_int() const { return int(to_i128()); }
     constexpr unsigned to_uint() const { return unsigned(to_i128()); }
@@ -182,9 +183,11 @@ class Num {
     constexpr bool is_neg() const { return S && ((bits() >> (W - 1)) & 1); }
     constexpr int length() const { return W; }
     /// Fixed types convert implicitly to double, integer types to long long / unsigned long long.
-    using implicit_t = std::conditional_t<IsInt, std::conditional_t<S, long long, unsigned long long>, double>;
+    using implicit_t =
+        std::conditional_t<IsInt, std::conditional_t<S, long long, unsigned long long>, double>;
     operator implicit_t() const {
-        if constexpr (IsInt) return implicit_t(to_i128()); else return to_double();
+        if constexpr (IsInt) return implicit_t(to_i128());
+        else return to_double();
     }
 
     // bit and range access (the raw bits, LSB = bit 0)
@@ -218,35 +221,67 @@ class Num {
         return from_raw(sh >= 128 ? 0 : bits() >> sh);
     }
     template <class T, std::enable_if_t<is_num_v<T>, int> = 0>
-    constexpr Num operator<<(const T& sh) const { return *this << int(sh.to_i128()); }
+    constexpr Num operator<<(const T& sh) const {
+        return *this << int(sh.to_i128());
+    }
     template <class T, std::enable_if_t<is_num_v<T>, int> = 0>
-    constexpr Num operator>>(const T& sh) const { return *this >> int(sh.to_i128()); }
+    constexpr Num operator>>(const T& sh) const {
+        return *this >> int(sh.to_i128());
+    }
     template <class T>
-    constexpr Num& operator<<=(const T& sh) { return *this = *this << sh; }
+    constexpr Num& operator<<=(const T& sh) {
+        return *this = *this << sh;
+    }
     template <class T>
-    constexpr Num& operator>>=(const T& sh) { return *this = *this >> sh; }
+    constexpr Num& operator>>=(const T& sh) {
+        return *this = *this >> sh;
+    }
 
     // compound assignment: full-precision operation, then quantise into this type
     template <class T>
-    constexpr Num& operator+=(const T& o) { return *this = Num(*this + detail::addend<Num>(o)); }
+    constexpr Num& operator+=(const T& o) {
+        return *this = Num(*this + detail::addend<Num>(o));
+    }
     template <class T>
-    constexpr Num& operator-=(const T& o) { return *this = Num(*this - detail::addend<Num>(o)); }
+    constexpr Num& operator-=(const T& o) {
+        return *this = Num(*this - detail::addend<Num>(o));
+    }
     template <class T>
-    constexpr Num& operator*=(const T& o) { return *this = Num(*this * o); }
+    constexpr Num& operator*=(const T& o) {
+        return *this = Num(*this * o);
+    }
     template <class T>
-    constexpr Num& operator/=(const T& o) { return *this = Num(*this / o); }
+    constexpr Num& operator/=(const T& o) {
+        return *this = Num(*this / o);
+    }
     template <class T>
-    constexpr Num& operator%=(const T& o) { return *this = Num(*this % o); }
+    constexpr Num& operator%=(const T& o) {
+        return *this = Num(*this % o);
+    }
     template <class T>
-    constexpr Num& operator&=(const T& o) { return *this = Num(*this & o); }
+    constexpr Num& operator&=(const T& o) {
+        return *this = Num(*this & o);
+    }
     template <class T>
-    constexpr Num& operator|=(const T& o) { return *this = Num(*this | o); }
+    constexpr Num& operator|=(const T& o) {
+        return *this = Num(*this | o);
+    }
     template <class T>
-    constexpr Num& operator^=(const T& o) { return *this = Num(*this ^ o); }
+    constexpr Num& operator^=(const T& o) {
+        return *this = Num(*this ^ o);
+    }
     constexpr Num& operator++() { return *this += 1; }
     constexpr Num& operator--() { return *this -= 1; }
-    constexpr Num operator++(int) { Num t = *this; *this += 1; return t; }
-    constexpr Num operator--(int) { Num t = *this; *this -= 1; return t; }
+    constexpr Num operator++(int) {
+        Num t = *this;
+        *this += 1;
+        return t;
+    }
+    constexpr Num operator--(int) {
+        Num t = *this;
+        *this -= 1;
+        return t;
+    }
 };
 
 // ---- result types ---------------------------------------------------------------------------
@@ -334,15 +369,13 @@ constexpr typename Res<A, B>::logic operator^(const A& a, const B& b) {
 }
 
 /// Integer division and remainder (integer types only; C semantics, truncation toward zero).
-template <class A, class B,
-          std::enable_if_t<is_num_v<A> && is_num_v<B> && A::is_int && B::is_int, int> = 0>
-constexpr Int<cmax(A::width + B::is_signed, 1), A::is_signed || B::is_signed> operator/(
-    const A& a, const B& b) {
+template <class A, class B, std::enable_if_t<is_num_v<A> && is_num_v<B> && A::is_int && B::is_int, int> = 0>
+constexpr Int<cmax(A::width + B::is_signed, 1), A::is_signed || B::is_signed> operator/(const A& a,
+                                                                                        const B& b) {
     using R = Int<cmax(A::width + B::is_signed, 1), A::is_signed || B::is_signed>;
     return R(a.to_i128() / b.to_i128());
 }
-template <class A, class B,
-          std::enable_if_t<is_num_v<A> && is_num_v<B> && A::is_int && B::is_int, int> = 0>
+template <class A, class B, std::enable_if_t<is_num_v<A> && is_num_v<B> && A::is_int && B::is_int, int> = 0>
 constexpr Int<B::width, A::is_signed> operator%(const A& a, const B& b) {
     // x % -1 is 0; computed directly, since INT128_MIN % -1 overflows in C++
     if (B::is_signed && b.to_i128() == -1) return Int<B::width, A::is_signed>(0);
@@ -371,17 +404,27 @@ constexpr int compare(const A& a, const B& b) {
     return xn ? -c : c;
 }
 
-#define SPILL_HLS_FX_CMP(op)                                                                  \
-    template <class A, class B, std::enable_if_t<is_num_v<A> && is_num_v<B>, int> = 0>       \
-    constexpr bool operator op(const A& a, const B& b) { return compare(a, b) op 0; }        \
-    template <class A, class T, std::enable_if_t<is_num_v<A> && is_cint_v<T>, int> = 0>      \
-    constexpr bool operator op(const A& a, T b) { return compare(a, int_of<T>(b)) op 0; }    \
-    template <class A, class T, std::enable_if_t<is_num_v<A> && is_cint_v<T>, int> = 0>      \
-    constexpr bool operator op(T b, const A& a) { return compare(int_of<T>(b), a) op 0; }    \
-    template <class A, class T, std::enable_if_t<is_num_v<A> && is_cfloat_v<T>, int> = 0>    \
-    bool operator op(const A& a, T b) { return a.to_double() op double(b); }                 \
-    template <class A, class T, std::enable_if_t<is_num_v<A> && is_cfloat_v<T>, int> = 0>    \
-    bool operator op(T b, const A& a) { return double(b) op a.to_double(); }
+#define SPILL_HLS_FX_CMP(op)                                                              \
+    template <class A, class B, std::enable_if_t<is_num_v<A> && is_num_v<B>, int> = 0>    \
+    constexpr bool operator op(const A& a, const B& b) {                                  \
+        return compare(a, b) op 0;                                                        \
+    }                                                                                     \
+    template <class A, class T, std::enable_if_t<is_num_v<A> && is_cint_v<T>, int> = 0>   \
+    constexpr bool operator op(const A& a, T b) {                                         \
+        return compare(a, int_of<T>(b)) op 0;                                             \
+    }                                                                                     \
+    template <class A, class T, std::enable_if_t<is_num_v<A> && is_cint_v<T>, int> = 0>   \
+    constexpr bool operator op(T b, const A& a) {                                         \
+        return compare(int_of<T>(b), a) op 0;                                             \
+    }                                                                                     \
+    template <class A, class T, std::enable_if_t<is_num_v<A> && is_cfloat_v<T>, int> = 0> \
+    bool operator op(const A& a, T b) {                                                   \
+        return a.to_double() op double(b);                                                \
+    }                                                                                     \
+    template <class A, class T, std::enable_if_t<is_num_v<A> && is_cfloat_v<T>, int> = 0> \
+    bool operator op(T b, const A& a) {                                                   \
+        return double(b) op a.to_double();                                                \
+    }
 SPILL_HLS_FX_CMP(==)
 SPILL_HLS_FX_CMP(!=)
 SPILL_HLS_FX_CMP(<)
@@ -391,16 +434,24 @@ SPILL_HLS_FX_CMP(>=)
 #undef SPILL_HLS_FX_CMP
 
 // Mixed operations: a C integer is an ap_int of its width; a float or double makes it double.
-#define SPILL_HLS_FX_MIXED(op)                                                                \
-    template <class A, class T, std::enable_if_t<is_num_v<A> && is_cint_v<T>, int> = 0>      \
-    constexpr auto operator op(const A& a, T b) { return a op int_of<T>(b); }                \
-    template <class A, class T, std::enable_if_t<is_num_v<A> && is_cint_v<T>, int> = 0>      \
-    constexpr auto operator op(T b, const A& a) { return int_of<T>(b) op a; }
-#define SPILL_HLS_FX_FLOAT(op)                                                                \
-    template <class A, class T, std::enable_if_t<is_num_v<A> && is_cfloat_v<T>, int> = 0>    \
-    double operator op(const A& a, T b) { return a.to_double() op double(b); }               \
-    template <class A, class T, std::enable_if_t<is_num_v<A> && is_cfloat_v<T>, int> = 0>    \
-    double operator op(T b, const A& a) { return double(b) op a.to_double(); }
+#define SPILL_HLS_FX_MIXED(op)                                                          \
+    template <class A, class T, std::enable_if_t<is_num_v<A> && is_cint_v<T>, int> = 0> \
+    constexpr auto operator op(const A& a, T b) {                                       \
+        return a op int_of<T>(b);                                                       \
+    }                                                                                   \
+    template <class A, class T, std::enable_if_t<is_num_v<A> && is_cint_v<T>, int> = 0> \
+    constexpr auto operator op(T b, const A& a) {                                       \
+        return int_of<T>(b) op a;                                                       \
+    }
+#define SPILL_HLS_FX_FLOAT(op)                                                            \
+    template <class A, class T, std::enable_if_t<is_num_v<A> && is_cfloat_v<T>, int> = 0> \
+    double operator op(const A& a, T b) {                                                 \
+        return a.to_double() op double(b);                                                \
+    }                                                                                     \
+    template <class A, class T, std::enable_if_t<is_num_v<A> && is_cfloat_v<T>, int> = 0> \
+    double operator op(T b, const A& a) {                                                 \
+        return double(b) op a.to_double();                                                \
+    }
 SPILL_HLS_FX_MIXED(*)
 SPILL_HLS_FX_MIXED(+)
 SPILL_HLS_FX_MIXED(-)

@@ -26,8 +26,8 @@ enum QMode : int { RND = 0, RND_ZERO, RND_MIN_INF, RND_INF, RND_CONV, TRN, TRN_Z
 /// Overflow modes, numbered as in the vendor's ap_o_mode.
 enum OMode : int { SAT = 0, SAT_ZERO, SAT_SYM, WRAP, WRAP_SM };
 
-constexpr int kMaxValueWidth = 64;   // widest type meant to hold a value
-constexpr int kMaxWidth = 128;       // widest intermediate (e.g. a 64 x 64 product)
+constexpr int kMaxValueWidth = 64;  // widest type meant to hold a value
+constexpr int kMaxWidth = 128;      // widest intermediate (e.g. a 64 x 64 product)
 
 /// A fixed-point format known at run time.
 struct Format {
@@ -102,12 +102,12 @@ constexpr Exact exact_from_bits(u128 bits, int W, int F, bool S) {
 constexpr bool round_up(QMode q, bool neg, bool qb, bool r, bool lsb) {
     const bool above = qb && r, any = qb || r;
     switch (q) {
-        case TRN: return neg && any;              // floor
-        case TRN_ZERO: return false;              // toward zero
-        case RND: return neg ? above : qb;        // ties to +inf
-        case RND_ZERO: return above;              // ties to zero
-        case RND_MIN_INF: return neg ? qb : above;  // ties to -inf
-        case RND_INF: return qb;                  // ties away from zero
+        case TRN: return neg && any;                 // floor
+        case TRN_ZERO: return false;                 // toward zero
+        case RND: return neg ? above : qb;           // ties to +inf
+        case RND_ZERO: return above;                 // ties to zero
+        case RND_MIN_INF: return neg ? qb : above;   // ties to -inf
+        case RND_INF: return qb;                     // ties away from zero
         case RND_CONV: return above || (qb && lsb);  // ties to even
     }
     return false;

@@ -60,7 +60,8 @@ template <class CFG, class x_t>
 void gru(const x_t x[CFG::n_in], typename CFG::state_t h[CFG::n_hid],
          const typename CFG::weight_raw_t w_ih[3 * CFG::n_hid * CFG::n_in],
          const typename CFG::weight_raw_t w_hh[3 * CFG::n_hid * CFG::n_hid],
-         const typename CFG::bias_raw_t b_ih[3 * CFG::n_hid], const typename CFG::bias_raw_t b_hh[3 * CFG::n_hid],
+         const typename CFG::bias_raw_t b_ih[3 * CFG::n_hid],
+         const typename CFG::bias_raw_t b_hh[3 * CFG::n_hid],
          const typename CFG::sigmoid_cfg::raw_t sigmoid_table[CFG::sigmoid_cfg::size],
          const typename CFG::tanh_cfg::raw_t tanh_table[CFG::tanh_cfg::size]) {
     SPILL_PRAGMA(HLS PIPELINE II = CFG::reuse_factor)

@@ -37,7 +37,8 @@ struct Conv1dStream {
         if (c_in != L.n_in || c_out != net.size(ly.output) || kernel_size < 1 || dilation < 1 ||
             net.size(buffer) != int64_t(c_in) * buffer_length())
             throw std::invalid_argument(ly.name + ": conv shapes");
-        L.mac = Mac(weight, bias, ly.accum, net.format(ly.inputs[0]), c_out, c_in * kernel_size, L.c_acc, ly.name);
+        L.mac = Mac(weight, bias, ly.accum, net.format(ly.inputs[0]), c_out, c_in * kernel_size, L.c_acc,
+                    ly.name);
     }
 
     void run(const Built& L, const LayerHead& ly, int64_t* x, int64_t* out, const Tick& t) const {

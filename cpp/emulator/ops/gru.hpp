@@ -32,9 +32,11 @@ struct Gru {
 
     void build(Built& L, const LayerHead& ly, Net& net) const {
         const int H = hidden;
-        if (net.size(ly.output) != H || n_in != L.n_in) throw std::invalid_argument(ly.name + ": hidden size");
+        if (net.size(ly.output) != H || n_in != L.n_in)
+            throw std::invalid_argument(ly.name + ": hidden size");
         const int nt = int(net.tables.size());
-        if (sigmoid < 0 || tanh < 0 || sigmoid >= nt || tanh >= nt) throw std::invalid_argument(ly.name + ": tables");
+        if (sigmoid < 0 || tanh < 0 || sigmoid >= nt || tanh >= nt)
+            throw std::invalid_argument(ly.name + ": tables");
         L.mac = Mac(w_ih, b_ih, ly.accum, net.format(ly.inputs[0]), 3 * H, L.n_in, L.c_acc, ly.name);
         L.mac2 = Mac(w_hh, b_hh, ly.accum, net.format(ly.output), 3 * H, H, L.c_acc, ly.name);
         L.c_pre = net.counters.add(ly.name + ".preact");
@@ -68,8 +70,8 @@ struct Gru {
             const i128 pz = q(activation, add(Val{ax[H + i], Fa}, Val{ah[H + i], Fa}), L.c_pre);
             r[i] = lookup(sg, Val{pr, Fp}, q);
             z[i] = lookup(sg, Val{pz, Fp}, q);
-            const i128 pn =
-                q(activation, add(Val{ax[2 * H + i], Fa}, mul(Val{r[i], Ft}, Val{ah[2 * H + i], Fa})), L.c_pre);
+            const i128 pn = q(
+                activation, add(Val{ax[2 * H + i], Fa}, mul(Val{r[i], Ft}, Val{ah[2 * H + i], Fa})), L.c_pre);
             nn[i] = lookup(th, Val{pn, Fp}, q);
         }
         const Format& sf = t.format(ly.output);
