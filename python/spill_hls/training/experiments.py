@@ -40,25 +40,42 @@ from spill_hls.training.supervised import SLConfig, train_supervised
 
 #: The paper's tables (PAPER.md), shown beside ours for comparison.
 PAPER = {
-    "table1": (["10", "100", "1000"], {
-        "PID+GS": ["0.680 ± 0.136", "0.683 ± 0.137", "0.683 ± 0.137"],
-        "PID+GD": ["0.636 ± 0.150", "0.634 ± 0.150", "0.635 ± 0.150"],
-        "GRU+SL": ["0.719 ± 0.296", "0.908 ± 0.112", "0.919 ± 0.092"],
-        "TCN+SL": ["0.646 ± 0.155", "0.751 ± 0.165", "0.793 ± 0.145"]}),
-    "table2": (["3 A", "5 A", "10 A"], {
-        "PID+GS": ["0.601 ± 0.152", "0.631 ± 0.151", "0.649 ± 0.152"],
-        "PID+GD": ["0.570 ± 0.151", "0.577 ± 0.150", "0.574 ± 0.150"],
-        "GRU+SL": ["0.768 ± 0.173", "0.801 ± 0.163", "0.860 ± 0.143"],
-        "TCN+SL": ["0.763 ± 0.165", "0.787 ± 0.154", "0.800 ± 0.136"]}),
-    "table3": (["10", "100", "1000"], {
-        "2.45K": ["0.812 ± 0.141", "0.823 ± 0.133", "0.869 ± 0.113"],
-        "9.51K": ["0.774 ± 0.165", "0.897 ± 0.116", "0.902 ± 0.102"],
-        "37.44K": ["0.719 ± 0.296", "0.908 ± 0.112", "0.919 ± 0.092"],
-        "148.61K": ["0.809 ± 0.139", "0.912 ± 0.110", "0.931 ± 0.091"]}),
+    "table1": (
+        ["10", "100", "1000"],
+        {
+            "PID+GS": ["0.680 ± 0.136", "0.683 ± 0.137", "0.683 ± 0.137"],
+            "PID+GD": ["0.636 ± 0.150", "0.634 ± 0.150", "0.635 ± 0.150"],
+            "GRU+SL": ["0.719 ± 0.296", "0.908 ± 0.112", "0.919 ± 0.092"],
+            "TCN+SL": ["0.646 ± 0.155", "0.751 ± 0.165", "0.793 ± 0.145"],
+        },
+    ),
+    "table2": (
+        ["3 A", "5 A", "10 A"],
+        {
+            "PID+GS": ["0.601 ± 0.152", "0.631 ± 0.151", "0.649 ± 0.152"],
+            "PID+GD": ["0.570 ± 0.151", "0.577 ± 0.150", "0.574 ± 0.150"],
+            "GRU+SL": ["0.768 ± 0.173", "0.801 ± 0.163", "0.860 ± 0.143"],
+            "TCN+SL": ["0.763 ± 0.165", "0.787 ± 0.154", "0.800 ± 0.136"],
+        },
+    ),
+    "table3": (
+        ["10", "100", "1000"],
+        {
+            "2.45K": ["0.812 ± 0.141", "0.823 ± 0.133", "0.869 ± 0.113"],
+            "9.51K": ["0.774 ± 0.165", "0.897 ± 0.116", "0.902 ± 0.102"],
+            "37.44K": ["0.719 ± 0.296", "0.908 ± 0.112", "0.919 ± 0.092"],
+            "148.61K": ["0.809 ± 0.139", "0.912 ± 0.110", "0.931 ± 0.091"],
+        },
+    ),
 }
 
-METHOD_LABEL = {"pid-grid": "PID+GS", "pid-gd": "PID+GD", "gru": "GRU+SL", "tcn": "TCN+SL",
-                "observer": "Observer"}
+METHOD_LABEL = {
+    "pid-grid": "PID+GS",
+    "pid-gd": "PID+GD",
+    "gru": "GRU+SL",
+    "tcn": "TCN+SL",
+    "observer": "Observer",
+}
 #: Methods whose result depends on the training seed (the grid and the observer's search do not).
 SEEDED = ("pid-gd", "gru", "tcn")
 
@@ -78,21 +95,21 @@ class Budget:
     sl_steps: int = 500
     sl_batch: int = 256
     sl_lr: float = 3e-3
-    sl_lr_width: int = 16          #: GRUs wider than this get lr x sqrt(sl_lr_width / H)
-    sl_loss: str = "sdf"           #: sl (the paper's L_SL) or sdf (1 - mean SDF)
+    sl_lr_width: int = 16  #: GRUs wider than this get lr x sqrt(sl_lr_width / H)
+    sl_loss: str = "sdf"  #: sl (the paper's L_SL) or sdf (1 - mean SDF)
     sl_schedule: str = "cosine"
     sl_val_spills: int = 64
     sl_val_every: int = 25
     sl_patience: int = 12
     gd_steps: int = 60
     gd_batch: int = 32
-    grid: str = "default"          #: default or small
+    grid: str = "default"  #: default or small
     pid_val_spills: int = 200
-    obs_rounds: int = 1            #: observer: passes of the coordinate search
+    obs_rounds: int = 1  #: observer: passes of the coordinate search
     obs_factors: tuple[float, ...] = (0.6, 0.8, 1.25, 1.6)
     obs_val_spills: int = 200
     eval_spills: int = 1000
-    seeds: int = 1                 #: training seeds per cell of a seeded method (SEEDED)
+    seeds: int = 1  #: training seeds per cell of a seeded method (SEEDED)
 
     def __post_init__(self) -> None:
         if not 1 <= self.seeds <= 100:
@@ -100,9 +117,19 @@ class Budget:
 
     @classmethod
     def quick(cls) -> Budget:
-        return cls(sl_steps=1, sl_batch=2, sl_val_spills=2, sl_val_every=1, gd_steps=1,
-                   gd_batch=2, grid="small", pid_val_spills=2, obs_factors=(2.0,),
-                   obs_val_spills=2, eval_spills=8)
+        return cls(
+            sl_steps=1,
+            sl_batch=2,
+            sl_val_spills=2,
+            sl_val_every=1,
+            gd_steps=1,
+            gd_batch=2,
+            grid="small",
+            pid_val_spills=2,
+            obs_factors=(2.0,),
+            obs_val_spills=2,
+            eval_spills=8,
+        )
 
     def lr_for(self, cell: Cell) -> float:
         """The learning rate of a GRU/TCN+SL cell: sl_lr, scaled down for wide GRUs."""
@@ -114,8 +141,9 @@ class Budget:
         """The budget fields that determine a cell of `method` (its hash covers only these)."""
         prefix = {"pid-grid": ("grid",), "pid-gd": ("gd_",), "observer": ("obs_",)}.get(method, ("sl_",))
         shared = ("pid_val_spills",) if method.startswith("pid") else ()
-        return {k: v for k, v in asdict(self).items()
-                if k.startswith(prefix) or k in shared or k == "eval_spills"}
+        return {
+            k: v for k, v in asdict(self).items() if k.startswith(prefix) or k in shared or k == "eval_spills"
+        }
 
 
 @dataclass(frozen=True)
@@ -163,13 +191,20 @@ def cell_key(cell: Cell, budget: Budget) -> str:
     for name in ("sl_batch", "gd_batch"):
         if name in fields:
             fields[name] = min(fields[name], cell.train_spills)
-    if "sl_lr" in fields:                      # likewise the rate in effect, not the rule
+    if "sl_lr" in fields:  # likewise the rate in effect, not the rule
         fields["sl_lr"] = budget.lr_for(cell)
         del fields["sl_lr_width"]
-    blob = json.dumps({"cell": asdict(cell), "budget": fields,
-                       "spill_config": SpillConfig().to_dict(), "version": __version__,
-                       "physics": physics_fingerprint()},
-                      sort_keys=True, default=str)
+    blob = json.dumps(
+        {
+            "cell": asdict(cell),
+            "budget": fields,
+            "spill_config": SpillConfig().to_dict(),
+            "version": __version__,
+            "physics": physics_fingerprint(),
+        },
+        sort_keys=True,
+        default=str,
+    )
     return hashlib.sha256(blob.encode()).hexdigest()[:12]
 
 
@@ -177,24 +212,46 @@ def train_cell(cell: Cell, budget: Budget, device: torch.device, progress: bool)
     """Train the controller of a cell with the run's budget; returns a TrainResult."""
     if cell.method == "pid-grid":
         grid = PIDGrid.small() if budget.grid == "small" else PIDGrid()
-        return train_pid_grid(cell.train_spills, grid=grid, clip=cell.clip,
-                              n_val=budget.pid_val_spills, device=device)
+        return train_pid_grid(
+            cell.train_spills, grid=grid, clip=cell.clip, n_val=budget.pid_val_spills, device=device
+        )
     if cell.method == "observer":
         from spill_hls.training.observer_tune import ObserverTuneConfig, train_observer
 
-        tune = ObserverTuneConfig(train_spills=cell.train_spills, rounds=budget.obs_rounds,
-                                  factors=tuple(budget.obs_factors), val_spills=budget.obs_val_spills,
-                                  clip=cell.clip)
+        tune = ObserverTuneConfig(
+            train_spills=cell.train_spills,
+            rounds=budget.obs_rounds,
+            factors=tuple(budget.obs_factors),
+            val_spills=budget.obs_val_spills,
+            clip=cell.clip,
+        )
         return train_observer(tune, device=device, progress=progress)
     if cell.method == "pid-gd":
-        cfg = PIDGDConfig(train_spills=cell.train_spills, clip=cell.clip, steps=budget.gd_steps,
-                          batch=budget.gd_batch, seed=cell.seed, val_spills=budget.pid_val_spills,
-                          val_every=max(1, min(10, budget.gd_steps)))
+        cfg = PIDGDConfig(
+            train_spills=cell.train_spills,
+            clip=cell.clip,
+            steps=budget.gd_steps,
+            batch=budget.gd_batch,
+            seed=cell.seed,
+            val_spills=budget.pid_val_spills,
+            val_every=max(1, min(10, budget.gd_steps)),
+        )
         return train_pid_gd(cfg, device=device, progress=progress)
-    cfg = SLConfig(kind=cell.method, hidden=cell.hidden, train_spills=cell.train_spills,
-                   clip=cell.clip, steps=budget.sl_steps, batch=budget.sl_batch, lr=budget.lr_for(cell),
-                   seed=cell.seed, val_spills=budget.sl_val_spills, val_every=budget.sl_val_every,
-                   patience=budget.sl_patience, loss=budget.sl_loss, schedule=budget.sl_schedule)
+    cfg = SLConfig(
+        kind=cell.method,
+        hidden=cell.hidden,
+        train_spills=cell.train_spills,
+        clip=cell.clip,
+        steps=budget.sl_steps,
+        batch=budget.sl_batch,
+        lr=budget.lr_for(cell),
+        seed=cell.seed,
+        val_spills=budget.sl_val_spills,
+        val_every=budget.sl_val_every,
+        patience=budget.sl_patience,
+        loss=budget.sl_loss,
+        schedule=budget.sl_schedule,
+    )
     return train_supervised(cfg, device=device, progress=progress)
 
 
@@ -226,7 +283,7 @@ class CellLock:
         try:
             host, pid = self.path.read_text().split()
             if host != platform.node():
-                return False                # cannot tell for another machine: respect it
+                return False  # cannot tell for another machine: respect it
             os.kill(int(pid), 0)
         except ProcessLookupError:
             return True
@@ -243,8 +300,9 @@ class CellLock:
 class CellCache:
     """Cell results on disk, DIR/cells/NAME-HASH.json (+ the trained model NAME-HASH.pt)."""
 
-    def __init__(self, root: Path, budget: Budget, device: torch.device, progress: bool,
-                 max_new: int | None) -> None:
+    def __init__(
+        self, root: Path, budget: Budget, device: torch.device, progress: bool, max_new: int | None
+    ) -> None:
         self.dir = root / "cells"
         self.budget, self.device, self.progress = budget, device, progress
         self.max_new, self.new = max_new, 0
@@ -262,9 +320,8 @@ class CellCache:
             return None
         self.dir.mkdir(parents=True, exist_ok=True)
         lock = CellLock(path.with_suffix(".lock"))
-        if not lock.acquire():              # another run is training this cell right now
-            print(f"{cell.name}: left to the run that holds {lock.path} (not run here)",
-                  file=sys.stderr)
+        if not lock.acquire():  # another run is training this cell right now
+            print(f"{cell.name}: left to the run that holds {lock.path} (not run here)", file=sys.stderr)
             self.foreign.add(lock.path)
             return None
         try:
@@ -287,8 +344,9 @@ class CellCache:
         return record
 
 
-def compute_cell(cell: Cell, budget: Budget, device: torch.device | str, progress: bool,
-                 stem: str) -> tuple[dict[str, Any], bytes]:
+def compute_cell(
+    cell: Cell, budget: Budget, device: torch.device | str, progress: bool, stem: str
+) -> tuple[dict[str, Any], bytes]:
     """Train and evaluate one cell; its record and model file bytes (nothing written to the cache).
 
     A pure function of (cell, budget), so it runs as well in a Ray worker on another host as here.
@@ -300,18 +358,26 @@ def compute_cell(cell: Cell, budget: Budget, device: torch.device | str, progres
     sdf = per_spill_sdf(result.controller, seeds, device=device)
     mean, std = summarize(sdf)
     with tempfile.TemporaryDirectory() as tmp:
-        model_path = save_model(Path(tmp) / f"{stem}.pt", result.controller,
-                                dict(result.provenance, cell=asdict(cell)))
+        model_path = save_model(
+            Path(tmp) / f"{stem}.pt", result.controller, dict(result.provenance, cell=asdict(cell))
+        )
         model = model_path.read_bytes()
     record = {
-        "cell": asdict(cell), "label": METHOD_LABEL[cell.method], "key": cell_key(cell, budget),
-        "budget": budget.fields_for(cell.method), "sdf_mean": mean, "sdf_std": std,
-        "eval_spills": len(seeds), "train_wall_s": round(result.wall_s, 2),
+        "cell": asdict(cell),
+        "label": METHOD_LABEL[cell.method],
+        "key": cell_key(cell, budget),
+        "budget": budget.fields_for(cell.method),
+        "sdf_mean": mean,
+        "sdf_std": std,
+        "eval_spills": len(seeds),
+        "train_wall_s": round(result.wall_s, 2),
         "eval_wall_s": round(time.perf_counter() - start, 2),
         "validation_sdf": result.provenance.get("validation_sdf"),
         "steps_run": result.provenance.get("steps_run"),
-        "parameters": result.controller.parameter_count(), "model": f"{stem}.pt",
-        "device": str(device), "machine": f"{platform.node()} {platform.machine()}",
+        "parameters": result.controller.parameter_count(),
+        "model": f"{stem}.pt",
+        "device": str(device),
+        "machine": f"{platform.node()} {platform.machine()}",
         "threads": torch.get_num_threads(),
         "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "per_spill_sdf": [round(float(v), 6) for v in sdf],
@@ -342,13 +408,10 @@ def _seeded(cache: CellCache, cell: Cell) -> list[dict[str, Any] | None]:
     return [cache.get(replace(cell, seed=seed)) for seed in range(n)]
 
 
-def _table(title: str, head: str, cols: list[str], rows: list[tuple[str, list[Any]]],
-           note: str) -> str:
-    lines = [f"## {title}", "", f"| {head} | " + " | ".join(cols) + " |",
-             "|---" * (len(cols) + 1) + "|"]
+def _table(title: str, head: str, cols: list[str], rows: list[tuple[str, list[Any]]], note: str) -> str:
+    lines = [f"## {title}", "", f"| {head} | " + " | ".join(cols) + " |", "|---" * (len(cols) + 1) + "|"]
     for label, recs in rows:
-        lines.append(f"| {label} | " + " | ".join(
-            r if isinstance(r, str) else _fmt(r) for r in recs) + " |")
+        lines.append(f"| {label} | " + " | ".join(r if isinstance(r, str) else _fmt(r) for r in recs) + " |")
     return "\n".join(lines + ["", note, ""])
 
 
@@ -365,28 +428,46 @@ def _open_loop(sizes: list[int], cache: CellCache) -> list[str]:
     return [f"{mean:.3f} ± {std:.3f}"] * len(sizes)
 
 
-def _write(out: Path, name: str, title: str, md_parts: list[str], cells: list[dict | None],
-           extra: dict[str, Any]) -> list[Path]:
+def _write(
+    out: Path, name: str, title: str, md_parts: list[str], cells: list[dict | None], extra: dict[str, Any]
+) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     done = [c for c in cells if c is not None]
     walls = ["| cell | SDF | train wall (s) | steps | device | date |", "|---|---|---|---|---|---|"]
     for c in done:
-        walls.append(f"| {c['label']} {Path(c['model']).stem.rsplit('-', 1)[0]} | {_fmt(c)} | "
-                     f"{c['train_wall_s']} | {c.get('steps_run') or '-'} | {c['device']} | "
-                     f"{c['date']} |")
+        walls.append(
+            f"| {c['label']} {Path(c['model']).stem.rsplit('-', 1)[0]} | {_fmt(c)} | "
+            f"{c['train_wall_s']} | {c.get('steps_run') or '-'} | {c['device']} | "
+            f"{c['date']} |"
+        )
     paper = []
     if name in PAPER:
         cols, rows = PAPER[name]
-        paper = ["### The paper's values", "", "| | " + " | ".join(cols) + " |",
-                 "|---" * (len(cols) + 1) + "|", *[f"| {k} | " + " | ".join(v) + " |"
-                                                  for k, v in rows.items()], ""]
-    md = "\n".join([f"# {title}", "", *md_parts, *paper, "### Training wall time per cell", "",
-                     *walls,
-                    "", f"{len(done)} of {len(cells)} cells done.", ""])
+        paper = [
+            "### The paper's values",
+            "",
+            "| | " + " | ".join(cols) + " |",
+            "|---" * (len(cols) + 1) + "|",
+            *[f"| {k} | " + " | ".join(v) + " |" for k, v in rows.items()],
+            "",
+        ]
+    md = "\n".join(
+        [
+            f"# {title}",
+            "",
+            *md_parts,
+            *paper,
+            "### Training wall time per cell",
+            "",
+            *walls,
+            "",
+            f"{len(done)} of {len(cells)} cells done.",
+            "",
+        ]
+    )
     md_path, json_path = out / f"{name}.md", out / f"{name}.json"
     write_text_atomic(md_path, md)
-    slim = [None if c is None else {k: v for k, v in c.items() if k != "per_spill_sdf"}
-            for c in cells]
+    slim = [None if c is None else {k: v for k, v in c.items() if k != "per_spill_sdf"} for c in cells]
     write_text_atomic(json_path, json.dumps(dict(extra, experiment=name, cells=slim), indent=1))
     return [md_path, json_path]
 
@@ -394,15 +475,21 @@ def _write(out: Path, name: str, title: str, md_parts: list[str], cells: list[di
 def _recipe(budget: Budget) -> str:
     """One line on how the learned rows were trained, for every table's caption."""
     loss = {"sl": "L_SL = mean |I - 1| (the paper's)", "sdf": "1 - mean SDF"}[budget.sl_loss]
-    seeds = ("one training seed per cell" if budget.seeds == 1 else
-             f"{budget.seeds} training seeds per GRU/TCN/PID+GD cell (mean over them; the range of "
-             f"the seeds' means in brackets)")
-    return (f"GRU/TCN+SL: backpropagation through the loop on {loss}, Adam lr {budget.sl_lr:g} "
-            f"(x sqrt({budget.sl_lr_width} / H) for wider GRUs; {budget.sl_schedule}), "
-            f"{budget.sl_steps} steps of {budget.sl_batch} spills at most. Observer: "
-            f"{budget.obs_rounds} round(s) of coordinate search (x{', x'.join(f'{f:g}' for f in budget.obs_factors)}) "
-            f"on the cell's training spills, from the shipped constants (themselves tuned on the "
-            f"1000 training spills). {seeds[0].upper() + seeds[1:]}.")
+    factors = ", x".join(f"{f:g}" for f in budget.obs_factors)
+    seeds = (
+        "one training seed per cell"
+        if budget.seeds == 1
+        else f"{budget.seeds} training seeds per GRU/TCN/PID+GD cell (mean over them; the range of "
+        f"the seeds' means in brackets)"
+    )
+    return (
+        f"GRU/TCN+SL: backpropagation through the loop on {loss}, Adam lr {budget.sl_lr:g} "
+        f"(x sqrt({budget.sl_lr_width} / H) for wider GRUs; {budget.sl_schedule}), "
+        f"{budget.sl_steps} steps of {budget.sl_batch} spills at most. Observer: "
+        f"{budget.obs_rounds} round(s) of coordinate search (x{factors}) "
+        f"on the cell's training spills, from the shipped constants (themselves tuned on the "
+        f"1000 training spills). {seeds[0].upper() + seeds[1:]}."
+    )
 
 
 def _sizes(quick: bool) -> list[int]:
@@ -413,15 +500,21 @@ def table1(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     sizes, hidden, channels = _sizes(quick), (8 if quick else 64), (4 if quick else 16)
     rows, cells = [], []
     for method in ("pid-grid", "pid-gd", "observer", "gru", "tcn"):
-        recs = [_seeded(cache, Cell(method, n, hidden=hidden if method == "gru" else channels))
-                for n in sizes]
+        recs = [
+            _seeded(cache, Cell(method, n, hidden=hidden if method == "gru" else channels)) for n in sizes
+        ]
         cells += [r for seeds in recs for r in seeds]
         rows.append((METHOD_LABEL[method], recs))
     rows.append(("Oracle (limit)", _reference(sizes, cache)))
     rows.append(("Open loop", _open_loop(sizes, cache)))
-    md = _table("Table 1: sample efficiency", "Method", [f"{n} spills" for n in sizes], rows,
-                f"Mean SDF ± std on {cache.budget.eval_spills} evaluation spills; GRU hidden "
-                f"{hidden}, TCN {channels} channels, no action clip. {_recipe(cache.budget)}")
+    md = _table(
+        "Table 1: sample efficiency",
+        "Method",
+        [f"{n} spills" for n in sizes],
+        rows,
+        f"Mean SDF ± std on {cache.budget.eval_spills} evaluation spills; GRU hidden "
+        f"{hidden}, TCN {channels} channels, no action clip. {_recipe(cache.budget)}",
+    )
     return _write(out, "table1", "Table 1", [md], cells, {"budget": asdict(cache.budget)})
 
 
@@ -430,15 +523,22 @@ def table2(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     channels = 4 if quick else 16
     rows, cells = [], []
     for method in ("pid-grid", "pid-gd", "observer", "gru", "tcn"):
-        recs = [_seeded(cache, Cell(method, n, hidden=hidden if method == "gru" else channels, clip=c))
-                for c in clips]
+        recs = [
+            _seeded(cache, Cell(method, n, hidden=hidden if method == "gru" else channels, clip=c))
+            for c in clips
+        ]
         cells += [r for seeds in recs for r in seeds]
         rows.append((METHOD_LABEL[method], recs))
     rows.append(("Oracle (limit)", [_reference([0], cache, c)[0] for c in clips]))
     rows.append(("Open loop", _open_loop(clips, cache)))
-    md = _table("Table 2: action clipping", "Method", [f"{c:g} A" for c in clips], rows,
-                f"Trained on {n} spills; mean SDF ± std on {cache.budget.eval_spills} "
-                f"evaluation spills. {_recipe(cache.budget)}")
+    md = _table(
+        "Table 2: action clipping",
+        "Method",
+        [f"{c:g} A" for c in clips],
+        rows,
+        f"Trained on {n} spills; mean SDF ± std on {cache.budget.eval_spills} "
+        f"evaluation spills. {_recipe(cache.budget)}",
+    )
     return _write(out, "table2", "Table 2", [md], cells, {"budget": asdict(cache.budget)})
 
 
@@ -453,9 +553,13 @@ def table3(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     rows.append(("PID+GS", [cache.get(Cell("pid-grid", n)) or "not run" for n in sizes]))
     rows.append(("Observer", [cache.get(Cell("observer", n)) or "not run" for n in sizes]))
     rows.append(("Oracle (limit)", _reference(sizes, cache)))
-    md = _table("Table 3: GRU+SL size", "Params", [f"{n} spills" for n in sizes], rows,
-                f"Mean SDF ± std on {cache.budget.eval_spills} evaluation spills. "
-                f"{_recipe(cache.budget)}")
+    md = _table(
+        "Table 3: GRU+SL size",
+        "Params",
+        [f"{n} spills" for n in sizes],
+        rows,
+        f"Mean SDF ± std on {cache.budget.eval_spills} evaluation spills. {_recipe(cache.budget)}",
+    )
     return _write(out, "table3", "Table 3", [md], cells, {"budget": asdict(cache.budget)})
 
 
@@ -464,16 +568,31 @@ def figure2(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     from spill_hls.training.plots import sdf_scatter
 
     n, hidden, channels = (4 if quick else 500), (8 if quick else 64), (4 if quick else 16)
-    cells = [cache.get(Cell(m, n, hidden=hidden if m == "gru" else channels))
-             for m in ("pid-grid", "pid-gd", "gru", "tcn")]
+    cells = [
+        cache.get(Cell(m, n, hidden=hidden if m == "gru" else channels))
+        for m in ("pid-grid", "pid-gd", "gru", "tcn")
+    ]
     seeds = evaluation_seeds(cache.budget.eval_spills)
     before = per_spill_sdf(OpenLoop(), seeds)
-    after = {f"{c['label']} ({c['sdf_mean']:.3f})": torch.tensor(c["per_spill_sdf"])
-             for c in cells if c is not None}
-    png = sdf_scatter(out / "figure2.png", before, after,
-                      title=f"Trained on {n} spills, {len(seeds)} evaluation spills")
-    return [png, *_write(out, "figure2", "Figure 2", [f"![figure 2]({png.name})", ""], cells,
-                         {"open_loop_sdf_mean": summarize(before)[0]})]
+    after = {
+        f"{c['label']} ({c['sdf_mean']:.3f})": torch.tensor(c["per_spill_sdf"])
+        for c in cells
+        if c is not None
+    }
+    png = sdf_scatter(
+        out / "figure2.png", before, after, title=f"Trained on {n} spills, {len(seeds)} evaluation spills"
+    )
+    return [
+        png,
+        *_write(
+            out,
+            "figure2",
+            "Figure 2",
+            [f"![figure 2]({png.name})", ""],
+            cells,
+            {"open_loop_sdf_mean": summarize(before)[0]},
+        ),
+    ]
 
 
 def figure1(out: Path, cache: CellCache, quick: bool) -> list[Path]:
@@ -490,12 +609,23 @@ def figure1(out: Path, cache: CellCache, quick: bool) -> list[Path]:
         raw, corr = run_loop(OpenLoop(), spills), run_loop(ctrl, spills)
     ramp = SpillModel.for_spills(spills).ramp_cycle
     out.mkdir(parents=True, exist_ok=True)
-    png = spill_traces(out / "figure1.png", raw.intensity[0], corr.intensity[0], corr.action[0],
-                       corr.current[0], ramp, SpillConfig().current_max,
-                       title=f"spill {spills.seeds[0]}: SDF {raw.sdf[0]:.3f} raw, "
-                             f"{corr.sdf[0]:.3f} with builtin:gru16")
-    info = {"experiment": "figure1", "seed": spills.seeds[0], "model": "builtin:gru16",
-            "raw_sdf": float(raw.sdf[0]), "corrected_sdf": float(corr.sdf[0])}
+    png = spill_traces(
+        out / "figure1.png",
+        raw.intensity[0],
+        corr.intensity[0],
+        corr.action[0],
+        corr.current[0],
+        ramp,
+        SpillConfig().current_max,
+        title=f"spill {spills.seeds[0]}: SDF {raw.sdf[0]:.3f} raw, {corr.sdf[0]:.3f} with builtin:gru16",
+    )
+    info = {
+        "experiment": "figure1",
+        "seed": spills.seeds[0],
+        "model": "builtin:gru16",
+        "raw_sdf": float(raw.sdf[0]),
+        "corrected_sdf": float(corr.sdf[0]),
+    }
     (out / "figure1.json").write_text(json.dumps(info, indent=1))
     (out / "figure1.md").write_text(f"# Figure 1\n\n![figure 1](figure1.png)\n\n{info}\n")
     return [png, out / "figure1.json", out / "figure1.md"]
@@ -509,15 +639,28 @@ def robustness(out: Path, cache: CellCache, quick: bool) -> list[Path]:
 
 
 EXPERIMENTS: dict[str, Callable[[Path, CellCache, bool], list[Path]]] = {
-    "table1": table1, "table2": table2, "table3": table3, "figure1": figure1, "figure2": figure2,
+    "table1": table1,
+    "table2": table2,
+    "table3": table3,
+    "figure1": figure1,
+    "figure2": figure2,
     "robustness": robustness,
 }
 
 
-def run_experiment(name: str, out: str | Path, *, quick: bool = False,
-                   device: torch.device | str = "cpu", eval_spills: int | None = None,
-                   max_cells: int | None = None, progress: bool = True, force: bool = False,
-                   ray: str | None = None, seeds: int = 1) -> list[Path]:
+def run_experiment(
+    name: str,
+    out: str | Path,
+    *,
+    quick: bool = False,
+    device: torch.device | str = "cpu",
+    eval_spills: int | None = None,
+    max_cells: int | None = None,
+    progress: bool = True,
+    force: bool = False,
+    ray: str | None = None,
+    seeds: int = 1,
+) -> list[Path]:
     """Build one experiment in `out` (reusing cached cells); returns the files written.
 
     ray: None trains the missing cells here, one after another; "" on a local Ray, an address on
@@ -541,9 +684,8 @@ def run_experiment(name: str, out: str | Path, *, quick: bool = False,
         from spill_hls.training.ray_sweep import compute_on_ray, missing_cells
 
         todo = missing_cells(name, root, budget, quick)
-        compute_on_ray(todo if max_cells is None else todo[:max_cells], cache, ray or None,
-                       progress=progress)
-        cache.max_new = 0                   # what Ray did not compute stays "not run"
+        compute_on_ray(todo if max_cells is None else todo[:max_cells], cache, ray or None, progress=progress)
+        cache.max_new = 0  # what Ray did not compute stays "not run"
     written = EXPERIMENTS[name](root, cache, quick)
     if cache.foreign:  # cells other runs were training: wait for them, then write the whole table
         wait_for_locks(cache.foreign, progress)
