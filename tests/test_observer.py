@@ -310,3 +310,16 @@ def test_cli_refuses_bad_hypotheses_and_randomisations_in_one_line(tmp_path) -> 
             timeout=300,
         )
         assert r.returncode == 2 and r.stderr.count("\n") == 1 and why in r.stderr, (args, r.stderr)
+
+
+def test_shipped_self_calibrating_observer_was_trained_by_the_projects_command() -> None:
+    obs, payload = load_model_with_payload("builtin:observer-adaptive")
+    prov = payload["provenance"]
+    assert isinstance(obs, HarmonicObserver) and not obs.hypotheses.fixed
+    assert obs.config == CFG and obs.hypotheses.latency == (0, 1)
+    assert prov["command"].startswith("spill-hls train observer ") and "--randomize" in prov["command"]
+    assert len(prov["machines"]) == prov["training"]["randomize"]["configs"] > 1
+    obs.strict = False
+    with torch.no_grad():
+        sdf = run_loop(obs, SpillBatch.draw(training_seeds(2), replace(CFG, latency=3))).sdf
+    assert torch.isfinite(sdf).all()
