@@ -16,6 +16,7 @@
 #include <tuple>
 #include <vector>
 
+#include "bindings/format.hpp"
 #include "bindings/registry.hpp"
 #include "emulator/emulator.hpp"
 
@@ -24,7 +25,7 @@ using namespace spill_hls::emu;
 
 namespace {
 
-using FormatTuple = std::tuple<int, int, bool, int, int, int>;
+using spill_hls::FormatTuple;
 using Names = std::map<std::string, int>;
 
 /// The fields of one ir.json object, read by name; `where` names the object in every refusal.
@@ -88,12 +89,7 @@ class Fields {
         } catch (py::error_already_set& e) {
             fail(k, py::str(e.value()).cast<std::string>());
         }
-        Format f{std::get<0>(t),
-                 std::get<1>(t),
-                 std::get<2>(t),
-                 spill_hls::fx::QMode(std::get<3>(t)),
-                 spill_hls::fx::OMode(std::get<4>(t)),
-                 std::get<5>(t)};
+        const Format f = spill_hls::from_tuple(t);
         if (const char* e = spill_hls::fx::format_error(f)) fail(k, e);
         return f;
     }

@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <tuple>
 
+#include "bindings/format.hpp"
 #include "bindings/registry.hpp"
 #include "fixed/fast.hpp"
 #include "fixed/quantise.hpp"
@@ -18,15 +19,10 @@ using spill_hls::fx::u128;
 
 namespace {
 
-using FormatTuple = std::tuple<int, int, bool, int, int, int>;  // W, I, signed, q, o, N
+using spill_hls::FormatTuple;
 
 Format to_format(const FormatTuple& t) {
-    Format f{std::get<0>(t),
-             std::get<1>(t),
-             std::get<2>(t),
-             spill_hls::fx::QMode(std::get<3>(t)),
-             spill_hls::fx::OMode(std::get<4>(t)),
-             std::get<5>(t)};
+    const Format f = spill_hls::from_tuple(t);
     if (const char* e = spill_hls::fx::format_error(f)) throw py::value_error(e);
     return f;
 }
@@ -122,13 +118,7 @@ py::array_t<double> raw_to_double(InI raw, const FormatTuple& ft) {
 }
 
 py::object format_error(const FormatTuple& ft) {
-    Format f{std::get<0>(ft),
-             std::get<1>(ft),
-             std::get<2>(ft),
-             spill_hls::fx::QMode(std::get<3>(ft)),
-             spill_hls::fx::OMode(std::get<4>(ft)),
-             std::get<5>(ft)};
-    const char* e = spill_hls::fx::format_error(f);
+    const char* e = spill_hls::fx::format_error(spill_hls::from_tuple(ft));
     return e ? py::object(py::str(e)) : py::object(py::none());
 }
 
