@@ -51,4 +51,4 @@ def test_parallel_runs_both_write_the_complete_table(tmp_path):
         assert p.returncode == 0, err.decode()[-2000:]
     data = json.loads((out / "table1.json").read_text())
     assert all(c is not None for c in data["cells"])
-    assert "8 of 8 cells done" in (out / "table1.md").read_text()
+    assert "10 of 10 cells done" in (out / "table1.md").read_text()
