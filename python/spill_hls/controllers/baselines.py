@@ -54,6 +54,8 @@ class Replay:
         self._k = 0
 
     def step(self, s: torch.Tensor) -> torch.Tensor:
+        if self._actions is None:
+            raise RuntimeError("this replay controller was built without actions")
         a = self._actions[:, self._k]
         self._k += 1
         return a

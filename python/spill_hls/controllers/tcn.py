@@ -51,6 +51,10 @@ class TCNController(TorchController):
         )
         self.head = nn.Linear(channels, 1)
 
+    def _conv_layers(self) -> list[nn.Conv1d]:
+        """The layers, typed (a ModuleList's items are plain Modules to a type checker)."""
+        return [conv for conv in self.convs if isinstance(conv, nn.Conv1d)]
+
     @property
     def receptive_field(self) -> int:
         return 1 + (self.kernel_size - 1) * sum(self.dilations)
@@ -60,17 +64,19 @@ class TCNController(TorchController):
         self._lines = [
             torch.zeros(batch, conv.in_channels, (self.kernel_size - 1) * d + 1,
                         device=device, dtype=dtype)
-            for conv, d in zip(self.convs, self.dilations, strict=True)
+            for conv, d in zip(self._conv_layers(), self.dilations, strict=True)
         ]
 
     def step_error(self, e: torch.Tensor) -> torch.Tensor:
         x = e.unsqueeze(-1)  # (B, C_in)
         new_lines = []
-        for i, (conv, buf) in enumerate(zip(self.convs, self._lines, strict=True)):
+        for i, (conv, buf) in enumerate(zip(self._conv_layers(), self._lines, strict=True)):
             buf = torch.cat([buf[:, :, 1:], x.unsqueeze(-1)], dim=-1)
             new_lines.append(buf)
             taps = buf[:, :, :: conv.dilation[0]]  # (B, C_in, k), oldest first
-            x = torch.einsum("bik,oik->bo", taps, conv.weight) + conv.bias
+            x = torch.einsum("bik,oik->bo", taps, conv.weight)
+            if conv.bias is not None:
+                x = x + conv.bias
             if i < len(self.convs) - 1:
                 x = torch.relu(x)
         self._lines = new_lines

@@ -227,7 +227,7 @@ def train_cell(cell: Cell, budget: Budget, device: torch.device, progress: bool)
         )
         return train_observer(tune, device=device, progress=progress)
     if cell.method == "pid-gd":
-        cfg = PIDGDConfig(
+        gd = PIDGDConfig(
             train_spills=cell.train_spills,
             clip=cell.clip,
             steps=budget.gd_steps,
@@ -236,7 +236,7 @@ def train_cell(cell: Cell, budget: Budget, device: torch.device, progress: bool)
             val_spills=budget.pid_val_spills,
             val_every=max(1, min(10, budget.gd_steps)),
         )
-        return train_pid_gd(cfg, device=device, progress=progress)
+        return train_pid_gd(gd, device=device, progress=progress)
     cfg = SLConfig(
         kind=cell.method,
         hidden=cell.hidden,
@@ -415,13 +415,13 @@ def _table(title: str, head: str, cols: list[str], rows: list[tuple[str, list[An
     return "\n".join(lines + ["", note, ""])
 
 
-def _reference(sizes: list[int], cache: CellCache, clip: float | None = None) -> list[str]:
+def _reference(sizes: list[Any], cache: CellCache, clip: float | None = None) -> list[str]:
     seeds = evaluation_seeds(cache.budget.eval_spills)
     mean, std = summarize(oracle_sdf(seeds, clip=clip))
     return [f"{mean:.3f} ± {std:.3f}"] * len(sizes)
 
 
-def _open_loop(sizes: list[int], cache: CellCache) -> list[str]:
+def _open_loop(sizes: list[Any], cache: CellCache) -> list[str]:
     from spill_hls.controllers.baselines import OpenLoop
 
     mean, std = summarize(per_spill_sdf(OpenLoop(), evaluation_seeds(cache.budget.eval_spills)))
@@ -498,7 +498,8 @@ def _sizes(quick: bool) -> list[int]:
 
 def table1(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     sizes, hidden, channels = _sizes(quick), (8 if quick else 64), (4 if quick else 16)
-    rows, cells = [], []
+    rows: list[tuple[str, list[Any]]] = []
+    cells: list[dict[str, Any] | None] = []
     for method in ("pid-grid", "pid-gd", "observer", "gru", "tcn"):
         recs = [
             _seeded(cache, Cell(method, n, hidden=hidden if method == "gru" else channels)) for n in sizes
@@ -521,7 +522,8 @@ def table1(out: Path, cache: CellCache, quick: bool) -> list[Path]:
 def table2(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     clips, n, hidden = [3.0, 5.0, 10.0], (4 if quick else 100), (8 if quick else 64)
     channels = 4 if quick else 16
-    rows, cells = [], []
+    rows: list[tuple[str, list[Any]]] = []
+    cells: list[dict[str, Any] | None] = []
     for method in ("pid-grid", "pid-gd", "observer", "gru", "tcn"):
         recs = [
             _seeded(cache, Cell(method, n, hidden=hidden if method == "gru" else channels, clip=c))
@@ -545,7 +547,8 @@ def table2(out: Path, cache: CellCache, quick: bool) -> list[Path]:
 def table3(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     sizes = _sizes(quick)
     hiddens = [4, 8] if quick else [16, 32, 64, 128]
-    rows, cells = [], []
+    rows: list[tuple[str, list[Any]]] = []
+    cells: list[dict[str, Any] | None] = []
     for h in hiddens:
         recs = [_seeded(cache, Cell("gru", n, hidden=h)) for n in sizes]
         cells += [r for seeds in recs for r in seeds]

@@ -53,7 +53,7 @@ def train_pid_gd(cfg: PIDGDConfig, spill_config: SpillConfig | None = None, *,
     seeds = training_seeds(cfg.train_spills)
     val_seeds = validation_seeds(cfg.val_spills)
     train = draw(seeds, spill_config, device=device)
-    params = [pid.gp, pid.gi, pid.gd]
+    params: list[torch.Tensor] = [pid.gp, pid.gi, pid.gd]
     opt = torch.optim.Adam(params, lr=cfg.lr)
     batch = min(cfg.batch, cfg.train_spills)
     prev = torch.cat([p.detach() for p in params])
