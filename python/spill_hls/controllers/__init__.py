@@ -17,6 +17,15 @@ KINDS: dict[str, type[TorchController]] = {
 }
 
 __all__ = [
-    "KINDS", "RAIL_AMPS", "Controller", "GRUController", "HarmonicObserver", "ObserverParams",
-    "ObserverResidual", "PIDController", "TCNController", "TorchController", "limit_action",
+    "KINDS",
+    "RAIL_AMPS",
+    "Controller",
+    "GRUController",
+    "HarmonicObserver",
+    "ObserverParams",
+    "ObserverResidual",
+    "PIDController",
+    "TCNController",
+    "TorchController",
+    "limit_action",
 ]

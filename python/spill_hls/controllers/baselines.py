@@ -28,7 +28,7 @@ class OpenLoop:
 def oracle_actions(spills: Any) -> torch.Tensor:
     """(B, T) actions: a_k cancels the screened disturbance in cycle k + latency (0 after)."""
     cfg = spills.config
-    cur = spills.current                                    # (B, T, M) at the sub-step centres
+    cur = spills.current  # (B, T, M) at the sub-step centres
     m = cfg.substeps
     lo, hi = (m - 1) // 2, m // 2
     mid = 0.5 * (cur[:, :, lo] + cur[:, :, hi])

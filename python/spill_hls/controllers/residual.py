@@ -23,8 +23,13 @@ ACTION_SCALE = 4.0
 class ObserverResidual(TorchController):
     kind = "observer-gru"
 
-    def __init__(self, observer: dict[str, Any] | HarmonicObserver | None = None, hidden: int = 16,
-                 head_scale: float = 0.1, clip: float | None = None) -> None:
+    def __init__(
+        self,
+        observer: dict[str, Any] | HarmonicObserver | None = None,
+        hidden: int = 16,
+        head_scale: float = 0.1,
+        clip: float | None = None,
+    ) -> None:
         super().__init__(clip)
         if not (isinstance(hidden, int) and 1 <= hidden <= 1024):
             raise ValueError(f"hidden must be an integer in [1, 1024], got {hidden!r}")
@@ -32,7 +37,7 @@ class ObserverResidual(TorchController):
             observer = HarmonicObserver(**observer, clip=clip)
         self.observer = observer or HarmonicObserver(clip=clip)
         self.hidden, self.head_scale = hidden, float(head_scale)
-        self.embed = nn.Linear(3, 3 * hidden, bias=False)     # [error, observer action, previous]
+        self.embed = nn.Linear(3, 3 * hidden, bias=False)  # [error, observer action, previous]
         self.cell = nn.GRUCell(3 * hidden, hidden)
         self.head = nn.Linear(hidden, 1)
         with torch.no_grad():

@@ -41,13 +41,10 @@ class TCNController(TorchController):
             raise ValueError(f"dilations must be >= 1, got {dilations}")
         self.channels, self.kernel_size, self.dilations = channels, kernel_size, dilations
         if self.receptive_field > WINDOW:
-            raise ValueError(
-                f"receptive field {self.receptive_field} exceeds the {WINDOW}-sample window"
-            )
+            raise ValueError(f"receptive field {self.receptive_field} exceeds the {WINDOW}-sample window")
         ins = [1] + [channels] * (len(dilations) - 1)
         self.convs = nn.ModuleList(
-            nn.Conv1d(i, channels, kernel_size, dilation=d)
-            for i, d in zip(ins, dilations, strict=True)
+            nn.Conv1d(i, channels, kernel_size, dilation=d) for i, d in zip(ins, dilations, strict=True)
         )
         self.head = nn.Linear(channels, 1)
 
@@ -62,8 +59,7 @@ class TCNController(TorchController):
     def reset_state(self, batch: int, device: torch.device, dtype: torch.dtype) -> None:
         # One line buffer per layer holding the last (k-1)*d+1 inputs of that layer.
         self._lines = [
-            torch.zeros(batch, conv.in_channels, (self.kernel_size - 1) * d + 1,
-                        device=device, dtype=dtype)
+            torch.zeros(batch, conv.in_channels, (self.kernel_size - 1) * d + 1, device=device, dtype=dtype)
             for conv, d in zip(self._conv_layers(), self.dilations, strict=True)
         ]
 
@@ -83,5 +79,4 @@ class TCNController(TorchController):
         return self.head(torch.relu(x)).squeeze(-1)
 
     def hyperparameters(self) -> dict[str, Any]:
-        return {"channels": self.channels, "kernel_size": self.kernel_size,
-                "dilations": list(self.dilations)}
+        return {"channels": self.channels, "kernel_size": self.kernel_size, "dilations": list(self.dilations)}

@@ -21,12 +21,23 @@ from typing import Any
 
 #: Mains-harmonic ripple lines in Hz (mains and 12-pulse rectifier lines) [physics].
 DEFAULT_HARMONICS: tuple[float, ...] = (
-    60.0, 120.0, 180.0, 240.0, 300.0, 360.0, 420.0, 480.0, 540.0, 600.0, 720.0,
+    60.0,
+    120.0,
+    180.0,
+    240.0,
+    300.0,
+    360.0,
+    420.0,
+    480.0,
+    540.0,
+    600.0,
+    720.0,
 )
 
 
-def _check(name: str, value: Any, lo: float, hi: float, *, lo_open: bool = False,
-           hi_open: bool = False) -> None:
+def _check(
+    name: str, value: Any, lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False
+) -> None:
     """Raise ValueError naming the field and its allowed range unless lo <(=) value <(=) hi."""
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
     if ok:
@@ -46,40 +57,40 @@ class SpillConfig:
     """Parameters of the spill model; immutable, validated on construction."""
 
     # --- time grid -------------------------------------------------------------------------
-    cycles: int = 430                 #: control cycles per spill T [fact]
-    dt: float = 1e-4                  #: control period, s (10 kHz) [fact]
-    substeps: int = 5                 #: integration sub-steps per cycle M [tuned]
+    cycles: int = 430  #: control cycles per spill T [fact]
+    dt: float = 1e-4  #: control period, s (10 kHz) [fact]
+    substeps: int = 5  #: integration sub-steps per cycle M [tuned]
     # --- quadrupole current and tune ---------------------------------------------------------
-    latency: int = 2                  #: cycles from the action's computation to its effect [tuned]
-    clip: float | None = None         #: action clipping c_clip in A (None: none) [fact: 3/5/10 A]
-    current_max: float = 80.0         #: power-supply range [0, current_max] A [fact]
-    slew: float | None = None         #: slew limit of the commanded current, A/cycle (None: none)
-    f_screen: float = 2000.0          #: eddy-current screening cutoff, Hz [tuned]
-    q0: float = 9.65                  #: bare tune at 0 A [fact]
-    q_res: float = 29.0 / 3.0         #: third-integer resonance [fact]
-    i_span: float = 70.0              #: current that moves the tune from q0 to q_res, A [tuned]
-    ramp_precompensate: bool = True   #: program the ramp so that the *screened* current is nominal
+    latency: int = 2  #: cycles from the action's computation to its effect [tuned]
+    clip: float | None = None  #: action clipping c_clip in A (None: none) [fact: 3/5/10 A]
+    current_max: float = 80.0  #: power-supply range [0, current_max] A [fact]
+    slew: float | None = None  #: slew limit of the commanded current, A/cycle (None: none)
+    f_screen: float = 2000.0  #: eddy-current screening cutoff, Hz [tuned]
+    q0: float = 9.65  #: bare tune at 0 A [fact]
+    q_res: float = 29.0 / 3.0  #: third-integer resonance [fact]
+    i_span: float = 70.0  #: current that moves the tune from q0 to q_res, A [tuned]
+    ramp_precompensate: bool = True  #: program the ramp so that the *screened* current is nominal
     # --- extraction ----------------------------------------------------------------------------
-    c0: float = 3.15                  #: stable action at the start, in rms emittances [physics]
-    f_end: float = 0.01               #: circulating fraction at the nominal spill's end [tuned]
-    transit_mean: float = 1e-4        #: mean transit time of the fast channel, s [tuned]
-    transit_shape: int = 2            #: gamma shape (cascaded lags) of the fast channel [tuned]
-    slow_fraction: float = 0.5        #: share of the release through the slow channel [tuned]
-    slow_mean: float = 2.5e-3         #: mean transit time of the slow channel, s [tuned]
-    slow_shape: int = 1               #: gamma shape of the slow channel [tuned]
+    c0: float = 3.15  #: stable action at the start, in rms emittances [physics]
+    f_end: float = 0.01  #: circulating fraction at the nominal spill's end [tuned]
+    transit_mean: float = 1e-4  #: mean transit time of the fast channel, s [tuned]
+    transit_shape: int = 2  #: gamma shape (cascaded lags) of the fast channel [tuned]
+    slow_fraction: float = 0.5  #: share of the release through the slow channel [tuned]
+    slow_mean: float = 2.5e-3  #: mean transit time of the slow channel, s [tuned]
+    slow_shape: int = 1  #: gamma shape of the slow channel [tuned]
     # --- disturbances --------------------------------------------------------------------------
     harmonics: tuple[float, ...] = field(default=DEFAULT_HARMONICS)  #: ripple lines, Hz [physics]
-    ripple_amp: float = 1.0           #: amplitude at ripple_ref_freq, A [tuned]
-    ripple_ref_freq: float = 180.0    #: reference frequency of the 1/f amplitude law, Hz [tuned]
-    ripple_exponent: float = -1.0     #: A_h ~ (f_h / f_ref)^exponent [tuned]
-    harmonic_spread: float = 2.0      #: per-harmonic factor U(0, harmonic_spread) [tuned]
-    spill_factor_lo: float = 0.4      #: per-spill ripple factor U(lo, hi) [tuned]
+    ripple_amp: float = 1.0  #: amplitude at ripple_ref_freq, A [tuned]
+    ripple_ref_freq: float = 180.0  #: reference frequency of the 1/f amplitude law, Hz [tuned]
+    ripple_exponent: float = -1.0  #: A_h ~ (f_h / f_ref)^exponent [tuned]
+    harmonic_spread: float = 2.0  #: per-harmonic factor U(0, harmonic_spread) [tuned]
+    spill_factor_lo: float = 0.4  #: per-spill ripple factor U(lo, hi) [tuned]
     spill_factor_hi: float = 1.6
-    mains_freq: float = 60.0          #: nominal mains frequency, Hz [fact]
-    mains_jitter: float = 0.3         #: rms of the per-spill mains frequency, Hz [tuned]
-    ou_sigma: float = 0.05            #: Ornstein-Uhlenbeck current noise, rms A [tuned]
-    ou_tau: float = 2e-4              #: its correlation time, s [tuned]
-    meas_noise: float = 0.01          #: multiplicative white noise of the monitor, rms [tuned]
+    mains_freq: float = 60.0  #: nominal mains frequency, Hz [fact]
+    mains_jitter: float = 0.3  #: rms of the per-spill mains frequency, Hz [tuned]
+    ou_sigma: float = 0.05  #: Ornstein-Uhlenbeck current noise, rms A [tuned]
+    ou_tau: float = 2e-4  #: its correlation time, s [tuned]
+    meas_noise: float = 0.01  #: multiplicative white noise of the monitor, rms [tuned]
 
     def __post_init__(self) -> None:
         if isinstance(self.harmonics, list):
@@ -98,8 +109,9 @@ class SpillConfig:
         _check("q_res", self.q_res, self.q0, 1000.0, lo_open=True)
         _check("i_span", self.i_span, 0.0, self.current_max, lo_open=True)
         if not isinstance(self.ramp_precompensate, bool):
-            raise ValueError("SpillConfig.ramp_precompensate must be True or False, "
-                             f"got {self.ramp_precompensate!r}")
+            raise ValueError(
+                f"SpillConfig.ramp_precompensate must be True or False, got {self.ramp_precompensate!r}"
+            )
         _check("c0", self.c0, 0.0, 50.0, lo_open=True)
         _check("f_end", self.f_end, 0.0, 1.0 - math.exp(-self.c0), lo_open=True, hi_open=True)
         _check_int("transit_shape", self.transit_shape, 1, 64)

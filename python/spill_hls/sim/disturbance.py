@@ -32,12 +32,12 @@ def _ripple_one(rng: np.random.Generator, cfg: SpillConfig, na: int, nb: int) ->
     phase = rng.random(f.size) * (2.0 * math.pi)
     mains = cfg.mains_freq + cfg.mains_jitter * rng.standard_normal()
     amp = cfg.ripple_amp * (f / cfg.ripple_ref_freq) ** cfg.ripple_exponent * spread * spill_factor
-    omega = 2.0 * math.pi * f * (mains / cfg.mains_freq) * cfg.dt_sub   # rad per sub-step
-    phase = phase + 0.5 * omega                                             # sub-step centres
+    omega = 2.0 * math.pi * f * (mains / cfg.mains_freq) * cfg.dt_sub  # rad per sub-step
+    phase = phase + 0.5 * omega  # sub-step centres
     a = np.arange(na, dtype=np.float64) * nb
     b = np.arange(nb, dtype=np.float64)
-    pa = omega[:, None] * a[None, :] + phase[:, None]                        # (H, na)
-    qb = omega[:, None] * b[None, :]                                         # (H, nb)
+    pa = omega[:, None] * a[None, :] + phase[:, None]  # (H, na)
+    qb = omega[:, None] * b[None, :]  # (H, nb)
     # sin(pa + qb) = sin(pa) cos(qb) + cos(pa) sin(qb): one (na, 2H) @ (2H, nb) product.
     left = np.concatenate([np.sin(pa) * amp[:, None], np.cos(pa) * amp[:, None]], axis=0)
     right = np.concatenate([np.cos(qb), np.sin(qb)], axis=0)
@@ -54,8 +54,8 @@ class _OUMaps:
     def __init__(self, cfg: SpillConfig, na: int, nb: int) -> None:
         rho = math.exp(-cfg.dt_sub / cfg.ou_tau)
         lag = np.arange(nb)[:, None] - np.arange(nb)[None, :]
-        self.local = np.where(lag >= 0, rho ** np.maximum(lag, 0), 0.0).T       # w @ local
-        self.decay = rho ** np.arange(1, nb + 1)                                 # (nb,)
+        self.local = np.where(lag >= 0, rho ** np.maximum(lag, 0), 0.0).T  # w @ local
+        self.decay = rho ** np.arange(1, nb + 1)  # (nb,)
         blk = np.arange(na)[:, None] - np.arange(na)[None, :]
         self.carry = np.where(blk >= 0, rho ** (nb * np.maximum(blk, 0)), 0.0)  # (na, na)
         self.gain = cfg.ou_sigma * math.sqrt(1.0 - rho * rho)
@@ -63,10 +63,10 @@ class _OUMaps:
 
     def __call__(self, x0: float, white: np.ndarray) -> np.ndarray:
         """(na, nb) OU path from the stationary start x0 (unit normal) and unit white noise."""
-        y = (white * self.gain) @ self.local                 # (na, nb), each block from zero
+        y = (white * self.gain) @ self.local  # (na, nb), each block from zero
         ends = y[:, -1].copy()
         ends[0] += self.decay[-1] * x0 * self.sigma
-        c = self.carry @ ends                                # x at the end of each block
+        c = self.carry @ ends  # x at the end of each block
         prev = np.concatenate([[x0 * self.sigma], c[:-1]])
         return y + prev[:, None] * self.decay[None, :]
 
@@ -108,8 +108,14 @@ class SpillBatch:
     meas: torch.Tensor
 
     @classmethod
-    def draw(cls, seeds: Iterable[int], config: SpillConfig | None = None, *,
-             device: str | torch.device = "cpu", dtype: torch.dtype = torch.float32) -> SpillBatch:
+    def draw(
+        cls,
+        seeds: Iterable[int],
+        config: SpillConfig | None = None,
+        *,
+        device: str | torch.device = "cpu",
+        dtype: torch.dtype = torch.float32,
+    ) -> SpillBatch:
         cfg = config or SpillConfig()
         seeds = tuple(int(s) for s in seeds)
         if not seeds:
@@ -118,8 +124,12 @@ class SpillBatch:
             raise ValueError(f"dtype must be torch.float32 or torch.float64, got {dtype}")
         cur, meas = draw_disturbance(seeds, cfg)
         cur_t = torch.from_numpy(cur).reshape(len(seeds), cfg.cycles, cfg.substeps)
-        return cls(seeds, cfg, cur_t.to(device=device, dtype=dtype),
-                   torch.from_numpy(meas).to(device=device, dtype=dtype))
+        return cls(
+            seeds,
+            cfg,
+            cur_t.to(device=device, dtype=dtype),
+            torch.from_numpy(meas).to(device=device, dtype=dtype),
+        )
 
     @property
     def size(self) -> int:

@@ -42,11 +42,9 @@ def programmed_ramp(cfg: SpillConfig) -> np.ndarray:
 
 def transit_chains(cfg: SpillConfig) -> list[tuple[float, int, float]]:
     """(fraction, shape k, per-sub-step rate beta) of each transit channel (fast, then slow)."""
-    chains = [(1.0 - cfg.slow_fraction, cfg.transit_shape,
-               cfg.transit_shape * cfg.dt_sub / cfg.transit_mean)]
+    chains = [(1.0 - cfg.slow_fraction, cfg.transit_shape, cfg.transit_shape * cfg.dt_sub / cfg.transit_mean)]
     if cfg.slow_fraction > 0.0:
-        chains.append((cfg.slow_fraction, cfg.slow_shape,
-                       cfg.slow_shape * cfg.dt_sub / cfg.slow_mean))
+        chains.append((cfg.slow_fraction, cfg.slow_shape, cfg.slow_shape * cfg.dt_sub / cfg.slow_mean))
     return chains
 
 
@@ -90,11 +88,11 @@ def cycle_matrices(cfg: SpillConfig) -> tuple[np.ndarray, np.ndarray]:
     nc = a.shape[0]
     nin = 1 + m + nc
     state = np.zeros((nc, nin))
-    state[:, 1 + m:] = np.eye(nc)
+    state[:, 1 + m :] = np.eye(nc)
     out = np.zeros(nin)
     for j in range(m):
         r = np.zeros(nin)
-        r[1 + j], r[j] = 1.0, -1.0                    # r_j = E_j - E_{j-1}
+        r[1 + j], r[j] = 1.0, -1.0  # r_j = E_j - E_{j-1}
         out += h @ state
         state = a @ state + np.outer(b, r)
     wt = np.concatenate([out[None, :] / cfg.r_nom, state], axis=0).T
@@ -110,10 +108,10 @@ def transit_cycle_system(cfg: SpillConfig) -> tuple[np.ndarray, np.ndarray, np.n
     Returns (a (nc, nc), b (nc,), h (nc,), d scalar array).
     """
     m = cfg.substeps
-    _, wt = cycle_matrices(cfg)                    # (1+M+nc, 1+nc): inputs -> [exit, comp']
-    spread = np.arange(1, m + 1, dtype=np.float64) / m          # E_j - E_prev = (j/M) r
-    gain = spread @ wt[1:1 + m, :]                               # response to r, (1+nc,)
-    comp = wt[1 + m:, :]                                         # (nc, 1+nc)
+    _, wt = cycle_matrices(cfg)  # (1+M+nc, 1+nc): inputs -> [exit, comp']
+    spread = np.arange(1, m + 1, dtype=np.float64) / m  # E_j - E_prev = (j/M) r
+    gain = spread @ wt[1 : 1 + m, :]  # response to r, (1+nc,)
+    comp = wt[1 + m :, :]  # (nc, 1+nc)
     return comp[:, 1:].T.copy(), gain[1:].copy(), comp[:, 0].copy(), np.asarray(gain[0])
 
 
@@ -122,9 +120,9 @@ class ActuatorState:
     """The commanded-current path of B spills: what a controller can replay from its own actions."""
 
     cycle: int
-    i_f: torch.Tensor            #: (1, B) screened current / I_span at the end of the last cycle
-    current: torch.Tensor        #: (B,) commanded current at the end of the last cycle
-    pending: list[torch.Tensor] = field(default_factory=list)   #: actions still in the latency
+    i_f: torch.Tensor  #: (1, B) screened current / I_span at the end of the last cycle
+    current: torch.Tensor  #: (B,) commanded current at the end of the last cycle
+    pending: list[torch.Tensor] = field(default_factory=list)  #: actions still in the latency
 
     def detach_(self) -> None:
         """Cut the autograd history of every tensor of the state (truncated backpropagation)."""
@@ -140,18 +138,23 @@ class SpillState(ActuatorState):
     """Everything that evolves during a spill, for B spills, stored feature-major ((n, B) tensors,
     so every slice the step takes is contiguous and the cycle maps are wide matrix products)."""
 
-    drive: torch.Tensor          #: (T, M+1, B) 1 - I_n / I_span per sub-step, last row 0
-    meas: torch.Tensor           #: (T, B) monitor gain
-    x: torch.Tensor              #: (1, B) running minimum of delta / delta0
-    e: torch.Tensor              #: (1, B) E = exp(-c0 x^2) at the end of the last cycle
-    comp: torch.Tensor           #: (nc, B) contents of the transit compartments
+    drive: torch.Tensor  #: (T, M+1, B) 1 - I_n / I_span per sub-step, last row 0
+    meas: torch.Tensor  #: (T, B) monitor gain
+    x: torch.Tensor  #: (1, B) running minimum of delta / delta0
+    e: torch.Tensor  #: (1, B) E = exp(-c0 x^2) at the end of the last cycle
+    comp: torch.Tensor  #: (nc, B) contents of the transit compartments
 
 
 class SpillModel:
     """The spill model for one configuration on one device and dtype."""
 
-    def __init__(self, config: SpillConfig | None = None, *, device: str | torch.device = "cpu",
-                 dtype: torch.dtype = torch.float32) -> None:
+    def __init__(
+        self,
+        config: SpillConfig | None = None,
+        *,
+        device: str | torch.device = "cpu",
+        dtype: torch.dtype = torch.float32,
+    ) -> None:
         self.config = cfg = config or SpillConfig()
         self.device, self.dtype = torch.device(device), dtype
         wf, wt = cycle_matrices(cfg)
@@ -159,10 +162,10 @@ class SpillModel:
         def t(a: np.ndarray) -> torch.Tensor:
             return torch.as_tensor(a, dtype=dtype, device=self.device).contiguous()
 
-        self.wf_t, self.wt_t = t(wf.T), t(wt.T)                          # act on (n, B) columns
+        self.wf_t, self.wt_t = t(wf.T), t(wt.T)  # act on (n, B) columns
         ramp = programmed_ramp(cfg).reshape(cfg.cycles, cfg.substeps)
-        self.ramp = t(ramp)                                               # (T, M) commanded
-        self._ramp_col = t(ramp[:, :, None])                              # (T, M, 1)
+        self.ramp = t(ramp)  # (T, M) commanded
+        self._ramp_col = t(ramp[:, :, None])  # (T, M, 1)
         self.ramp_cycle = t(ramp[:, -1])
         self.nominal = t(nominal_current(cfg).reshape(cfg.cycles, cfg.substeps)[:, -1])
         self.n_comp = wt.shape[1] - 1
@@ -186,19 +189,30 @@ class SpillModel:
         x0 = torch.clamp(drive[0, :1, :] - first_if, 0.0, 1.0)
         act = self.initial_actuator(b)
         return SpillState(
-            cycle=0, i_f=act.i_f, current=act.current, pending=act.pending, drive=drive, meas=meas,
-            x=x0, e=torch.exp(x0.square() * -cfg.c0),
+            cycle=0,
+            i_f=act.i_f,
+            current=act.current,
+            pending=act.pending,
+            drive=drive,
+            meas=meas,
+            x=x0,
+            e=torch.exp(x0.square() * -cfg.c0),
             comp=torch.zeros(self.n_comp, b, device=self.device, dtype=self.dtype),
         )
 
     def initial_actuator(self, batch: int) -> ActuatorState:
         """The commanded-current path at the start of a spill (no action yet, nothing screened)."""
         zeros = torch.zeros(batch, device=self.device, dtype=self.dtype)
-        return ActuatorState(cycle=0, i_f=torch.zeros(1, batch, device=self.device, dtype=self.dtype),
-                             current=zeros, pending=[zeros] * (self.config.latency - 1))
+        return ActuatorState(
+            cycle=0,
+            i_f=torch.zeros(1, batch, device=self.device, dtype=self.dtype),
+            current=zeros,
+            pending=[zeros] * (self.config.latency - 1),
+        )
 
-    def actuate(self, state: ActuatorState, action: torch.Tensor,
-                base: torch.Tensor | None = None) -> torch.Tensor:
+    def actuate(
+        self, state: ActuatorState, action: torch.Tensor, base: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """The cycle's control part of z = delta / delta0 from the newest action; updates `state`.
 
         Clip, latency, slew limit, rail and screening, exactly as the plant applies them: returns
@@ -219,10 +233,10 @@ class SpillModel:
             target = self.ramp_cycle[k] + a
             cmd_end = state.current + torch.clamp(target - state.current, -cfg.slew, cfg.slew)
             a = cmd_end - self.ramp_cycle[k]
-        cmd = torch.clamp(self._ramp_col[k] + a, 0.0, cfg.current_max)                  # (M, B)
+        cmd = torch.clamp(self._ramp_col[k] + a, 0.0, cfg.current_max)  # (M, B)
         u = torch.cat([state.i_f, cmd])
-        z = self.wf_t @ u if base is None else torch.addmm(base, self.wf_t, u)          # (M+1, B)
-        state.i_f, state.current = z[cfg.substeps:], cmd[cfg.substeps - 1]
+        z = self.wf_t @ u if base is None else torch.addmm(base, self.wf_t, u)  # (M+1, B)
+        state.i_f, state.current = z[cfg.substeps :], cmd[cfg.substeps - 1]
         return z
 
     def step(self, state: SpillState, action: torch.Tensor) -> torch.Tensor:
@@ -232,10 +246,10 @@ class SpillModel:
         latency 1 it is applied, held, during this cycle.
         """
         cfg, k, m = self.config, state.cycle, self.config.substeps
-        z = self.actuate(state, action, base=state.drive[k])                           # (M+1, B)
+        z = self.actuate(state, action, base=state.drive[k])  # (M+1, B)
         x = torch.clamp(torch.minimum(torch.cummin(z[:m], 0).values, state.x), min=0.0)
         e = torch.exp(x.square() * -cfg.c0)
-        v = self.wt_t @ torch.cat([state.e, e, state.comp])                             # (1+nc, B)
-        state.x, state.e, state.comp = x[m - 1:], e[m - 1:], v[1:]
+        v = self.wt_t @ torch.cat([state.e, e, state.comp])  # (1+nc, B)
+        state.x, state.e, state.comp = x[m - 1 :], e[m - 1 :], v[1:]
         state.cycle = k + 1
         return v[0] * state.meas[k]

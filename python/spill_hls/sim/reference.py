@@ -95,8 +95,10 @@ def missing_message(directory: Path | None) -> str:
     """One line: which files are missing and where to put them."""
     files = " and ".join(REFERENCE_FILES)
     where = f"not found in {directory}" if directory is not None else "not found"
-    return (f"reference spills {files} (Mu2e-doc-33344) {where}; put them in a folder and name it "
-            f"with ${REFERENCE_ENV} or --reference-dir")
+    return (
+        f"reference spills {files} (Mu2e-doc-33344) {where}; put them in a folder and name it "
+        f"with ${REFERENCE_ENV} or --reference-dir"
+    )
 
 
 def reference_stats(directory: str | Path | None = None) -> dict[str, dict[str, float]]:

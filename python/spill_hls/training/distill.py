@@ -34,34 +34,35 @@ from spill_hls.training.evaluate import per_spill_sdf
 from spill_hls.training.spills import draw, subset
 
 #: The students a teacher can be distilled into, by kind, from their size.
-STUDENTS = {"gru": lambda size, clip: GRUController(hidden=size, clip=clip),
-            "tcn": lambda size, clip: TCNController(channels=size, clip=clip)}
+STUDENTS = {
+    "gru": lambda size, clip: GRUController(hidden=size, clip=clip),
+    "tcn": lambda size, clip: TCNController(channels=size, clip=clip),
+}
 
 
 @dataclass(frozen=True)
 class DistillConfig:
     """How a GRU is distilled from an observer (recorded in the model's provenance)."""
 
-    kind: str = "gru"               #: the student: gru or tcn
-    hidden: int = 64                #: GRU hidden size (TCN: channels)
+    kind: str = "gru"  #: the student: gru or tcn
+    hidden: int = 64  #: GRU hidden size (TCN: channels)
     train_spills: int = 1000
-    rounds: int = 6                 #: DAgger rounds (rollout + fit)
-    spills_per_round: int = 250     #: rollout spills per round, cycling through the training set
-    beta: float = 0.5               #: teacher share of the applied action in round 1, then x0.5
-    epochs: int = 10                #: passes over the gathered data per round
+    rounds: int = 6  #: DAgger rounds (rollout + fit)
+    spills_per_round: int = 250  #: rollout spills per round, cycling through the training set
+    beta: float = 0.5  #: teacher share of the applied action in round 1, then x0.5
+    epochs: int = 10  #: passes over the gathered data per round
     batch: int = 64
     lr: float = 3e-3
-    action_noise: float = 0.3       #: std (A) of the noise on the previous-action input while fitting
-    smooth: float = 30.0            #: weight of the tick-to-tick action increments in the fit loss
-    lr_decay: float = 0.8           #: learning rate factor from one round to the next
+    action_noise: float = 0.3  #: std (A) of the noise on the previous-action input while fitting
+    smooth: float = 30.0  #: weight of the tick-to-tick action increments in the fit loss
+    lr_decay: float = 0.8  #: learning rate factor from one round to the next
     teacher: str = "builtin:observer"
     clip: float | None = None
     seed: int = 0
     val_spills: int = 200
 
     def __post_init__(self) -> None:
-        for name in ("hidden", "train_spills", "rounds", "spills_per_round", "epochs", "batch",
-                     "val_spills"):
+        for name in ("hidden", "train_spills", "rounds", "spills_per_round", "epochs", "batch", "val_spills"):
             if getattr(self, name) < 1:
                 raise ValueError(f"DistillConfig.{name} must be >= 1")
         if self.kind not in STUDENTS:
@@ -90,8 +91,9 @@ def fit_loss(actions: torch.Tensor, labels: torch.Tensor, smooth: float) -> torc
 
 
 @torch.no_grad()
-def shadow_rollout(student: TorchController, teacher: HarmonicObserver, spills: SpillBatch,
-                   beta: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+def shadow_rollout(
+    student: TorchController, teacher: HarmonicObserver, spills: SpillBatch, beta: float
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Run beta * teacher + (1 - beta) * student in the loop; the teacher labels every tick.
 
     Returns (errors e_k, previous applied actions, teacher actions), each (B, T): exactly the
@@ -129,7 +131,7 @@ def sequence_actions(student: TorchController, errors: torch.Tensor, prev: torch
 def tcn_sequence_actions(student: TCNController, errors: torch.Tensor) -> torch.Tensor:
     """The TCN over whole sequences: each layer a causal (left zero-padded) dilated convolution,
     which is what its line buffers compute one sample at a time."""
-    x = errors.unsqueeze(1)                                                  # (B, 1, T)
+    x = errors.unsqueeze(1)  # (B, 1, T)
     last = len(student.convs) - 1
     for i, (conv, d) in enumerate(zip(student.convs, student.dilations, strict=True)):
         x = conv(nn.functional.pad(x, ((student.kernel_size - 1) * d, 0)))
@@ -147,18 +149,32 @@ def gru_sequence_actions(student: GRUController, errors: torch.Tensor, prev: tor
     first (the same linear map, equal to float rounding): two thirds fewer multiplications.
     """
     cell, hid = student.cell, student.hidden
-    w_in = torch.cat([cell.weight_ih[:, :hid] @ student.embed_error.weight,
-                      cell.weight_ih[:, hid:] @ student.embed_action.weight], 1)   # (3H, 2)
-    x = torch.stack([errors, prev], -1)                                          # (B, T, 2)
+    w_in = torch.cat(
+        [
+            cell.weight_ih[:, :hid] @ student.embed_error.weight,
+            cell.weight_ih[:, hid:] @ student.embed_action.weight,
+        ],
+        1,
+    )  # (3H, 2)
+    x = torch.stack([errors, prev], -1)  # (B, T, 2)
     gru = nn.GRU(2, hid, batch_first=True).to(x)
-    params = {"weight_ih_l0": w_in, "weight_hh_l0": cell.weight_hh,
-              "bias_ih_l0": cell.bias_ih, "bias_hh_l0": cell.bias_hh}
+    params = {
+        "weight_ih_l0": w_in,
+        "weight_hh_l0": cell.weight_hh,
+        "bias_ih_l0": cell.bias_ih,
+        "bias_hh_l0": cell.bias_hh,
+    }
     out, _ = functional_call(gru, params, (x,))
     return student.head(out).squeeze(-1)
 
 
-def distill(cfg: DistillConfig, spill_config: SpillConfig | None = None, *,
-            device: str | torch.device = "cpu", progress: bool = True) -> TrainResult:
+def distill(
+    cfg: DistillConfig,
+    spill_config: SpillConfig | None = None,
+    *,
+    device: str | torch.device = "cpu",
+    progress: bool = True,
+) -> TrainResult:
     """DAgger from the observer `cfg.teacher` into a GRU-H or TCN; the best validated student."""
     from spill_hls.artifact import load_model_with_payload
 
@@ -181,7 +197,7 @@ def distill(cfg: DistillConfig, spill_config: SpillConfig | None = None, *,
     for rnd in range(cfg.rounds):
         idx = [(cursor + i) % cfg.train_spills for i in range(min(cfg.spills_per_round, cfg.train_spills))]
         cursor += len(idx)
-        beta = cfg.beta * 0.5 ** rnd if rnd < cfg.rounds - 1 else 0.0
+        beta = cfg.beta * 0.5**rnd if rnd < cfg.rounds - 1 else 0.0
         data.append(shadow_rollout(student.eval(), teacher, subset(train, idx), beta))
         errors, prev, labels = (torch.cat(t) for t in zip(*data, strict=True))
         student.train()
@@ -196,8 +212,15 @@ def distill(cfg: DistillConfig, spill_config: SpillConfig | None = None, *,
         for group in opt.param_groups:
             group["lr"] *= cfg.lr_decay
         val = float(per_spill_sdf(student, val_seeds, spill_config, device=device).mean())
-        history.append({"round": rnd + 1, "beta": beta, "fit_loss": float(loss.detach()),
-                        "samples": int(errors.shape[0]), "val_sdf": val})
+        history.append(
+            {
+                "round": rnd + 1,
+                "beta": beta,
+                "fit_loss": float(loss.detach()),
+                "samples": int(errors.shape[0]),
+                "val_sdf": val,
+            }
+        )
         if val > best_sdf:
             best_sdf, best_state = val, copy.deepcopy(student.state_dict())
         bar.set_postfix(loss=f"{float(loss.detach()):.3f}", val_sdf=f"{val:.4f}")
@@ -207,10 +230,17 @@ def distill(cfg: DistillConfig, spill_config: SpillConfig | None = None, *,
         student.load_state_dict(best_state)
     wall = time.perf_counter() - start
     prov = {
-        "method": f"{cfg.kind}-distill", "training": asdict(cfg), "train_spills": cfg.train_spills,
-        "training_seeds": [seeds[0], seeds[-1] + 1], "teacher": cfg.teacher,
+        "method": f"{cfg.kind}-distill",
+        "training": asdict(cfg),
+        "train_spills": cfg.train_spills,
+        "training_seeds": [seeds[0], seeds[-1] + 1],
+        "teacher": cfg.teacher,
         "loss": "mean squared difference to the teacher's action + smooth x that of its increments (DAgger)",
-        "validation_seeds": [val_seeds[0], val_seeds[-1] + 1], "validation_spills": cfg.val_spills,
-        "validation_sdf": best_sdf, "rounds": history, "wall_s": round(wall, 2), "device": str(device),
+        "validation_seeds": [val_seeds[0], val_seeds[-1] + 1],
+        "validation_spills": cfg.val_spills,
+        "validation_sdf": best_sdf,
+        "rounds": history,
+        "wall_s": round(wall, 2),
+        "device": str(device),
     }
     return TrainResult(student.cpu().eval(), prov, wall, history)

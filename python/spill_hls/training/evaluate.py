@@ -31,12 +31,23 @@ class Evaluation:
     def summary(self) -> dict[str, float | int]:
         mean, std = summarize(self.sdf)
         ol_mean, ol_std = summarize(self.open_loop_sdf)
-        return {"spills": len(self.seeds), "sdf_mean": mean, "sdf_std": std,
-                "open_loop_sdf_mean": ol_mean, "open_loop_sdf_std": ol_std}
+        return {
+            "spills": len(self.seeds),
+            "sdf_mean": mean,
+            "sdf_std": std,
+            "open_loop_sdf_mean": ol_mean,
+            "open_loop_sdf_std": ol_std,
+        }
 
 
-def per_spill_sdf(controller: Controller, seeds: Sequence[int], config: SpillConfig | None = None,
-                  *, device: str | torch.device = "cpu", chunk: int = EVAL_CHUNK) -> torch.Tensor:
+def per_spill_sdf(
+    controller: Controller,
+    seeds: Sequence[int],
+    config: SpillConfig | None = None,
+    *,
+    device: str | torch.device = "cpu",
+    chunk: int = EVAL_CHUNK,
+) -> torch.Tensor:
     """SDF of each spill of `seeds` under `controller` (no gradients), (len(seeds),) float64."""
     return batch_sdf(controller, draw(seeds, config, device=device), chunk=chunk)
 
@@ -57,15 +68,24 @@ def batch_sdf(controller: Controller, spills: SpillBatch, *, chunk: int = EVAL_C
     return torch.cat(out)
 
 
-def evaluate(controller: Controller, n_spills: int = 1000, config: SpillConfig | None = None,
-             *, device: str | torch.device = "cpu") -> Evaluation:
+def evaluate(
+    controller: Controller,
+    n_spills: int = 1000,
+    config: SpillConfig | None = None,
+    *,
+    device: str | torch.device = "cpu",
+) -> Evaluation:
     """The controller and the open loop on the first n spills of the fixed evaluation set."""
     seeds = evaluation_seeds(n_spills)
-    return Evaluation(seeds, per_spill_sdf(controller, seeds, config, device=device),
-                      per_spill_sdf(OpenLoop(), seeds, config, device=device))
+    return Evaluation(
+        seeds,
+        per_spill_sdf(controller, seeds, config, device=device),
+        per_spill_sdf(OpenLoop(), seeds, config, device=device),
+    )
 
 
-def oracle_sdf(seeds: Sequence[int], config: SpillConfig | None = None,
-               clip: float | None = None) -> torch.Tensor:
+def oracle_sdf(
+    seeds: Sequence[int], config: SpillConfig | None = None, clip: float | None = None
+) -> torch.Tensor:
     """The oracle's per-spill SDF (knows its spill's future disturbance): the practical limit."""
     return per_spill_sdf(Oracle(clip=clip), seeds, config)

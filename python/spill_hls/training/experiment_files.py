@@ -31,11 +31,16 @@ def written_by_experiment(root: Path, name: str) -> bool:
 
 def check_experiment_outputs(root: Path, name: str, force: bool) -> None:
     """Refuse to start if the experiment would overwrite files it did not write (without --force)."""
-    existing = [root / f"{name}{s}" for s in SUFFIXES if (root / f"{name}{s}").exists()
-                or (root / f"{name}{s}").is_symlink()]
+    existing = [
+        root / f"{name}{s}"
+        for s in SUFFIXES
+        if (root / f"{name}{s}").exists() or (root / f"{name}{s}").is_symlink()
+    ]
     for p in existing:
         if p.is_symlink() or not p.is_file():
             raise SpillHlsError(f"{p} is not a plain file; remove it or choose another -o")
     if existing and not force and not written_by_experiment(root, name):
-        raise SpillHlsError(f"{existing[0]} exists and was not written by `spill-hls experiment {name}`; "
-                            "pass --force to overwrite it")
+        raise SpillHlsError(
+            f"{existing[0]} exists and was not written by `spill-hls experiment {name}`; "
+            "pass --force to overwrite it"
+        )

@@ -44,27 +44,39 @@ class PIDGrid:
         return cls(_lin(0.0, 0.4, 3), _lin(0.1, 0.7, 4), _lin(0.0, 0.4, 3))
 
 
-def grid_scores(grid: PIDGrid, seeds: list[int], config: SpillConfig | None = None, *,
-                clip: float | None = None, max_batch: int = 20_000,
-                device: str | torch.device = "cpu") -> tuple[torch.Tensor, torch.Tensor]:
+def grid_scores(
+    grid: PIDGrid,
+    seeds: list[int],
+    config: SpillConfig | None = None,
+    *,
+    clip: float | None = None,
+    max_batch: int = 20_000,
+    device: str | torch.device = "cpu",
+) -> tuple[torch.Tensor, torch.Tensor]:
     """(triplets (K, 3), mean SDF of each triplet over the spills (K,))."""
     trip = grid.triplets()
     spills = draw(seeds, config, device=device)
     m, k = spills.size, trip.shape[0]
-    per_piece = max(1, max_batch // m)             # triplets per piece
+    per_piece = max(1, max_batch // m)  # triplets per piece
     sdf = torch.empty(k * m, dtype=torch.float64)
     with torch.no_grad():
         for piece in chunks(k, per_piece):
             g = trip[piece].repeat_interleave(m, 0).to(device)
             pid = PIDController(g[:, 0], g[:, 1], g[:, 2], clip=clip).to(device)
             batch = tile(spills, piece.stop - piece.start)
-            sdf[piece.start * m: piece.stop * m] = run_loop(pid, batch).sdf.to("cpu", torch.float64)
+            sdf[piece.start * m : piece.stop * m] = run_loop(pid, batch).sdf.to("cpu", torch.float64)
     return trip, sdf.reshape(k, m).mean(1)
 
 
-def train_pid_grid(n_train: int = 10, *, grid: PIDGrid | None = None, clip: float | None = None,
-                   config: SpillConfig | None = None, n_val: int = 200,
-                   device: str | torch.device = "cpu") -> TrainResult:
+def train_pid_grid(
+    n_train: int = 10,
+    *,
+    grid: PIDGrid | None = None,
+    clip: float | None = None,
+    config: SpillConfig | None = None,
+    n_val: int = 200,
+    device: str | torch.device = "cpu",
+) -> TrainResult:
     """The best triplet of `grid` on the first `n_train` training spills, as a PIDController."""
     tune_threads()
     grid = grid or PIDGrid()
@@ -77,10 +89,16 @@ def train_pid_grid(n_train: int = 10, *, grid: PIDGrid | None = None, clip: floa
     val = per_spill_sdf(pid, validation_seeds(n_val), config, device=device).mean().item()
     wall = time.perf_counter() - start
     prov = {
-        "method": "pid-grid", "training_seeds": [seeds[0], seeds[-1] + 1], "train_spills": n_train,
-        "loss": "highest mean SDF over the training spills", "grid": asdict(grid),
-        "grid_triplets": int(trip.shape[0]), "train_sdf": float(score[best]),
-        "validation_spills": n_val, "validation_sdf": val, "wall_s": round(wall, 2),
+        "method": "pid-grid",
+        "training_seeds": [seeds[0], seeds[-1] + 1],
+        "train_spills": n_train,
+        "loss": "highest mean SDF over the training spills",
+        "grid": asdict(grid),
+        "grid_triplets": int(trip.shape[0]),
+        "train_sdf": float(score[best]),
+        "validation_spills": n_val,
+        "validation_sdf": val,
+        "wall_s": round(wall, 2),
         "gains": {"gp": gp, "gi": gi, "gd": gd},
     }
     return TrainResult(pid, prov, wall)

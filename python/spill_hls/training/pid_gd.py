@@ -36,15 +36,20 @@ class PIDGDConfig:
     w_spill: float = 1.0
     w_surrogate: float = 1.0
     w_reg: float = 0.1
-    scale_c: float = 0.5           #: C in tanh(|I - 1| / C)
+    scale_c: float = 0.5  #: C in tanh(|I - 1| / C)
     init: tuple[float, float, float] = (0.1, 0.1, 0.0)
     seed: int = 0
     val_spills: int = 64
     val_every: int = 10
 
 
-def train_pid_gd(cfg: PIDGDConfig, spill_config: SpillConfig | None = None, *,
-                 device: str | torch.device = "cpu", progress: bool = True) -> TrainResult:
+def train_pid_gd(
+    cfg: PIDGDConfig,
+    spill_config: SpillConfig | None = None,
+    *,
+    device: str | torch.device = "cpu",
+    progress: bool = True,
+) -> TrainResult:
     """Fit (Gp, Gi, Gd) by Adam on the composite loss; returns the best validated PID."""
     tune_threads()
     device = torch.device(device)
@@ -59,21 +64,22 @@ def train_pid_gd(cfg: PIDGDConfig, spill_config: SpillConfig | None = None, *,
     prev = torch.cat([p.detach() for p in params])
     best_sdf, best_gains, history = -math.inf, prev.clone(), []
     start = time.perf_counter()
-    bar = tqdm(total=cfg.steps, desc=f"pid-gd n={cfg.train_spills}", disable=not progress,
-               leave=False)
+    bar = tqdm(total=cfg.steps, desc=f"pid-gd n={cfg.train_spills}", disable=not progress, leave=False)
     for step in range(1, cfg.steps + 1):
         idx = torch.randperm(cfg.train_spills, generator=gen)[:batch].tolist()
         res = run_loop(pid, subset(train, idx))
         gains = torch.cat(params)
-        loss = (cfg.w_spill * spill_loss(res.intensity, cfg.scale_c)
-                + cfg.w_surrogate * surrogate_loss(res.intensity)
-                + cfg.w_reg * reg_loss(gains, prev))
+        loss = (
+            cfg.w_spill * spill_loss(res.intensity, cfg.scale_c)
+            + cfg.w_surrogate * surrogate_loss(res.intensity)
+            + cfg.w_reg * reg_loss(gains, prev)
+        )
         prev = gains.detach().clone()
         opt.zero_grad(set_to_none=True)
         loss.backward()
         if all(p.grad is not None and torch.isfinite(p.grad).all() for p in params):
-            opt.step()              # a non-finite gradient is skipped, not applied
-        with torch.no_grad():                       # gains stay negative feedback
+            opt.step()  # a non-finite gradient is skipped, not applied
+        with torch.no_grad():  # gains stay negative feedback
             for p in params:
                 p.clamp_(min=0.0)
         record = {"step": step, "loss": float(loss.detach())}
@@ -90,12 +96,16 @@ def train_pid_gd(cfg: PIDGDConfig, spill_config: SpillConfig | None = None, *,
     out = PIDController(gp, gi, gd, clip=cfg.clip)
     wall = time.perf_counter() - start
     prov = {
-        "method": "pid-gd", "training": asdict(cfg), "training_seeds": [seeds[0], seeds[-1] + 1],
+        "method": "pid-gd",
+        "training": asdict(cfg),
+        "training_seeds": [seeds[0], seeds[-1] + 1],
         "train_spills": cfg.train_spills,
         "loss": "w1 mean tanh(|I-1|/C) + w2 mean log(1+sigma^2) + w3 |G - G_prev|",
-        "validation_seeds": [val_seeds[0], val_seeds[-1] + 1], "validation_spills": cfg.val_spills,
+        "validation_seeds": [val_seeds[0], val_seeds[-1] + 1],
+        "validation_spills": cfg.val_spills,
         "validation_sdf": best_sdf,
-        "gains": {"gp": gp, "gi": gi, "gd": gd}, "wall_s": round(wall, 2),
+        "gains": {"gp": gp, "gi": gi, "gd": gd},
+        "wall_s": round(wall, 2),
         "s_per_step": round(wall / cfg.steps, 3),
     }
     return TrainResult(out, prov, wall, history)

@@ -11,15 +11,21 @@ import matplotlib.pyplot as plt  # noqa: E402
 import torch  # noqa: E402
 
 
-def sdf_scatter(path: str | Path, before: torch.Tensor, after: dict[str, torch.Tensor],
-                title: str = "") -> Path:
+def sdf_scatter(
+    path: str | Path, before: torch.Tensor, after: dict[str, torch.Tensor], title: str = ""
+) -> Path:
     """Figure 2: each spill's open-loop SDF (x) against its corrected SDF (y), diagonal drawn."""
     fig, ax = plt.subplots(figsize=(5, 5), dpi=120)
     for name, values in after.items():
         ax.scatter(before.numpy(), values.numpy(), s=5, alpha=0.5, label=name)
     ax.plot([0, 1], [0, 1], "k--", lw=1, label="y = x")
-    ax.set(xlim=(0, 1), ylim=(0, 1), xlabel="SDF before correction (open loop)",
-           ylabel="SDF after correction", title=title)
+    ax.set(
+        xlim=(0, 1),
+        ylim=(0, 1),
+        xlabel="SDF before correction (open loop)",
+        ylabel="SDF after correction",
+        title=title,
+    )
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
     fig.savefig(path)
@@ -27,11 +33,18 @@ def sdf_scatter(path: str | Path, before: torch.Tensor, after: dict[str, torch.T
     return Path(path)
 
 
-def spill_traces(path: str | Path, raw: torch.Tensor, corrected: torch.Tensor,
-                 action: torch.Tensor, current: torch.Tensor, ramp_current: torch.Tensor,
-                 rail: float, title: str = "") -> Path:
+def spill_traces(
+    path: str | Path,
+    raw: torch.Tensor,
+    corrected: torch.Tensor,
+    action: torch.Tensor,
+    current: torch.Tensor,
+    ramp_current: torch.Tensor,
+    rail: float,
+    title: str = "",
+) -> Path:
     """Figure 1: raw vs corrected intensity with the action; quad current and its slew rate."""
-    t = torch.arange(raw.numel()) * 0.1               # ms
+    t = torch.arange(raw.numel()) * 0.1  # ms
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), dpi=120, sharex=True)
     top.plot(t, raw, lw=0.8, color="gray", label="raw intensity")
     top.plot(t, corrected, lw=0.8, color="C0", label="corrected intensity")

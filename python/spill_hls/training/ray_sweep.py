@@ -38,7 +38,7 @@ class _Recorder(CellCache):
 def missing_cells(name: str, root: Path, budget: Budget, quick: bool) -> list[Cell]:
     """The cells experiment `name` needs that DIR/cells does not hold yet, in its order."""
     recorder = _Recorder(root / "cells", budget)
-    with tempfile.TemporaryDirectory() as scratch:      # the walk's tables are thrown away
+    with tempfile.TemporaryDirectory() as scratch:  # the walk's tables are thrown away
         EXPERIMENTS[name](Path(scratch), recorder, quick)
     return recorder.missing
 
@@ -51,8 +51,14 @@ def _ray():
     return ray
 
 
-def compute_on_ray(cells: list[Cell], cache: CellCache, address: str | None, *,
-                   num_cpus: int | None = None, progress: bool = True) -> int:
+def compute_on_ray(
+    cells: list[Cell],
+    cache: CellCache,
+    address: str | None,
+    *,
+    num_cpus: int | None = None,
+    progress: bool = True,
+) -> int:
     """Compute `cells` as Ray tasks and store each in `cache` as it lands; returns how many."""
     if not cells:
         return 0

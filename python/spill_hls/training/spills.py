@@ -9,8 +9,13 @@ import torch
 from spill_hls.sim import SpillBatch, SpillConfig
 
 
-def draw(seeds: Sequence[int], config: SpillConfig | None = None, *,
-         device: str | torch.device = "cpu", dtype: torch.dtype = torch.float32) -> SpillBatch:
+def draw(
+    seeds: Sequence[int],
+    config: SpillConfig | None = None,
+    *,
+    device: str | torch.device = "cpu",
+    dtype: torch.dtype = torch.float32,
+) -> SpillBatch:
     """The spills of `seeds` (one realisation per seed, whatever the batch)."""
     return SpillBatch.draw(list(seeds), config or SpillConfig(), device=device, dtype=dtype)
 
@@ -22,14 +27,19 @@ def subset(spills: SpillBatch, index: torch.Tensor | Sequence[int] | slice) -> S
             return spills
         index = range(spills.size)[index]
     idx = torch.as_tensor(index, dtype=torch.long)
-    return SpillBatch(tuple(spills.seeds[i] for i in idx.tolist()), spills.config,
-                      spills.current[idx.to(spills.device)], spills.meas[idx.to(spills.device)])
+    return SpillBatch(
+        tuple(spills.seeds[i] for i in idx.tolist()),
+        spills.config,
+        spills.current[idx.to(spills.device)],
+        spills.meas[idx.to(spills.device)],
+    )
 
 
 def tile(spills: SpillBatch, times: int) -> SpillBatch:
     """The batch repeated `times` times, block after block: index k * M + m is spill m."""
-    return SpillBatch(spills.seeds * times, spills.config,
-                      spills.current.repeat(times, 1, 1), spills.meas.repeat(times, 1))
+    return SpillBatch(
+        spills.seeds * times, spills.config, spills.current.repeat(times, 1, 1), spills.meas.repeat(times, 1)
+    )
 
 
 def chunks(n: int, size: int) -> list[slice]:

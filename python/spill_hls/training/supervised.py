@@ -38,24 +38,24 @@ from spill_hls.training.spills import draw, subset
 class SLConfig:
     """Hyperparameters of supervised training (recorded in the model's provenance)."""
 
-    kind: str = "gru"              #: gru or tcn
-    hidden: int = 16               #: GRU hidden size (TCN: channels)
+    kind: str = "gru"  #: gru or tcn
+    hidden: int = 16  #: GRU hidden size (TCN: channels)
     train_spills: int = 100
     clip: float | None = None
-    epochs: int | None = None      #: passes over the training set; None: use `steps`
-    steps: int = 300               #: Adam steps when epochs is None
+    epochs: int | None = None  #: passes over the training set; None: use `steps`
+    steps: int = 300  #: Adam steps when epochs is None
     batch: int = 32
     lr: float = 1e-2
     grad_clip: float = 1.0
     seed: int = 0
     val_spills: int = 64
-    val_every: int = 25            #: Adam steps between validations
-    patience: int = 12             #: validations without improvement before stopping
-    schedule: str = "constant"     #: learning rate: constant, or cosine (decay to lr/10)
-    loss: str = "sl"               #: sl: the paper's L_SL; sdf: 1 - mean SDF (see LOSSES)
-    base: str | None = None        #: observer-gru: the observer model it corrects (builtin:observer)
-    init: str | None = None        #: a model of the same kind whose weights training starts from
-    truncate: int | None = None    #: backpropagate at most this many cycles (None: all of them)
+    val_every: int = 25  #: Adam steps between validations
+    patience: int = 12  #: validations without improvement before stopping
+    schedule: str = "constant"  #: learning rate: constant, or cosine (decay to lr/10)
+    loss: str = "sl"  #: sl: the paper's L_SL; sdf: 1 - mean SDF (see LOSSES)
+    base: str | None = None  #: observer-gru: the observer model it corrects (builtin:observer)
+    init: str | None = None  #: a model of the same kind whose weights training starts from
+    truncate: int | None = None  #: backpropagate at most this many cycles (None: all of them)
 
     def __post_init__(self) -> None:
         if self.loss not in LOSSES:
@@ -75,8 +75,7 @@ class SLConfig:
 LOSSES = {"sl": (sl_loss, "L_SL = mean |I_corr - 1|"), "sdf": (sdf_loss, "1 - mean SDF")}
 
 
-def make_controller(kind: str, hidden: int, clip: float | None,
-                    base: str | None = None) -> TorchController:
+def make_controller(kind: str, hidden: int, clip: float | None, base: str | None = None) -> TorchController:
     if kind == "observer-gru":
         from spill_hls.artifact import load_model_with_payload
 
@@ -91,8 +90,13 @@ def make_controller(kind: str, hidden: int, clip: float | None,
     raise ValueError(f"supervised training is for gru, tcn or observer-gru, not {kind!r}")
 
 
-def train_supervised(cfg: SLConfig, spill_config: SpillConfig | None = None, *,
-                     device: str | torch.device = "cpu", progress: bool = True) -> TrainResult:
+def train_supervised(
+    cfg: SLConfig,
+    spill_config: SpillConfig | None = None,
+    *,
+    device: str | torch.device = "cpu",
+    progress: bool = True,
+) -> TrainResult:
     """Train a GRU or TCN controller through the closed loop; returns the best validated one."""
     loss_fn, loss_label = LOSSES[cfg.loss]
     tune_threads()
@@ -112,14 +116,18 @@ def train_supervised(cfg: SLConfig, spill_config: SpillConfig | None = None, *,
     opt = torch.optim.Adam(ctrl.parameters(), lr=cfg.lr)
     batch = min(cfg.batch, cfg.train_spills)
     total = cfg.total_steps()
-    sched = (torch.optim.lr_scheduler.CosineAnnealingLR(opt, total, eta_min=cfg.lr / 10)
-             if cfg.schedule == "cosine" else None)
+    sched = (
+        torch.optim.lr_scheduler.CosineAnnealingLR(opt, total, eta_min=cfg.lr / 10)
+        if cfg.schedule == "cosine"
+        else None
+    )
     history: list[dict[str, float]] = []
     best_sdf, best_state, best_step, stale = -math.inf, None, 0, 0
     order: list[int] = []
     start = time.perf_counter()
-    bar = tqdm(total=total, desc=f"{cfg.kind}{cfg.hidden} n={cfg.train_spills}",
-               disable=not progress, leave=False)
+    bar = tqdm(
+        total=total, desc=f"{cfg.kind}{cfg.hidden} n={cfg.train_spills}", disable=not progress, leave=False
+    )
     step = skipped = 0
     for step in range(1, total + 1):
         if len(order) < batch:
@@ -133,7 +141,7 @@ def train_supervised(cfg: SLConfig, spill_config: SpillConfig | None = None, *,
         norm = torch.nn.utils.clip_grad_norm_(ctrl.parameters(), cfg.grad_clip)
         if torch.isfinite(norm) and torch.isfinite(loss):
             opt.step()
-        else:                       # a non-finite gradient would poison the weights: skip it
+        else:  # a non-finite gradient would poison the weights: skip it
             skipped += 1
         if sched is not None:
             sched.step()
@@ -158,12 +166,19 @@ def train_supervised(cfg: SLConfig, spill_config: SpillConfig | None = None, *,
         ctrl.load_state_dict(best_state)
     wall = time.perf_counter() - start
     prov = {
-        "method": f"{cfg.kind}-sl", "training": asdict(cfg),
-        "training_seeds": [seeds[0], seeds[-1] + 1], "train_spills": cfg.train_spills,
-        "loss": loss_label, "validation_seeds": [val_seeds[0], val_seeds[-1] + 1],
-        "validation_spills": cfg.val_spills, "validation_sdf": best_sdf, "best_step": best_step,
+        "method": f"{cfg.kind}-sl",
+        "training": asdict(cfg),
+        "training_seeds": [seeds[0], seeds[-1] + 1],
+        "train_spills": cfg.train_spills,
+        "loss": loss_label,
+        "validation_seeds": [val_seeds[0], val_seeds[-1] + 1],
+        "validation_spills": cfg.val_spills,
+        "validation_sdf": best_sdf,
+        "best_step": best_step,
         "steps_run": step,
-        "wall_s": round(wall, 2), "device": str(device),
-        "s_per_step": round(wall / max(step, 1), 3), "skipped_nonfinite_steps": skipped,
+        "wall_s": round(wall, 2),
+        "device": str(device),
+        "s_per_step": round(wall / max(step, 1), 3),
+        "skipped_nonfinite_steps": skipped,
     }
     return TrainResult(ctrl.cpu().eval(), prov, wall, history)
