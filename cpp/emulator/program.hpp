@@ -8,6 +8,7 @@
 #include <variant>
 #include <vector>
 
+#include "emulator/ops/clip.hpp"
 #include "emulator/ops/conv1d_stream.hpp"
 #include "emulator/ops/dense.hpp"
 #include "emulator/ops/gru.hpp"
@@ -17,7 +18,7 @@
 namespace spill_hls::emu {
 
 /// Every op the emulator runs; ir.json's `op` is one of their OP names.
-using OpFields = std::variant<Dense, Gru, Conv1dStream, Pid>;
+using OpFields = std::variant<Dense, Gru, Conv1dStream, Pid, Clip>;
 
 /// One layer: the common fields and its op's own.
 struct LayerSpec : LayerHead {

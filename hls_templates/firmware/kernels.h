@@ -145,6 +145,19 @@ void pid(const e_t e[1], y_t y[1], typename CFG::state_t integral[1], e_t prev_e
     y[0] = u;
 }
 
+// Clip: y[i] = clamp(x[i], lo, hi), compared exactly, then cast to y_t (the bounds are y_t values).
+template <class CFG, class x_t, class y_t>
+void clip(const x_t x[CFG::n_in], y_t y[CFG::n_in], const typename CFG::bound_raw_t bounds[2]) {
+    SPILL_PRAGMA(HLS PIPELINE II = CFG::reuse_factor)
+    typedef typename CFG::bound_t bound_t;
+    const bound_t lo = word<bound_t>(bounds[0]), hi = word<bound_t>(bounds[1]);
+    for (int i = 0; i < CFG::n_in; i++) {
+        if (x[i] > hi) y[i] = hi;
+        else if (x[i] < lo) y[i] = lo;
+        else y[i] = x[i];
+    }
+}
+
 // Output stage: clamp to [-bound, bound] (the action limit and the 80 A rail), saturating.
 template <class out_t, class y_t>
 out_t limit_action(const y_t& y, const out_t& bound) {

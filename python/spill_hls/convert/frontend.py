@@ -29,6 +29,7 @@ from spill_hls.convert.precision import HLSConfig, resolve_accum
 from spill_hls.convert.rules import difference_precision, integrator_precision
 from spill_hls.errors import SpillHlsError
 from spill_hls.ir import GRU, IR, PID, Const, Conv1DStream, Dense, Output, Target, Tensor, validate
+from spill_hls.ir.ops.clip import Clip
 from spill_hls.ir.ops.conv1d_stream import buffer_length
 from spill_hls.ir.precision import Precision
 from spill_hls.ir.tables import build_table
@@ -104,6 +105,25 @@ class _Builder:
             bias=bias,
         )
 
+    def clip(self, name: str, x: str, lo: float, hi: float) -> Clip:
+        """Clamp tensor `x` to [lo, hi] element-wise; the result (class `activation` if set, else the
+        input's precision) holds the bounds."""
+        if not lo <= hi:
+            raise SpillHlsError(f"{name}: clip bounds [{lo:g}, {hi:g}] have lo > hi")
+        x_p = self.tensors_by_name([x])
+        chosen = self.cfg.explicit(name, "activation")
+        p = x_p if chosen is None else Precision.parse(chosen)
+        n = next(t.size for t in self.tensors if t.name == x)
+        return Clip(
+            name=name,
+            inputs=[x],
+            output=self.tensor(f"{name}_out", n, p, "activation"),
+            n_in=n,
+            reuse_factor=self.cfg.reuse_for(name),
+            accum=p,
+            bounds=self.const(np.array([lo, hi]), [2], p, f"{name}.bounds"),
+        )
+
     def tensors_by_name(self, names: list[str]) -> Precision:
         precisions = {t.precision for t in self.tensors if t.name in names}
         if len(precisions) != 1:
@@ -128,7 +148,10 @@ class _Builder:
 def _gru(c: GRUController, b: _Builder) -> tuple[list[Any], list[Any], str, str | None]:
     h = c.hidden
     a_prev = b.tensor("a_prev", 1, b.out, "state")
-    emb_e = b.dense("embed_error", c.embed_error, ["e"], "linear", False)
+    first: list[Any] = []
+    if (bounds := getattr(c, "error_clip", None)) is not None:  # a GRU that clamps its error: (lo, hi)
+        first.append(b.clip("error_clip", "e", float(bounds[0]), float(bounds[1])))
+    emb_e = b.dense("embed_error", c.embed_error, [first[-1].output if first else "e"], "linear", False)
     emb_a = b.dense("embed_action", c.embed_action, [a_prev], "linear", False)
     cfg = b.cfg
     x_p = b.tensors_by_name([emb_e.output, emb_a.output])
@@ -158,7 +181,7 @@ def _gru(c: GRUController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
         b_hh=b.const(cell.bias_hh, [3 * h], b_p, "cell.bias_hh"),
     )
     head = b.dense("head", c.head, [hid], "linear", True)
-    return [emb_e, emb_a, gru, head], tables, head.output, a_prev
+    return [*first, emb_e, emb_a, gru, head], tables, head.output, a_prev
 
 
 def _tcn(c: TCNController, b: _Builder) -> tuple[list[Any], list[Any], str, str | None]:

@@ -29,6 +29,7 @@ from spill_hls.estimate.bands import ERROR_BANDS
 from spill_hls.estimate.csd import CSD_DSP_DIGITS, classify
 from spill_hls.estimate.parts import Family, Part, lookup_part
 from spill_hls.ir import GRU, IR, PID, Conv1DStream, Dense, Table
+from spill_hls.ir.ops.clip import Clip
 from spill_hls.ir.precision import Precision
 
 BUDGET_US = 100.0
@@ -428,6 +429,21 @@ def _pid(c: _Ctx, ly: PID) -> LayerEstimate:
     return _finish(ly.name, ly.op, acc, path)
 
 
+def _clip(c: _Ctx, ly: Clip) -> LayerEstimate:
+    acc = _Acc()
+    x = Precision.parse(c.ir.tensor(ly.inputs[0]).precision)
+    y = Precision.parse(c.ir.tensor(ly.output).precision)
+    w = add_width(x, y)  # the compares align x and the bounds
+    # per entry: two compares against lo and hi (in parallel), then a three-way mux into y
+    acc.lut += ly.n_in * (2 * w + y.width)
+    acc.ff += ly.n_in * y.width
+    path = _Path(c.usable)
+    path.comb(t_add(w))
+    path.comb(T_MUX_NS)
+    acc.notes.append(f"clamp of {ly.n_in} entries to [lo, hi]: two {w}-bit compares and a mux each, no DSP")
+    return _finish(ly.name, ly.op, acc, path)
+
+
 def _finish(name: str, op: str, acc: _Acc, path: _Path) -> LayerEstimate:
     path.close()  # the layer's result is registered
     return LayerEstimate(
@@ -444,7 +460,7 @@ def _finish(name: str, op: str, acc: _Acc, path: _Path) -> LayerEstimate:
     )
 
 
-_LAYERS = {"dense": _dense, "conv1d_stream": _dense, "gru": _gru, "pid": _pid}
+_LAYERS = {"dense": _dense, "conv1d_stream": _dense, "gru": _gru, "pid": _pid, "clip": _clip}
 
 
 def _io_stage(c: _Ctx) -> LayerEstimate:
