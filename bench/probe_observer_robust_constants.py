@@ -5,6 +5,7 @@ mean + worst of the three; prints the three SDFs before and after.
 
     python bench/probe_observer_robust_constants.py
 """
+
 from spill_hls.training.common import tune_threads
 
 tune_threads()
@@ -39,7 +40,11 @@ def score(p):
 P = load_model("builtin:observer").params
 print("start", scores(P), flush=True)
 best, val, h = coordinate_search(
-    score, P, names=("release_std", "gate", "noise_scale", "noise_floor", "drift", "bias_std", "bias_drift",
-                     "nowcast"),
-    factors=(0.5, 2.0, 4.0), rounds=1, log=lambda line: print(line, flush=True))
+    score,
+    P,
+    names=("release_std", "gate", "noise_scale", "noise_floor", "drift", "bias_std", "bias_drift", "nowcast"),
+    factors=(0.5, 2.0, 4.0),
+    rounds=1,
+    log=lambda line: print(line, flush=True),
+)
 print("best", best, scores(best), flush=True)

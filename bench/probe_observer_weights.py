@@ -6,6 +6,7 @@ SDF beside the fixed observer's.
 
     python bench/probe_observer_weights.py 'HYPOTHESES' CASE
 """
+
 import json
 import sys
 
@@ -41,11 +42,15 @@ for k in range(430):
     ss.append(s)
     if k in (30, 100, 200, 429):
         w = torch.softmax(obs._loglik, 1).reshape(N, obs._ng, -1).sum(2)
-        print(k, "argmax counts", torch.bincount(w.argmax(1), minlength=obs._ng).tolist(),
-              f"mean max w {float(w.max(1).values.mean()):.2f}")
+        print(
+            k,
+            "argmax counts",
+            torch.bincount(w.argmax(1), minlength=obs._ng).tolist(),
+            f"mean max w {float(w.max(1).values.mean()):.2f}",
+        )
 s = torch.stack(ss, 1)
-sa = (s.mean(1) ** 2 / (s ** 2).mean(1))
+sa = s.mean(1) ** 2 / (s**2).mean(1)
 print(f"sdf adaptive {float(sa.mean()):.4f} fixed {float(sf.mean()):.4f}")
-d = (sa - sf.double())
+d = sa - sf.double()
 q = torch.quantile(d, torch.tensor([0.05, 0.25, 0.5, 0.75, 0.95], dtype=torch.float64))
 print("diff quantiles", [round(float(x), 3) for x in q])
