@@ -40,35 +40,40 @@ class ObserverParams:
     (models/README.md).
     """
 
-    bank: int = 9                  #: mains-frequency hypotheses (odd: the nominal is one of them)
-    bank_span: float = 0.012       #: the outermost hypotheses, relative to the nominal frequency
-    release_std: float = 0.195     #: prior std of one cycle's release, R_nom units
-    gate: float = 0.0108           #: release (R_nom) above which a cycle counts as extracting
-    noise_scale: float = 8.0       #: inflation of the released-beam variance (its errors are coloured)
-    noise_floor: float = 0.1       #: current-domain measurement noise floor, A
-    drift: float = 0.0036          #: random walk of a harmonic coefficient per tick, x its prior std
-    bias_std: float = 0.072        #: prior std of the slow disturbance (bias), A
-    bias_drift: float = 0.000864   #: its random walk per tick, A
-    e0_mean: float = 0.0488        #: prior of the beam fraction outside the separatrix at the start
+    bank: int = 9  #: mains-frequency hypotheses (odd: the nominal is one of them)
+    bank_span: float = 0.012  #: the outermost hypotheses, relative to the nominal frequency
+    release_std: float = 0.195  #: prior std of one cycle's release, R_nom units
+    gate: float = 0.0108  #: release (R_nom) above which a cycle counts as extracting
+    noise_scale: float = 8.0  #: inflation of the released-beam variance (its errors are coloured)
+    noise_floor: float = 0.1  #: current-domain measurement noise floor, A
+    drift: float = 0.0036  #: random walk of a harmonic coefficient per tick, x its prior std
+    bias_std: float = 0.072  #: prior std of the slow disturbance (bias), A
+    bias_drift: float = 0.000864  #: its random walk per tick, A
+    e0_mean: float = 0.0488  #: prior of the beam fraction outside the separatrix at the start
     e0_std: float = 0.0100
-    forget: float = 1.0            #: per-tick forgetting of the hypotheses' log-likelihoods
-    bias_gain: float = 0.5         #: share of the estimated bias the action cancels
-    nowcast: float = 0.336         #: share of the newest (lag-0) residual current the action cancels
+    forget: float = 1.0  #: per-tick forgetting of the hypotheses' log-likelihoods
+    bias_gain: float = 0.5  #: share of the estimated bias the action cancels
+    nowcast: float = 0.336  #: share of the newest (lag-0) residual current the action cancels
 
     def __post_init__(self) -> None:
         def need(ok: bool, what: str) -> None:
             if not ok:
                 raise ValueError(f"ObserverParams.{what}")
+
         for f in fields(self):
             v = getattr(self, f.name)
-            need(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v),
-                 f"{f.name} must be a finite number, got {v!r}")
+            need(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v),
+                f"{f.name} must be a finite number, got {v!r}",
+            )
         need(isinstance(self.bank, int) and 1 <= self.bank <= 64, f"bank must be in [1, 64], got {self.bank}")
         need(0.0 <= self.bank_span < 0.2, f"bank_span must be in [0, 0.2), got {self.bank_span}")
         need(self.release_std > 0, "release_std must be > 0")
         need(self.noise_scale > 0 and self.noise_floor > 0, "noise_scale and noise_floor must be > 0")
-        need(min(self.drift, self.bias_std, self.bias_drift, self.gate) >= 0,
-             "drift, bias_std, bias_drift and gate must be >= 0")
+        need(
+            min(self.drift, self.bias_std, self.bias_drift, self.gate) >= 0,
+            "drift, bias_std, bias_drift and gate must be >= 0",
+        )
         need(0.0 < self.e0_mean < 1.0 and self.e0_std > 0, "e0_mean must be in (0, 1), e0_std > 0")
         need(0.0 < self.forget <= 1.0, f"forget must be in (0, 1], got {self.forget}")
 
@@ -94,33 +99,47 @@ class ObserverHypotheses:
     hypothesis predicts for its own latency and screening.
     """
 
-    latency: tuple[int, ...] = (0,)             #: offsets from config.latency (cycles)
-    f_screen: tuple[float, ...] = (1.0,)        #: factors on config.f_screen
-    slow_fraction: tuple[float, ...] = (1.0,)   #: factors on config.slow_fraction
-    slow_mean: tuple[float, ...] = (1.0,)       #: factors on config.slow_mean
-    machine_temper: float = 1.0                 #: scale of the machine hypotheses' log-likelihoods
+    latency: tuple[int, ...] = (0,)  #: offsets from config.latency (cycles)
+    f_screen: tuple[float, ...] = (1.0,)  #: factors on config.f_screen
+    slow_fraction: tuple[float, ...] = (1.0,)  #: factors on config.slow_fraction
+    slow_mean: tuple[float, ...] = (1.0,)  #: factors on config.slow_mean
+    machine_temper: float = 1.0  #: scale of the machine hypotheses' log-likelihoods
 
     def __post_init__(self) -> None:
         for f in fields(self):
             object.__setattr__(self, f.name, _as_tuple(getattr(self, f.name)))
         t = self.machine_temper
-        if not (isinstance(t, (int, float)) and not isinstance(t, bool) and math.isfinite(t)
-                and 0.0 <= t <= 10.0):
+        if not (
+            isinstance(t, (int, float)) and not isinstance(t, bool) and math.isfinite(t) and 0.0 <= t <= 10.0
+        ):
             raise ValueError(f"ObserverHypotheses.machine_temper must be in [0, 10], got {t!r}")
 
         def need(ok: bool, what: str) -> None:
             if not ok:
                 raise ValueError(f"ObserverHypotheses.{what}")
-        need(isinstance(self.latency, tuple) and 1 <= len(self.latency) <= 8
-             and all(isinstance(v, int) and not isinstance(v, bool) and -8 <= v <= 8
-                     for v in self.latency) and len(set(self.latency)) == len(self.latency),
-             f"latency must be 1 to 8 distinct integer offsets in [-8, 8], got {self.latency!r}")
+
+        need(
+            isinstance(self.latency, tuple)
+            and 1 <= len(self.latency) <= 8
+            and all(isinstance(v, int) and not isinstance(v, bool) and -8 <= v <= 8 for v in self.latency)
+            and len(set(self.latency)) == len(self.latency),
+            f"latency must be 1 to 8 distinct integer offsets in [-8, 8], got {self.latency!r}",
+        )
         for name in ("f_screen", "slow_fraction", "slow_mean"):
             v = getattr(self, name)
-            need(isinstance(v, tuple) and 1 <= len(v) <= 16 and len(set(v)) == len(v)
-                 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
-                         and math.isfinite(x) and 0.0 < x <= 10.0 for x in v),
-                 f"{name} must be 1 to 16 distinct factors in (0, 10], got {v!r}")
+            need(
+                isinstance(v, tuple)
+                and 1 <= len(v) <= 16
+                and len(set(v)) == len(v)
+                and all(
+                    isinstance(x, (int, float))
+                    and not isinstance(x, bool)
+                    and math.isfinite(x)
+                    and 0.0 < x <= 10.0
+                    for x in v
+                ),
+                f"{name} must be 1 to 16 distinct factors in (0, 10], got {v!r}",
+            )
         need(self.count <= 64, f"at most 64 machine hypotheses, got {self.count}")
 
     @property
@@ -130,8 +149,12 @@ class ObserverHypotheses:
     @property
     def fixed(self) -> bool:
         """True if every set holds only the nominal value (the fixed observer)."""
-        return (self.latency == (0,) and self.f_screen == (1.0,) and self.slow_fraction == (1.0,)
-                and self.slow_mean == (1.0,))
+        return (
+            self.latency == (0,)
+            and self.f_screen == (1.0,)
+            and self.slow_fraction == (1.0,)
+            and self.slow_mean == (1.0,)
+        )
 
     def machine_configs(self, cfg: SpillConfig) -> list[SpillConfig]:
         """One SpillConfig per machine hypothesis (latency-major); the nominal one is cfg itself."""
@@ -143,9 +166,15 @@ class ObserverHypotheses:
                         if (dl, fs, fr, mt) == (0, 1.0, 1.0, 1.0):
                             out.append(cfg)
                             continue
-                        out.append(replace(cfg, latency=cfg.latency + dl, f_screen=cfg.f_screen * fs,
-                                           slow_fraction=min(1.0, cfg.slow_fraction * fr),
-                                           slow_mean=cfg.slow_mean * mt))
+                        out.append(
+                            replace(
+                                cfg,
+                                latency=cfg.latency + dl,
+                                f_screen=cfg.f_screen * fs,
+                                slow_fraction=min(1.0, cfg.slow_fraction * fr),
+                                slow_mean=cfg.slow_mean * mt,
+                            )
+                        )
         return out
 
     def replace(self, **changes: Any) -> ObserverHypotheses:
@@ -156,10 +185,10 @@ def ripple_prior_std(cfg: SpillConfig) -> np.ndarray:
     """Prior std (A) of each cos and sin coefficient of the ripple lines, from the ripple law."""
     f = np.asarray(cfg.harmonics, dtype=np.float64)
     base = cfg.ripple_amp * (f / cfg.ripple_ref_freq) ** cfg.ripple_exponent
-    spread2 = cfg.harmonic_spread ** 2 / 3.0                       # E[U(0, s)^2]
+    spread2 = cfg.harmonic_spread**2 / 3.0  # E[U(0, s)^2]
     lo, hi = cfg.spill_factor_lo, cfg.spill_factor_hi
-    factor2 = (lo * lo + lo * hi + hi * hi) / 3.0                   # E[U(lo, hi)^2]
-    return np.sqrt(base * base * spread2 * factor2 / 2.0)          # A sin + B cos: E[A^2] / 2 each
+    factor2 = (lo * lo + lo * hi + hi * hi) / 3.0  # E[U(lo, hi)^2]
+    return np.sqrt(base * base * spread2 * factor2 / 2.0)  # A sin + B cos: E[A^2] / 2 each
 
 
 class HarmonicObserver(TorchController):
@@ -172,10 +201,13 @@ class HarmonicObserver(TorchController):
 
     kind = "observer"
 
-    def __init__(self, config: SpillConfig | dict[str, Any] | None = None,
-                 params: ObserverParams | dict[str, Any] | None = None,
-                 clip: float | None = None,
-                 hypotheses: ObserverHypotheses | dict[str, Any] | None = None) -> None:
+    def __init__(
+        self,
+        config: SpillConfig | dict[str, Any] | None = None,
+        params: ObserverParams | dict[str, Any] | None = None,
+        clip: float | None = None,
+        hypotheses: ObserverHypotheses | dict[str, Any] | None = None,
+    ) -> None:
         super().__init__(clip)
         if isinstance(config, dict):
             config = SpillConfig(**config)
@@ -198,8 +230,10 @@ class HarmonicObserver(TorchController):
         self._transit_cfgs = [self._machine_cfgs[tr_keys.index(k)] for k in self._tr_keys]
         sizes = {transit_cycle_system(c)[0].shape[0] for c in self._transit_cfgs}
         if len(sizes) != 1:
-            raise ValueError("ObserverHypotheses.slow_fraction: every transit hypothesis must have "
-                             "the same channels (a slow share of 0 removes one)")
+            raise ValueError(
+                "ObserverHypotheses.slow_fraction: every transit hypothesis must have "
+                "the same channels (a slow share of 0 removes one)"
+            )
         #: refuse spills drawn for another SpillConfig (the robustness study turns this off)
         self.strict = True
 
@@ -208,9 +242,10 @@ class HarmonicObserver(TorchController):
         cfg = self.config.to_dict()
         cfg["harmonics"] = list(cfg["harmonics"])
         out: dict[str, Any] = {"config": cfg, "params": asdict(self.params)}
-        if not self.hypotheses.fixed:                 # a fixed observer's model.pt is unchanged
-            out["hypotheses"] = {k: list(v) if isinstance(v, tuple) else v
-                                 for k, v in asdict(self.hypotheses).items()}
+        if not self.hypotheses.fixed:  # a fixed observer's model.pt is unchanged
+            out["hypotheses"] = {
+                k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self.hypotheses).items()
+            }
         return out
 
     def parameter_count(self) -> int:
@@ -218,13 +253,17 @@ class HarmonicObserver(TorchController):
 
     def summary(self) -> str:
         p, h = self.params, self.hypotheses
-        text = (f"OBSERVER({p.bank} mains hypotheses +-{100 * p.bank_span:g} %, "
-                f"{len(self.config.harmonics)} harmonics, latency {self.config.latency}")
+        text = (
+            f"OBSERVER({p.bank} mains hypotheses +-{100 * p.bank_span:g} %, "
+            f"{len(self.config.harmonics)} harmonics, latency {self.config.latency}"
+        )
         if not h.fixed:
             lat = "/".join(str(self.config.latency + d) for d in h.latency)
-            text += (f"; self-calibrating: {h.count} machine hypotheses, latency {lat} x "
-                     f"{len(h.f_screen)} screening cutoffs x {len(h.slow_fraction)} slow shares x "
-                     f"{len(h.slow_mean)} slow times")
+            text += (
+                f"; self-calibrating: {h.count} machine hypotheses, latency {lat} x "
+                f"{len(h.f_screen)} screening cutoffs x {len(h.slow_fraction)} slow shares x "
+                f"{len(h.slow_mean)} slow times"
+            )
         return text + f"): {self.parameter_count()} constants"
 
     # --- the loop ------------------------------------------------------------------------------
@@ -235,28 +274,31 @@ class HarmonicObserver(TorchController):
             raise ConfigMismatchError(
                 f"the spills were drawn for another SpillConfig than the observer was built for "
                 f"({', '.join(differ)} differ); build it for that config, or set strict = False to "
-                f"study the mismatch")
+                f"study the mismatch"
+            )
         self._out_dtype = getattr(spills, "dtype", torch.float32)
-        self.reset_state(int(spills.size), torch.device(getattr(spills, "device", "cpu")),
-                         torch.float64)
+        self.reset_state(int(spills.size), torch.device(getattr(spills, "device", "cpu")), torch.float64)
 
     def reset_state(self, batch: int, device: torch.device, dtype: torch.dtype) -> None:
         cfg, p = self.config, self.params
         dtype = torch.float64
         self._out_dtype = getattr(self, "_out_dtype", torch.float32)
-        opts = {"device": device, "dtype": dtype}
+        opts: dict[str, Any] = {"device": device, "dtype": dtype}
         self._k = 0
         # actuator hypotheses (g): one replay of the commanded current each, through the model
         self._plants = [SpillModel(c, device=device, dtype=dtype) for c in self._actuator_cfgs]
         self._acts = [plant.initial_actuator(batch) for plant in self._plants]
-        nominal = self._act_keys.index((cfg.latency, cfg.f_screen)) if (
-            (cfg.latency, cfg.f_screen) in self._act_keys) else 0
+        nominal = (
+            self._act_keys.index((cfg.latency, cfg.f_screen))
+            if ((cfg.latency, cfg.f_screen) in self._act_keys)
+            else 0
+        )
         self._plant, self._act = self._plants[nominal], self._acts[nominal]
-        ng = len(self._machine_cfgs)                                  # machine hypotheses
+        ng = len(self._machine_cfgs)  # machine hypotheses
         self._ng = ng
         self._act_ix = torch.as_tensor(self._act_index, device=device)
         self._tr_ix = torch.as_tensor(self._tr_index, device=device)
-        self._i_f_end = torch.zeros(batch, ng, **opts)               # I_f / I_span, end of cycle k-1
+        self._i_f_end = torch.zeros(batch, ng, **opts)  # I_f / I_span, end of cycle k-1
         # transit filters (t): state [compartments (R_nom units) at the start of cycle k, r_k, r_{k-1}]
         fs, ths = [], []
         for c in self._transit_cfgs:
@@ -264,48 +306,53 @@ class HarmonicObserver(TorchController):
             nc = a.shape[0]
             f = np.zeros((nc + 2, nc + 2))
             f[:nc, :nc], f[:nc, nc] = a, b
-            f[nc + 1, nc] = 1.0                                       # r_k becomes r_{k-1}
+            f[nc + 1, nc] = 1.0  # r_k becomes r_{k-1}
             fs.append(f)
             ths.append(np.concatenate([h, [float(d)], [0.0]]) * cfg.r_nom)
         self._nc = nc
         self._nt = nt = len(fs)
         self._tq = torch.zeros(nc + 2, nc + 2, **opts)
-        self._tq[nc, nc] = p.release_std ** 2
-        if nt == 1:                       # the fixed observer's filter, shapes (B, n) as always
+        self._tq[nc, nc] = p.release_std**2
+        if nt == 1:  # the fixed observer's filter, shapes (B, n) as always
             self._tf = torch.as_tensor(fs[0], **opts)
             self._th = torch.as_tensor(ths[0], **opts)
             self._tx = torch.zeros(batch, nc + 2, **opts)
             self._tx[:, nc] = 1.0
             self._tp = self._tq.expand(batch, nc + 2, nc + 2).clone()
-        else:                             # one filter per transit hypothesis, (B, NT, n)
+        else:  # one filter per transit hypothesis, (B, NT, n)
             self._tf = torch.as_tensor(np.stack(fs), **opts)
             self._th = torch.as_tensor(np.stack(ths), **opts)
             self._tx = torch.zeros(batch, nt, nc + 2, **opts)
             self._tx[..., nc] = 1.0
             self._tp = self._tq.expand(batch, nt, nc + 2, nc + 2).clone()
-        self._exits = torch.zeros(batch, **opts)                      # sum of s so far (R_nom units)
+        self._exits = torch.zeros(batch, **opts)  # sum of s so far (R_nom units)
         self._exit_var = torch.zeros(batch, **opts)
         # harmonic regression bank: state [cos (H), sin (H), bias, E_0] per hypothesis
         # (actuator-major, then mains frequency)
         freqs = torch.as_tensor(cfg.harmonics, **opts)
         nh = freqs.numel()
-        scale = (torch.linspace(-p.bank_span, p.bank_span, p.bank, **opts) if p.bank > 1
-                 else torch.zeros(1, **opts))
-        omega = 2.0 * math.pi * (1.0 + scale)[:, None] * freqs[None, :]          # (NB, H) rad/s
-        self._omega = omega if ng == 1 else omega.repeat(ng, 1)                   # (NG*NB, H)
+        scale = (
+            torch.linspace(-p.bank_span, p.bank_span, p.bank, **opts)
+            if p.bank > 1
+            else torch.zeros(1, **opts)
+        )
+        omega = 2.0 * math.pi * (1.0 + scale)[:, None] * freqs[None, :]  # (NB, H) rad/s
+        self._omega = omega if ng == 1 else omega.repeat(ng, 1)  # (NG*NB, H)
         nk = ng * p.bank
         self._latency_k = [c.latency for c in self._machine_cfgs for _ in range(p.bank)]
-        self._tau_k = torch.as_tensor([c.tau_screen for c in self._machine_cfgs
-                                       for _ in range(p.bank)], **opts)
+        self._tau_k = torch.as_tensor(
+            [c.tau_screen for c in self._machine_cfgs for _ in range(p.bank)], **opts
+        )
         n = 2 * nh + 2
         self._n, self._nh = n, nh
         sd = torch.as_tensor(ripple_prior_std(cfg), **opts)
         prior = torch.cat([sd, sd, torch.tensor([p.bias_std, p.e0_std], **opts)])
-        self._q = torch.cat([(p.drift * sd) ** 2, (p.drift * sd) ** 2,
-                             torch.tensor([p.bias_drift ** 2, 0.0], **opts)])
+        self._q = torch.cat(
+            [(p.drift * sd) ** 2, (p.drift * sd) ** 2, torch.tensor([p.bias_drift**2, 0.0], **opts)]
+        )
         self._x = torch.zeros(batch, nk, n, **opts)
         self._x[..., n - 1] = p.e0_mean
-        self._p = torch.diag(prior ** 2).expand(batch, nk, n, n).clone()
+        self._p = torch.diag(prior**2).expand(batch, nk, n, n).clone()
         self._loglik = torch.zeros(batch, nk, **opts)
         self._residual = torch.zeros(batch, **opts)
 
@@ -328,7 +375,7 @@ class HarmonicObserver(TorchController):
     def commit(self, applied: torch.Tensor) -> None:
         """Replay the commanded-current path of the cycle to come with the action applied."""
         a = limit_action(applied.detach().to(torch.float64), self.clip)
-        self._i_f_end = self._screened()                              # end of cycle k
+        self._i_f_end = self._screened()  # end of cycle k
         if self._act.cycle < self.config.cycles:
             for plant, act in zip(self._plants, self._acts, strict=True):
                 plant.actuate(act, a)
@@ -351,31 +398,44 @@ class HarmonicObserver(TorchController):
         cfg, p, nc = self.config, self.params, self._nc
         if self._k == 0:
             for plant, act in zip(self._plants, self._acts, strict=True):
-                plant.actuate(act, torch.zeros_like(s))               # cycle 0 runs on no action
+                plant.actuate(act, torch.zeros_like(s))  # cycle 0 runs on no action
                 act.cycle = 1
         if self._nt == 1:
             released_k, released_prev, transit, transit_var, comp_end = self._transit_one(s)
-        else:                                   # (B, NT) -> (B, NG): per machine hypothesis
-            parts = self._transit_each(s)
-            released_k, released_prev, transit, transit_var, comp_end = (
-                None if v is None else v[:, self._tr_ix] for v in parts)
-        exits, exit_var = (self._exits, self._exit_var) if transit.dim() == 1 else (
-            self._exits[:, None], self._exit_var[:, None])
+        else:  # (B, NT) -> (B, NG): per machine hypothesis
+            r_k, r_prev, tr, tr_var, comp = self._transit_each(s)
+            ix = self._tr_ix
+            released_k, released_prev, transit, transit_var = (
+                r_k[:, ix],
+                r_prev[:, ix],
+                tr[:, ix],
+                tr_var[:, ix],
+            )
+            comp_end = None if comp is None else comp[:, ix]
+        exits, exit_var = (
+            (self._exits, self._exit_var)
+            if transit.dim() == 1
+            else (self._exits[:, None], self._exit_var[:, None])
+        )
         if self._k > 0:
-            y = (exits + transit) * cfg.r_nom                         # released by the end of k-1
-            y_var = (exit_var + transit_var) * cfg.r_nom ** 2
+            y = (exits + transit) * cfg.r_nom  # released by the end of k-1
+            y_var = (exit_var + transit_var) * cfg.r_nom**2
             extracting = (released_prev > p.gate) & (released_k > p.gate)
             self._update_bank(self._k - 1, y, y_var, extracting)
         self._exits = self._exits + s
-        if p.nowcast > 0.0 and self._ng == 1:
-            y_now = (self._exits + comp_end) * cfg.r_nom
-            self._residual = torch.where(released_k > p.gate, self._residual_at(self._k, y_now),
-                                         torch.zeros_like(s))
-        elif p.nowcast > 0.0:
-            y_now = ((self._exits if comp_end.dim() == 1 else self._exits[:, None]) + comp_end) * cfg.r_nom
-            now = released_k > p.gate
-            now = now[:, None] if now.dim() == 1 else self._per_hypothesis(now)
-            self._residual = self._residual_at(self._k, y_now, now)
+        if p.nowcast > 0.0:
+            assert comp_end is not None  # the transit filters compute it whenever the nowcast is on
+            if self._ng == 1:
+                y_now = (self._exits + comp_end) * cfg.r_nom
+                self._residual = torch.where(
+                    released_k > p.gate, self._residual_at(self._k, y_now), torch.zeros_like(s)
+                )
+            else:
+                exits_now = self._exits if comp_end.dim() == 1 else self._exits[:, None]
+                y_now = (exits_now + comp_end) * cfg.r_nom
+                now = released_k > p.gate
+                now = now[:, None] if now.dim() == 1 else self._per_hypothesis(now)
+                self._residual = self._residual_at(self._k, y_now, now)
         self._exit_var = self._exit_var + (cfg.meas_noise * s) ** 2
         # predict to tick k+1
         if self._nt == 1:
@@ -387,7 +447,9 @@ class HarmonicObserver(TorchController):
             self._tx[..., nc] = 1.0
             self._tp = self._tf @ self._tp @ self._tf.transpose(-1, -2) + self._tq
 
-    def _transit_one(self, s: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    def _transit_one(
+        self, s: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor | None]:
         """The fixed observer's transit filter update with y_k = s_k."""
         cfg, nc = self.config, self._nc
         ph = torch.einsum("bij,j->bi", self._tp, self._th)
@@ -397,27 +459,44 @@ class HarmonicObserver(TorchController):
         self._tp = self._tp - gain[:, :, None] * ph[:, None, :]
         comp_end = None
         if self.params.nowcast > 0.0:
-            comp_end = (self._tx[:, :nc] @ self._tf[:nc, :nc].T
-                        + self._tx[:, nc:nc + 1] * self._tf[:nc, nc]).sum(1)
-        return (self._tx[:, nc], self._tx[:, nc + 1], self._tx[:, :nc].sum(1),   # transit: end of k-1
-                self._tp[:, :nc, :nc].sum((1, 2)), comp_end)
+            comp_end = (
+                self._tx[:, :nc] @ self._tf[:nc, :nc].T + self._tx[:, nc : nc + 1] * self._tf[:nc, nc]
+            ).sum(1)
+        return (
+            self._tx[:, nc],
+            self._tx[:, nc + 1],
+            self._tx[:, :nc].sum(1),  # transit: end of k-1
+            self._tp[:, :nc, :nc].sum((1, 2)),
+            comp_end,
+        )
 
-    def _transit_each(self, s: torch.Tensor) -> tuple[torch.Tensor | None, ...]:
+    def _transit_each(
+        self, s: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor | None]:
         """Every transit hypothesis's filter takes s_k: its estimates, (B, NT) each."""
         cfg, nc = self.config, self._nc
         ph = torch.einsum("btij,tj->bti", self._tp, self._th)
-        var_y = (torch.einsum("bti,ti->bt", ph, self._th)
-                 + ((cfg.meas_noise * s.clamp(min=0.05)) ** 2 + 1e-6)[:, None])
+        var_y = (
+            torch.einsum("bti,ti->bt", ph, self._th)
+            + ((cfg.meas_noise * s.clamp(min=0.05)) ** 2 + 1e-6)[:, None]
+        )
         innov = s[:, None] - torch.einsum("bti,ti->bt", self._tx, self._th)
         gain = ph / var_y[..., None]
         self._tx = self._tx + gain * innov[..., None]
         self._tp = self._tp - gain[..., :, None] * ph[..., None, :]
         comp_end = None
         if self.params.nowcast > 0.0:
-            comp_end = (torch.einsum("tij,btj->bti", self._tf[:, :nc, :nc], self._tx[..., :nc])
-                        + self._tx[..., nc:nc + 1] * self._tf[:, :nc, nc]).sum(2)
-        return (self._tx[..., nc], self._tx[..., nc + 1], self._tx[..., :nc].sum(2),
-                self._tp[..., :nc, :nc].sum((2, 3)), comp_end)
+            comp_end = (
+                torch.einsum("tij,btj->bti", self._tf[:, :nc, :nc], self._tx[..., :nc])
+                + self._tx[..., nc : nc + 1] * self._tf[:, :nc, nc]
+            ).sum(2)
+        return (
+            self._tx[..., nc],
+            self._tx[..., nc + 1],
+            self._tx[..., :nc].sum(2),
+            self._tp[..., :nc, :nc].sum((2, 3)),
+            comp_end,
+        )
 
     def _features(self, cycle_pos: float | torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """cos/sin of every line at sub-step position `cycle_pos` (in sub-steps from t = 0; a
@@ -427,25 +506,31 @@ class HarmonicObserver(TorchController):
         c, s = torch.cos(ph), torch.sin(ph)
         return torch.cat([c, s], -1), torch.cat([-s, c], -1) * torch.cat([self._omega] * 2, -1)
 
-    def _update_bank(self, j: int, y: torch.Tensor, y_var: torch.Tensor,
-                     extracting: torch.Tensor) -> None:
+    def _update_bank(self, j: int, y: torch.Tensor, y_var: torch.Tensor, extracting: torch.Tensor) -> None:
         """EKF step of every hypothesis on the separatrix at the end of cycle j."""
         cfg, p, n, nh = self.config, self.params, self._n, self._nh
         m = cfg.substeps
-        phi, _ = self._features(float(j * m + m - 1))                 # (NK, 2H)
+        phi, _ = self._features(float(j * m + m - 1))  # (NK, 2H)
         e_lo, e_hi = math.exp(-cfg.c0) * 0.999, 1.0 - 1e-9
-        y, y_var = (y[:, None], y_var[:, None]) if y.dim() == 1 else (
-            self._per_hypothesis(y), self._per_hypothesis(y_var))
-        big_e = (self._x[..., n - 1] + y).clamp(e_lo, e_hi)           # (B, NK)
+        y, y_var = (
+            (y[:, None], y_var[:, None])
+            if y.dim() == 1
+            else (self._per_hypothesis(y), self._per_hypothesis(y_var))
+        )
+        big_e = (self._x[..., n - 1] + y).clamp(e_lo, e_hi)  # (B, NK)
         x = torch.sqrt(-torch.log(big_e) / cfg.c0).clamp(min=1e-3)
         dx = -1.0 / (2.0 * cfg.c0 * big_e * x)
         span = cfg.i_span
-        pred = (torch.einsum("bkn,kn->bk", self._x[..., : 2 * nh], phi) + self._x[..., 2 * nh]
-                + span * (x + self._per_hypothesis(self._i_f_end) - 1.0))   # <= 0, = 0 extracting
-        hvec = torch.cat([phi.expand(y.shape[0], -1, -1), torch.ones_like(x)[..., None],
-                          (span * dx)[..., None]], -1)                 # (B, NK, n)
+        pred = (
+            torch.einsum("bkn,kn->bk", self._x[..., : 2 * nh], phi)
+            + self._x[..., 2 * nh]
+            + span * (x + self._per_hypothesis(self._i_f_end) - 1.0)
+        )  # <= 0, = 0 extracting
+        hvec = torch.cat(
+            [phi.expand(y.shape[0], -1, -1), torch.ones_like(x)[..., None], (span * dx)[..., None]], -1
+        )  # (B, NK, n)
         ph = torch.einsum("bkij,bkj->bki", self._p, hvec)
-        r = p.noise_scale * (span * dx) ** 2 * y_var + p.noise_floor ** 2
+        r = p.noise_scale * (span * dx) ** 2 * y_var + p.noise_floor**2
         var = torch.einsum("bki,bki->bk", ph, hvec) + r
         sd = torch.sqrt(var)
         # equality: observe h = 0; censored: observe h <= 0 (truncated-Gaussian moments)
@@ -453,7 +538,7 @@ class HarmonicObserver(TorchController):
         log_cdf = torch.special.log_ndtr(beta)
         lam = torch.exp(-0.5 * beta * beta - _LOG_SQRT_2PI - log_cdf)
         eq = extracting[:, None] if extracting.dim() == 1 else self._per_hypothesis(extracting)
-        shift = torch.where(eq, -pred, -sd * lam)                      # E[h | data] - pred
+        shift = torch.where(eq, -pred, -sd * lam)  # E[h | data] - pred
         keep = torch.where(eq, torch.zeros_like(var), 1.0 - lam * (lam + beta))  # Var ratio
         loglik = torch.where(eq, -0.5 * beta * beta - torch.log(sd) - _LOG_SQRT_2PI, log_cdf)
         self._x = self._x + ph * (shift / var)[..., None]
@@ -494,13 +579,16 @@ class HarmonicObserver(TorchController):
         each hypothesis at its own latency and screening)."""
         cfg, p, nh = self.config, self.params, self._nh
         m = cfg.substeps
-        if self._ng == 1:                      # the fixed observer: its machine is cfg itself
+        if self._ng == 1:  # the fixed observer: its machine is cfg itself
             machine = self._machine_cfgs[0]
             pos: float | torch.Tensor = (self._k + machine.latency) * m + (m - 1) / 2.0
             tau: float | torch.Tensor = machine.tau_screen
         else:
-            pos = torch.as_tensor([(self._k + lat) * m + (m - 1) / 2.0 for lat in self._latency_k],
-                                  dtype=self._omega.dtype, device=self._omega.device)
+            pos = torch.as_tensor(
+                [(self._k + lat) * m + (m - 1) / 2.0 for lat in self._latency_k],
+                dtype=self._omega.dtype,
+                device=self._omega.device,
+            )
             tau = self._tau_k
         phi, dphi = self._features(pos)
         coef = self._x[..., : 2 * nh]

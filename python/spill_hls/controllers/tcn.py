@@ -14,7 +14,6 @@ import torch
 from torch import nn
 
 from spill_hls.controllers.base import TorchController
-from spill_hls.ir.ops.conv1d_stream import buffer_length
 
 WINDOW = 60
 #: Layers at most: with kernel_size 1 the receptive field no longer bounds them, and each costs
@@ -58,10 +57,12 @@ class TCNController(TorchController):
         return 1 + (self.kernel_size - 1) * sum(self.dilations)
 
     def reset_state(self, batch: int, device: torch.device, dtype: torch.dtype) -> None:
-        # One line buffer per layer holding the last (k-1)*d+1 inputs of that layer (the IR op's rule).
+        # One line buffer per layer holding the last (k-1)*d+1 inputs of that layer: the rule of the
+        # IR's conv1d_stream.buffer_length, not imported (controllers sit above the IR and its C++
+        # core); the emulator-vs-torch tests fail if the two ever disagree.
         k = self.kernel_size
         self._lines = [
-            torch.zeros(batch, conv.in_channels, buffer_length(k, d), device=device, dtype=dtype)
+            torch.zeros(batch, conv.in_channels, (k - 1) * d + 1, device=device, dtype=dtype)
             for conv, d in zip(self._conv_layers(), self.dilations, strict=True)
         ]
 

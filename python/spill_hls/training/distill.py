@@ -27,7 +27,6 @@ from tqdm import tqdm
 
 from spill_hls.controllers import GRUController, HarmonicObserver, TCNController, limit_action
 from spill_hls.controllers.base import TorchController
-from spill_hls.ir.ops.conv1d_stream import buffer_length
 from spill_hls.sim import SpillBatch, SpillConfig, SpillModel
 from spill_hls.sim.sets import training_seeds, validation_seeds
 from spill_hls.training.common import TrainResult, seed_everything, tune_threads
@@ -135,7 +134,7 @@ def tcn_sequence_actions(student: TCNController, errors: torch.Tensor) -> torch.
     x = errors.unsqueeze(1)  # (B, 1, T)
     last = len(student.convs) - 1
     for i, (conv, d) in enumerate(zip(student.convs, student.dilations, strict=True)):
-        x = conv(nn.functional.pad(x, (buffer_length(student.kernel_size, d) - 1, 0)))
+        x = conv(nn.functional.pad(x, ((student.kernel_size - 1) * d, 0)))
         if i < last:
             x = torch.relu(x)
     return student.head(torch.relu(x).transpose(1, 2)).squeeze(-1)

@@ -32,13 +32,21 @@ from spill_hls.training.evaluate import batch_sdf, per_spill_sdf
 from spill_hls.training.spills import draw
 
 #: What the search scales, in this order; the frequency bank's size stays as configured.
-SEARCHED = ("release_std", "gate", "noise_scale", "noise_floor", "drift", "bias_std",
-            "bias_drift", "nowcast", "bank_span")
+SEARCHED = (
+    "release_std",
+    "gate",
+    "noise_scale",
+    "noise_floor",
+    "drift",
+    "bias_std",
+    "bias_drift",
+    "nowcast",
+    "bank_span",
+)
 
 
 #: SpillConfig fields a randomisation may vary: the machine parameters the observer assumes.
-RANDOMIZABLE = ("latency", "f_screen", "slow_fraction", "slow_mean", "ripple_amp", "i_span",
-                "mains_freq")
+RANDOMIZABLE = ("latency", "f_screen", "slow_fraction", "slow_mean", "ripple_amp", "i_span", "mains_freq")
 
 
 @dataclass(frozen=True)
@@ -52,7 +60,7 @@ class Randomization:
 
     factors: tuple[tuple[str, tuple[float, float]], ...] = ()
     choices: tuple[tuple[str, tuple[float, ...]], ...] = ()
-    configs: int = 8            #: machines drawn; the training spills are split among them
+    configs: int = 8  #: machines drawn; the training spills are split among them
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -91,9 +99,12 @@ class Randomization:
         return out
 
     def to_dict(self) -> dict[str, Any]:
-        return {"factors": {k: list(v) for k, v in self.factors},
-                "choices": {k: list(v) for k, v in self.choices},
-                "configs": self.configs, "seed": self.seed}
+        return {
+            "factors": {k: list(v) for k, v in self.factors},
+            "choices": {k: list(v) for k, v in self.choices},
+            "configs": self.configs,
+            "seed": self.seed,
+        }
 
 
 def _set(cfg: SpillConfig, name: str, value: float) -> SpillConfig:
@@ -104,7 +115,8 @@ def _set(cfg: SpillConfig, name: str, value: float) -> SpillConfig:
     if name == "mains_freq":
         ratio = value / cfg.mains_freq
         return replace(cfg, mains_freq=value, harmonics=tuple(f * ratio for f in cfg.harmonics))
-    return replace(cfg, **{name: value})
+    changes: dict[str, Any] = {name: value}
+    return replace(cfg, **changes)
 
 
 def _changes(cfg: SpillConfig, nominal: SpillConfig) -> dict[str, Any]:
@@ -116,7 +128,7 @@ class ObserverTuneConfig:
     """How `spill-hls train observer` tunes (recorded in the model's provenance)."""
 
     train_spills: int = 300
-    rounds: int = 2                          #: passes over SEARCHED
+    rounds: int = 2  #: passes over SEARCHED
     factors: tuple[float, ...] = (0.6, 0.8, 1.25, 1.6)
     val_spills: int = 200
     clip: float | None = None
@@ -132,8 +144,9 @@ class ObserverTuneConfig:
         if not self.factors or any(not f > 0 for f in self.factors):
             raise ValueError("factors must be positive numbers")
         if self.train_spills < self.randomize.configs and not self.randomize.empty:
-            raise ValueError(f"{self.train_spills} training spills cannot be split among "
-                             f"{self.randomize.configs} machines")
+            raise ValueError(
+                f"{self.train_spills} training spills cannot be split among {self.randomize.configs} machines"
+            )
 
 
 def initial_e_prior(seeds: list[int], config: SpillConfig) -> tuple[float, float]:
@@ -143,10 +156,15 @@ def initial_e_prior(seeds: list[int], config: SpillConfig) -> tuple[float, float
     return float(e0.mean()), max(float(e0.std()), 1e-4) if e0.numel() > 1 else 0.01
 
 
-def coordinate_search(score: Callable[[ObserverParams], float], start: ObserverParams, *,
-                      names: tuple[str, ...] = SEARCHED, factors: tuple[float, ...] = (0.5, 2.0),
-                      rounds: int = 1, log: Callable[[str], None] | None = None
-                      ) -> tuple[ObserverParams, float, list[dict[str, float]]]:
+def coordinate_search(
+    score: Callable[[ObserverParams], float],
+    start: ObserverParams,
+    *,
+    names: tuple[str, ...] = SEARCHED,
+    factors: tuple[float, ...] = (0.5, 2.0),
+    rounds: int = 1,
+    log: Callable[[str], None] | None = None,
+) -> tuple[ObserverParams, float, list[dict[str, float]]]:
     """Scale one constant at a time by each factor, keep what raises the score; repeat."""
     best, best_score = start, score(start)
     history = [{"trial": 0, "score": best_score}]
@@ -157,7 +175,7 @@ def coordinate_search(score: Callable[[ObserverParams], float], start: ObserverP
             for factor in factors:
                 try:
                     cand = best.replace(**{name: base * factor})
-                except ValueError:           # outside the constant's range: not a candidate
+                except ValueError:  # outside the constant's range: not a candidate
                     continue
                 value = score(cand)
                 history.append({"trial": len(history), "score": value, name: base * factor})
@@ -170,8 +188,13 @@ def coordinate_search(score: Callable[[ObserverParams], float], start: ObserverP
     return best, best_score, history
 
 
-def train_observer(cfg: ObserverTuneConfig, spill_config: SpillConfig | None = None, *,
-                   device: str | torch.device = "cpu", progress: bool = True) -> TrainResult:
+def train_observer(
+    cfg: ObserverTuneConfig,
+    spill_config: SpillConfig | None = None,
+    *,
+    device: str | torch.device = "cpu",
+    progress: bool = True,
+) -> TrainResult:
     """Tune a HarmonicObserver for `spill_config` on training spills; scored on validation."""
     tune_threads()
     spill_config = spill_config or SpillConfig()
@@ -182,14 +205,14 @@ def train_observer(cfg: ObserverTuneConfig, spill_config: SpillConfig | None = N
     if cfg.randomize.empty:
         machines = [spill_config]
         groups = [draw(seeds, spill_config, device=device)]
-    else:                  # each machine its own share of the training seeds, simulated on it
+    else:  # each machine its own share of the training seeds, simulated on it
         machines = cfg.randomize.draw(spill_config)
         per = np.array_split(np.asarray(seeds), len(machines))
         groups = [draw(part.tolist(), m, device=device) for part, m in zip(per, machines, strict=True)]
 
     def build(params: ObserverParams) -> HarmonicObserver:
         obs = HarmonicObserver(spill_config, params, clip=cfg.clip, hypotheses=cfg.hypotheses)
-        obs.strict = cfg.randomize.empty          # the randomised machines differ on purpose
+        obs.strict = cfg.randomize.empty  # the randomised machines differ on purpose
         return obs
 
     def score(params: ObserverParams) -> float:
@@ -198,21 +221,32 @@ def train_observer(cfg: ObserverTuneConfig, spill_config: SpillConfig | None = N
         return float(sdf.mean())
 
     log = (lambda line: print(f"  {line}", flush=True)) if progress else None
-    best, train_sdf, history = coordinate_search(score, first, factors=cfg.factors,
-                                                 rounds=cfg.rounds, log=log)
+    best, train_sdf, history = coordinate_search(
+        score, first, factors=cfg.factors, rounds=cfg.rounds, log=log
+    )
     controller = HarmonicObserver(spill_config, best, clip=cfg.clip, hypotheses=cfg.hypotheses)
     val_seeds = validation_seeds(cfg.val_spills)
     val = float(per_spill_sdf(controller, val_seeds, spill_config, device=device).mean())
     wall = time.perf_counter() - start
     prov = {
         "method": "observer",
-        "training": {**asdict(cfg), "start": asdict(cfg.start), "hypotheses": asdict(cfg.hypotheses),
-                     "randomize": cfg.randomize.to_dict()},
+        "training": {
+            **asdict(cfg),
+            "start": asdict(cfg.start),
+            "hypotheses": asdict(cfg.hypotheses),
+            "randomize": cfg.randomize.to_dict(),
+        },
         "machines": [_changes(m, spill_config) for m in machines] if not cfg.randomize.empty else [],
-        "training_seeds": [seeds[0], seeds[-1] + 1], "train_spills": cfg.train_spills,
+        "training_seeds": [seeds[0], seeds[-1] + 1],
+        "train_spills": cfg.train_spills,
         "loss": "highest mean SDF over the training spills (coordinate search)",
-        "e0_prior": {"mean": mean, "std": std}, "train_sdf": train_sdf, "trials": len(history),
-        "validation_seeds": [val_seeds[0], val_seeds[-1] + 1], "validation_spills": cfg.val_spills,
-        "validation_sdf": val, "wall_s": round(wall, 2), "device": str(device),
+        "e0_prior": {"mean": mean, "std": std},
+        "train_sdf": train_sdf,
+        "trials": len(history),
+        "validation_seeds": [val_seeds[0], val_seeds[-1] + 1],
+        "validation_spills": cfg.val_spills,
+        "validation_sdf": val,
+        "wall_s": round(wall, 2),
+        "device": str(device),
     }
     return TrainResult(controller, prov, wall, history)

@@ -21,6 +21,7 @@ from typing import Any
 import torch
 
 from spill_hls.artifact import builtin_models, load_model_with_payload
+from spill_hls.controllers import HarmonicObserver, TorchController
 from spill_hls.outputs import write_text_atomic
 from spill_hls.sim import SpillConfig, summarize
 from spill_hls.sim.sets import evaluation_seeds
@@ -32,8 +33,7 @@ from spill_hls.training.spills import draw
 def _mains_shift(cfg: SpillConfig, hz: float) -> SpillConfig:
     """Mains at cfg.mains_freq + hz: every line moves with it (the harmonics are multiples)."""
     ratio = (cfg.mains_freq + hz) / cfg.mains_freq
-    return replace(cfg, mains_freq=cfg.mains_freq + hz,
-                   harmonics=tuple(f * ratio for f in cfg.harmonics))
+    return replace(cfg, mains_freq=cfg.mains_freq + hz, harmonics=tuple(f * ratio for f in cfg.harmonics))
 
 
 #: (label, how the machine differs from the nominal model), the issue's list first.
@@ -52,17 +52,23 @@ CASES: tuple[tuple[str, Callable[[SpillConfig], SpillConfig]], ...] = (
 )
 
 
-def _lift_strict(controller: torch.nn.Module) -> torch.nn.Module:
+def _lift_strict(controller: TorchController) -> TorchController:
     """Let model-based parts run on spills of another config (the point of this study)."""
     for module in controller.modules():
-        if hasattr(module, "strict"):
+        if isinstance(module, HarmonicObserver):
             module.strict = False
     return controller
 
 
-def robustness_table(models: list[str], eval_spills: int, *, base: SpillConfig | None = None,
-                     device: str | torch.device = "cpu", progress: bool = True,
-                     cases: list[str] | None = None) -> dict[str, Any]:
+def robustness_table(
+    models: list[str],
+    eval_spills: int,
+    *,
+    base: SpillConfig | None = None,
+    device: str | torch.device = "cpu",
+    progress: bool = True,
+    cases: list[str] | None = None,
+) -> dict[str, Any]:
     """Mean and std SDF of each model under each case (or the `cases` named), on the first
     `eval_spills` spills."""
     unknown = set(cases or ()) - {label for label, _ in CASES}
@@ -82,31 +88,51 @@ def robustness_table(models: list[str], eval_spills: int, *, base: SpillConfig |
         for name, ctrl in loaded.items():
             t0 = time.perf_counter()
             mean, std = summarize(batch_sdf(ctrl, spills))
-            row["results"][name] = {"sdf_mean": round(mean, 4), "sdf_std": round(std, 4),
-                                    "seconds": round(time.perf_counter() - t0, 1)}
+            row["results"][name] = {
+                "sdf_mean": round(mean, 4),
+                "sdf_std": round(std, 4),
+                "seconds": round(time.perf_counter() - t0, 1),
+            }
         rows.append(row)
         if progress:
-            print(f"  {label}: " + ", ".join(f"{n} {r['sdf_mean']:.3f}"
-                                              for n, r in row["results"].items()), flush=True)
-    return {"experiment": "robustness", "eval_spills": eval_spills, "models": models, "rows": rows,
-            "wall_s": round(sum(r["seconds"] for row in rows for r in row["results"].values()), 1),
-            "date": time.strftime("%Y-%m-%d", time.gmtime()),
-            "machine": f"{platform.machine()}, torch {torch.__version__}, "
-                       f"{torch.get_num_threads()} thread(s)"}
+            print(
+                f"  {label}: " + ", ".join(f"{n} {r['sdf_mean']:.3f}" for n, r in row["results"].items()),
+                flush=True,
+            )
+    return {
+        "experiment": "robustness",
+        "eval_spills": eval_spills,
+        "models": models,
+        "rows": rows,
+        "wall_s": round(sum(r["seconds"] for row in rows for r in row["results"].values()), 1),
+        "date": time.strftime("%Y-%m-%d", time.gmtime()),
+        "machine": f"{platform.machine()}, torch {torch.__version__}, {torch.get_num_threads()} thread(s)",
+    }
 
 
 def robustness_markdown(table: dict[str, Any]) -> str:
     models = table["models"]
-    lines = ["# Robustness: the shipped controllers under model mismatch", "",
-             f"Mean ± std SDF on the first {table['eval_spills']} evaluation spills, simulated with one "
-             "parameter changed; every controller keeps what it was built or trained for. The "
-             "best controller of each case is in bold.", "",
-             "| case | " + " | ".join(models) + " |", "|---" * (len(models) + 1) + "|"]
+    lines = [
+        "# Robustness: the shipped controllers under model mismatch",
+        "",
+        f"Mean ± std SDF on the first {table['eval_spills']} evaluation spills, simulated with one "
+        "parameter changed; every controller keeps what it was built or trained for. The "
+        "best controller of each case is in bold.",
+        "",
+        "| case | " + " | ".join(models) + " |",
+        "|---" * (len(models) + 1) + "|",
+    ]
     for row in table["rows"]:
         res = row["results"]
         best = max(res, key=lambda m: res[m]["sdf_mean"])
-        cells = [(f"**{res[m]['sdf_mean']:.3f}** ± {res[m]['sdf_std']:.3f}" if m == best
-                  else f"{res[m]['sdf_mean']:.3f} ± {res[m]['sdf_std']:.3f}") for m in models]
+        cells = [
+            (
+                f"**{res[m]['sdf_mean']:.3f}** ± {res[m]['sdf_std']:.3f}"
+                if m == best
+                else f"{res[m]['sdf_mean']:.3f} ± {res[m]['sdf_std']:.3f}"
+            )
+            for m in models
+        ]
         lines.append(f"| {row['case']} | " + " | ".join(cells) + " |")
     mismatch = [r["results"] for r in table["rows"] if r["case"] != "nominal"]
     if mismatch:
@@ -118,14 +144,23 @@ def robustness_markdown(table: dict[str, Any]) -> str:
             lines.append("| mismatches below the PID | " + " | ".join(str(b) for b in below) + " |")
     if "wall_s" in table:
         how = table.get("command", "`spill-hls experiment robustness`")
-        lines += ["", f"{how}, {table['date']}, {table['machine']}: "
-                      f"{table['wall_s']:.0f} s of controller evaluation in all."]
+        lines += [
+            "",
+            f"{how}, {table['date']}, {table['machine']}: "
+            f"{table['wall_s']:.0f} s of controller evaluation in all.",
+        ]
     return "\n".join(lines) + "\n"
 
 
-def run_robustness(out: Path, eval_spills: int, *, device: str | torch.device = "cpu",
-                   progress: bool = True, models: list[str] | None = None,
-                   cases: list[str] | None = None) -> list[Path]:
+def run_robustness(
+    out: Path,
+    eval_spills: int,
+    *,
+    device: str | torch.device = "cpu",
+    progress: bool = True,
+    models: list[str] | None = None,
+    cases: list[str] | None = None,
+) -> list[Path]:
     """Write DIR/robustness.md and .json for the shipped models (or `models`; every case, or
     the `cases` named)."""
     models = models or [f"builtin:{name}" for name in builtin_models()]
