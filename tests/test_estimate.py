@@ -234,3 +234,21 @@ def test_recurrent_reuse_factor_for_a_model_without_a_gru_is_refused(capsys, tmp
         capsys, "convert", "builtin:pid", "-o", tmp_path / "p", "--recurrent-reuse-factor", "4"
     )
     assert "no gru layer" in line
+
+
+def test_generated_gru_pragmas_follow_each_matrix_reuse_factor(tmp_path):
+    """The project's GRU config: W_ih partitioned by ReuseFactor, W_hh by RecurrentReuseFactor, and the
+    pipelined kernel's interval the larger of the two (kernels.h `gru` pragmas)."""
+    from spill_hls.cli import main
+
+    p = tmp_path / "p"
+    assert (
+        main(
+            ["convert", "builtin:gru16", "-o", str(p), "--reuse-factor", "4", "--recurrent-reuse-factor", "8"]
+        )
+        == 0
+    )
+    text = (p / "firmware" / "parameters.h").read_text()
+    cell = text[text.index("struct cell_cfg") :].split("};", 1)[0]
+    assert "reuse_factor = 8;" in cell  # the interval: max(4, 8)
+    assert "multipliers_ih = 384;" in cell and "multipliers_hh = 96;" in cell  # 1536 / 4, 768 / 8
