@@ -23,6 +23,6 @@ ERROR_BANDS: dict[str, tuple[float, float, int]] = {
 
 
 def band_text(figure: str) -> str:
-    """"median 5 %, worst 471 % over 20 reports" for one figure."""
+    """ "median 5 %, worst 471 % over 20 reports" for one figure."""
     median, worst, n = ERROR_BANDS[figure]
     return f"median {100 * median:.0f} %, worst {100 * worst:.0f} % over {n} reports"

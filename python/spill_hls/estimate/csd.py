@@ -52,7 +52,7 @@ def classify(raw: Sequence[int], n_out: int, n_in: int) -> ConstantProducts:
     rows = []
     for o in range(n_out):
         nz = 0
-        for r in raw[o * n_in:(o + 1) * n_in]:
+        for r in raw[o * n_in : (o + 1) * n_in]:
             d = csd_digits(r)
             counts[min(d, CSD_DSP_DIGITS)] += 1
             nz += d > 0

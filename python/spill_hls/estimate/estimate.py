@@ -343,8 +343,19 @@ def _dense(c: _Ctx, ly: Dense | Conv1DStream) -> LayerEstimate:
     else:
         n_in, n_out = ly.c_in * ly.kernel_size, ly.c_out
         acc.ff += ly.c_in * ly.buffer_length * x.width  # the line buffer: complete partition -> registers
-    cycles = _matvec(c, acc, ly.products(), n_in, n_out, ly.multipliers(), w.width, x.width, a.width, ly.name,
-                     ly.weight.raw)
+    cycles = _matvec(
+        c,
+        acc,
+        ly.products(),
+        n_in,
+        n_out,
+        ly.multipliers(),
+        w.width,
+        x.width,
+        a.width,
+        ly.name,
+        ly.weight.raw,
+    )
     path = _Path(c.usable)
     path.cycles = cycles
     if ly.activation == "relu":
@@ -368,10 +379,32 @@ def _gru(c: _Ctx, ly: GRU) -> LayerEstimate:
     act = Precision.parse(ly.activation)
     tab = Precision.parse(ly.table)
     # the two matrix-vector products run side by side (independent)
-    cyc_ih = _matvec(c, acc, ly.products_ih(), ly.n_in, 3 * h, ly.multipliers_ih(), w.width, x.width, a.width,
-                     "W_ih x", ly.w_ih.raw)
-    cyc_hh = _matvec(c, acc, ly.products_hh(), h, 3 * h, ly.multipliers_hh(), w.width, st.width, a.width,
-                     "W_hh h", ly.w_hh.raw)
+    cyc_ih = _matvec(
+        c,
+        acc,
+        ly.products_ih(),
+        ly.n_in,
+        3 * h,
+        ly.multipliers_ih(),
+        w.width,
+        x.width,
+        a.width,
+        "W_ih x",
+        ly.w_ih.raw,
+    )
+    cyc_hh = _matvec(
+        c,
+        acc,
+        ly.products_hh(),
+        h,
+        3 * h,
+        ly.multipliers_hh(),
+        w.width,
+        st.width,
+        a.width,
+        "W_hh h",
+        ly.w_hh.raw,
+    )
     path = _Path(c.usable)
     path.cycles = max(cyc_ih, cyc_hh)
     # r, z: pre-activation adds (2H), sigmoid lookups (2H)
@@ -627,6 +660,7 @@ def format_estimate(est: Estimate) -> str:
             ]
         )
     )
+
     def band(k: str) -> str:
         median, worst, _ = ERROR_BANDS[k]
         return f"{100 * median:.0f} % / {100 * worst:.0f} %"

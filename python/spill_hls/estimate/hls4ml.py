@@ -122,8 +122,10 @@ def _dense_module(c: _Ctx, acc: _Acc, mv: _Matvec, strategy: str) -> int:
     acc.lut += max(m, n_out) * w_acc + muxes * MUX_CORE_LUT + INPUT_MUX_LUT_PER_BIT * w_x * n_in
     acc.lut += n_out * w_acc + MODULE_CONTROL
     acc.ff += m * w_acc + 2 * n_out * w_acc + 2 * n_in * w_x + MODULE_CONTROL
-    acc.notes.append(f"{label}: {products} products on {m} multipliers x {rf} cycles, weights {depth} x "
-                     f"{width} bit words (ARRAY_RESHAPE)")
+    acc.notes.append(
+        f"{label}: {products} products on {m} multipliers x {rf} cycles, weights {depth} x "
+        f"{width} bit words (ARRAY_RESHAPE)"
+    )
     path = _Path(c.usable)
     path.clocked(1)  # the first weight word
     c.mult(path, w_w, w_x)
@@ -148,8 +150,10 @@ def _dense_constant(c: _Ctx, acc: _Acc, mv: _Matvec, strategy: str) -> int:
         acc.ff += terms * w_acc + n_out * w_acc  # the registered `mult` array, then the result
     else:
         acc.ff += RF1_RESOURCE_FF_PER_DSP * dsp_products + n_out * w_acc
-    acc.notes.append(f"{label}: {n_in * n_out} constant products, {dsp_products} on DSPs (CSD)"
-                     + ("" if raw is not None else ", weights unknown: every product a DSP"))
+    acc.notes.append(
+        f"{label}: {n_in * n_out} constant products, {dsp_products} on DSPs (CSD)"
+        + ("" if raw is not None else ", weights unknown: every product a DSP")
+    )
     if strategy != "Latency":
         return RF1_RESOURCE_CYCLES
     levels = math.ceil(math.log2(n_in + 1))
@@ -170,10 +174,15 @@ def _gru(c: _Ctx, ly: GRU, strategy: str) -> LayerEstimate:
     acc = _Acc()
     h = ly.hidden
     x, st, w, a = gru_widths(c.ir, ly)
-    cyc_ih = _dense_module(c, acc, _Matvec("W_ih x", ly.n_in, 3 * h, ly.reuse_factor, w.width, x.width,
-                                           a.width, ly.w_ih.raw), strategy)
-    cyc_hh = _dense_module(c, acc, _Matvec("W_hh h", h, 3 * h, ly.reuse_hh, w.width, st.width, a.width,
-                                           ly.w_hh.raw), strategy)
+    cyc_ih = _dense_module(
+        c,
+        acc,
+        _Matvec("W_ih x", ly.n_in, 3 * h, ly.reuse_factor, w.width, x.width, a.width, ly.w_ih.raw),
+        strategy,
+    )
+    cyc_hh = _dense_module(
+        c, acc, _Matvec("W_hh h", h, 3 * h, ly.reuse_hh, w.width, st.width, a.width, ly.w_hh.raw), strategy
+    )
     # tables: sigmoid over 2H, tanh over H, a dual-port copy per two lookups
     for tn, n in ((ly.sigmoid, 2 * h), (ly.tanh, h)):
         t = c.ir.table(tn)

@@ -147,8 +147,9 @@ def checked_part_name(name: object) -> str:
     text = name.strip() if isinstance(name, str) else ""
     if not _PART_NAME.fullmatch(text):
         shown = reprlib.repr(name) if isinstance(name, str) else f"a {type(name).__name__}"
-        raise SpillHlsError(f"part name {shown} may hold only ASCII letters, digits, '-' and '_' "
-                            "(up to 64 characters)")
+        raise SpillHlsError(
+            f"part name {shown} may hold only ASCII letters, digits, '-' and '_' (up to 64 characters)"
+        )
     return text
 
 
