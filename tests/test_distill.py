@@ -50,33 +50,11 @@ def test_teacher_labels_equal_the_teacher_alone_when_it_acts() -> None:
 
 def test_distill_runs_and_records(tmp_path) -> None:
     teacher = save_model(tmp_path / "t.pt", HarmonicObserver(params=ObserverParams(bank=1)))
-    res = distill(
-        DistillConfig(
-            hidden=4,
-            train_spills=4,
-            rounds=2,
-            spills_per_round=2,
-            epochs=1,
-            val_spills=2,
-            teacher=str(teacher),
-        ),
-        progress=False,
-    )
+    small = {"train_spills": 4, "spills_per_round": 2, "epochs": 1, "val_spills": 2, "teacher": str(teacher)}
+    res = distill(DistillConfig(hidden=4, rounds=2, **small), progress=False)
     assert [h["round"] for h in res.history] == [1, 2] and res.history[-1]["beta"] == 0.0
     assert res.provenance["method"] == "gru-distill" and 0 < res.provenance["validation_sdf"] <= 1
-    tcn = distill(
-        DistillConfig(
-            kind="tcn",
-            hidden=3,
-            train_spills=4,
-            rounds=1,
-            spills_per_round=2,
-            epochs=1,
-            val_spills=2,
-            teacher=str(teacher),
-        ),
-        progress=False,
-    )
+    tcn = distill(DistillConfig(kind="tcn", hidden=3, rounds=1, **small), progress=False)
     assert tcn.provenance["method"] == "tcn-distill" and tcn.controller.kind == "tcn"
     with pytest.raises(ValueError, match="teacher"):
         distill(DistillConfig(teacher="builtin:pid", rounds=1, train_spills=2, val_spills=2), progress=False)
