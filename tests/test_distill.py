@@ -136,3 +136,15 @@ def test_truncated_loop_keeps_the_forward_and_cuts_the_gradient() -> None:
     assert all(torch.isfinite(g).all() for g in grads) and not torch.allclose(grads[0], grads[1])
     with pytest.raises(ValueError, match="truncate"):
         run_loop(student, spills, truncate=0)
+
+
+def test_fit_loss_weights_the_increments_of_the_error() -> None:
+    """A jitter around the labels costs more than a constant offset of the same rms once smooth > 0."""
+    from spill_hls.training.distill import fit_loss
+
+    labels = torch.zeros(2, 50)
+    offset = torch.full((2, 50), 0.5)
+    jitter = 0.5 * (-1.0) ** torch.arange(50).float().expand(2, 50)
+    assert torch.isclose(fit_loss(offset, labels, 0.0), fit_loss(jitter, labels, 0.0))
+    assert torch.isclose(fit_loss(offset, labels, 10.0), torch.tensor(0.25))
+    assert torch.isclose(fit_loss(jitter, labels, 10.0), torch.tensor(0.25 + 10.0 * 1.0))
