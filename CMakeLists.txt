@@ -11,7 +11,18 @@ find_package(pybind11 CONFIG REQUIRED)
 file(GLOB SPILL_HLS_BINDINGS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/bindings/*.cpp)
 pybind11_add_module(_core MODULE ${SPILL_HLS_BINDINGS})
 target_include_directories(_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp)
+# The emulator's list of ops, generated from the headers in cpp/emulator/ops/ (one per op).
+file(GLOB SPILL_HLS_OP_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/emulator/ops/*.hpp)
+set(SPILL_HLS_OPS_DIR ${CMAKE_CURRENT_SOURCE_DIR}/cpp/emulator/ops)
+set(SPILL_HLS_OPS_OUT ${CMAKE_CURRENT_BINARY_DIR}/generated/emulator/all_ops.hpp)
+include(cpp/emulator/ops.cmake)
+target_include_directories(_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_compile_options(_core PRIVATE -O2)
+# The version is written once (python/spill_hls/__init__.py); scikit-build-core hands it over.
+if(NOT DEFINED SKBUILD_PROJECT_VERSION)
+  message(FATAL_ERROR "build the module through pip (scikit-build-core), which passes the version")
+endif()
+target_compile_definitions(_core PRIVATE SPILL_HLS_VERSION="${SKBUILD_PROJECT_VERSION}")
 install(TARGETS _core DESTINATION spill_hls)
 
 # The header-only core and hls_templates ship inside the package, so that a

@@ -46,6 +46,20 @@ def _runtime(lib: str) -> str:
 def _build_core(target: Path) -> None:
     pybind11 = pytest.importorskip("pybind11", reason="pybind11 is needed to build the sanitized core")
     incs = [f"-I{CPP}", f"-I{pybind11.get_include()}", f"-I{sysconfig.get_paths()['include']}"]
+    version = f'-DSPILL_HLS_VERSION="{spill_hls.__version__}"'  # what CMake passes the module
+    generated = target.parent / f".gen-{os.getpid()}"  # the ops list, by CMake's own rule
+    subprocess.run(
+        [
+            "cmake",
+            f"-DSPILL_HLS_OPS_DIR={CPP / 'emulator' / 'ops'}",
+            f"-DSPILL_HLS_OPS_OUT={generated / 'emulator' / 'all_ops.hpp'}",
+            "-P",
+            str(CPP / "emulator" / "ops.cmake"),
+        ],
+        check=True,
+        capture_output=True,
+    )
+    incs.append(f"-I{generated}")
     sources = sorted((CPP / "bindings").glob("*.cpp"))
     work = target.parent / f".build-{os.getpid()}"
     work.mkdir(parents=True, exist_ok=True)
@@ -53,7 +67,7 @@ def _build_core(target: Path) -> None:
     def compile_one(src: Path) -> Path:
         obj = work / (src.stem + ".o")
         subprocess.run(
-            [CXX, "-std=c++17", *FLAGS, "-fPIC", *incs, "-c", str(src), "-o", str(obj)],
+            [CXX, "-std=c++17", *FLAGS, "-fPIC", version, *incs, "-c", str(src), "-o", str(obj)],
             check=True,
             capture_output=True,
         )
@@ -68,6 +82,7 @@ def _build_core(target: Path) -> None:
     )
     os.replace(work / target.name, target)
     shutil.rmtree(work, ignore_errors=True)
+    shutil.rmtree(generated, ignore_errors=True)
 
 
 @pytest.fixture(scope="module")

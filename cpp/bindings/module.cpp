@@ -5,6 +5,6 @@
 
 PYBIND11_MODULE(_core, m) {
     m.doc() = "spill-hls C++ core: fixed-point arithmetic and the controller emulator";
-    m.attr("__version__") = "0.1.0";
+    m.attr("__version__") = SPILL_HLS_VERSION;  // from CMake: written once, in __init__.py
     spill_hls::bind_all(m);
 }

@@ -1,6 +1,7 @@
 // The emulator's program: ir.json (python/spill_hls/convert/IR.md) in plain C++ structs, with
 // ir.json's own field names. The parts are in emulator/parts.hpp, each op's fields (and how they
-// are read) in emulator/ops/<op>.hpp; OpFields below is the one list of ops. The Python face
+// are read) in emulator/ops/<op>.hpp. The list of ops is not written anywhere: CMake generates
+// emulator/all_ops.hpp from the headers in emulator/ops/ (cpp/emulator/ops.cmake). The Python face
 // (cpp/bindings/emulator.cpp) reads ir.json's mapping into these; C++ knows no Python.
 #pragma once
 
@@ -8,17 +9,13 @@
 #include <variant>
 #include <vector>
 
-#include "emulator/ops/clip.hpp"
-#include "emulator/ops/conv1d_stream.hpp"
-#include "emulator/ops/dense.hpp"
-#include "emulator/ops/gru.hpp"
-#include "emulator/ops/pid.hpp"
+#include "emulator/all_ops.hpp"  // generated: every emulator/ops/*.hpp and SPILL_HLS_OP_TYPES
 #include "emulator/parts.hpp"
 
 namespace spill_hls::emu {
 
 /// Every op the emulator runs; ir.json's `op` is one of their OP names.
-using OpFields = std::variant<Dense, Gru, Conv1dStream, Pid, Clip>;
+using OpFields = std::variant<SPILL_HLS_OP_TYPES>;
 
 /// One layer: the common fields and its op's own.
 struct LayerSpec : LayerHead {

@@ -21,8 +21,9 @@ tests/data/synthesis_reports.json (bands.py).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 from spill_hls.errors import SpillHlsError
 from spill_hls.estimate.bands import ERROR_BANDS
@@ -31,6 +32,8 @@ from spill_hls.estimate.parts import Family, Part, lookup_part
 from spill_hls.ir import GRU, IR, PID, Conv1DStream, Dense, Table
 from spill_hls.ir.ops.clip import Clip
 from spill_hls.ir.precision import Precision
+
+_F = TypeVar("_F", bound=Callable[..., Any])
 
 BUDGET_US = 100.0
 
@@ -243,6 +246,21 @@ class _Acc:
         self.lutram += banks * lut
 
 
+#: The estimate of a layer, by its op; each op's function registers itself with `_estimates`.
+_LAYERS: dict[str, Callable[[_Ctx, Any], LayerEstimate]] = {}
+
+
+def _estimates(*ops: str) -> Callable[[_F], _F]:
+    """Registers the decorated function as the estimate of the layers of `ops`."""
+
+    def register(fn: _F) -> _F:
+        for op in ops:
+            _LAYERS[op] = fn
+        return fn
+
+    return register
+
+
 def _matvec(
     c: _Ctx,
     acc: _Acc,
@@ -332,6 +350,7 @@ def _lookups(c: _Ctx, acc: _Acc, table: Table, n: int, path: _Path | None) -> No
         path.clocked(1)
 
 
+@_estimates("dense", "conv1d_stream")
 def _dense(c: _Ctx, ly: Dense | Conv1DStream) -> LayerEstimate:
     acc = _Acc()
     x = Precision.parse(c.ir.tensor(ly.inputs[0]).precision)
@@ -372,6 +391,7 @@ def gru_widths(ir: IR, ly: GRU) -> tuple[Precision, Precision, Precision, Precis
     return x, st, w, a
 
 
+@_estimates("gru")
 def _gru(c: _Ctx, ly: GRU) -> LayerEstimate:
     acc = _Acc()
     h = ly.hidden
@@ -434,6 +454,7 @@ def _gru(c: _Ctx, ly: GRU) -> LayerEstimate:
     return _finish(ly.name, ly.op, acc, path)
 
 
+@_estimates("pid")
 def _pid(c: _Ctx, ly: PID) -> LayerEstimate:
     acc = _Acc()
     e = Precision.parse(c.ir.tensor(ly.inputs[0]).precision)
@@ -462,6 +483,7 @@ def _pid(c: _Ctx, ly: PID) -> LayerEstimate:
     return _finish(ly.name, ly.op, acc, path)
 
 
+@_estimates("clip")
 def _clip(c: _Ctx, ly: Clip) -> LayerEstimate:
     acc = _Acc()
     x = Precision.parse(c.ir.tensor(ly.inputs[0]).precision)
@@ -491,9 +513,6 @@ def _finish(name: str, op: str, acc: _Acc, path: _Path) -> LayerEstimate:
         path.total(),
         acc.notes,
     )
-
-
-_LAYERS = {"dense": _dense, "conv1d_stream": _dense, "gru": _gru, "pid": _pid, "clip": _clip}
 
 
 def _io_stage(c: _Ctx) -> LayerEstimate:
@@ -553,7 +572,10 @@ def estimate(
         layers = hls4ml.layer_estimates(c, list(ir.layers), strategy)
     else:
         c = _Ctx(ir, p, CLOCK_UNCERTAINTY if clock_uncertainty is None else clock_uncertainty)
-        layers = [_LAYERS[ly.op](c, ly) for ly in ir.layers]  # type: ignore[operator]
+        unknown = [ly.op for ly in ir.layers if ly.op not in _LAYERS]
+        if unknown:
+            raise SpillHlsError(f"estimate: no estimate for op {unknown[0]!r}")
+        layers = [_LAYERS[ly.op](c, ly) for ly in ir.layers]
         layers.append(_io_stage(c))
     cycles = sum(ly.cycles for ly in layers)
     period = ir.target.clock_period_ns

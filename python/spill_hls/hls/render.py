@@ -18,13 +18,14 @@ FILES = [
     ("firmware/weights.h.j2", "firmware/weights.h"),
     ("firmware/controller.h.j2", "firmware/controller.h"),
     ("firmware/controller.cpp.j2", "firmware/controller.cpp"),
-    ("firmware/kernels.h", "firmware/kernels.h"),
-    ("firmware/spill_pragmas.h", "firmware/spill_pragmas.h"),
     ("tb/testbench.cpp.j2", "tb/testbench.cpp"),
     ("CMakeLists.txt.j2", "CMakeLists.txt"),
     ("build_prj.tcl.j2", "build_prj.tcl"),
     ("README.md.j2", "README.md"),
 ]
+
+#: Plain C++ headers (no template syntax, checked by clang-format as they are): copied verbatim.
+STATIC = ("firmware/kernels.h", "firmware/spill_pragmas.h")
 
 
 def literal(v: float) -> str:
@@ -95,7 +96,9 @@ def render_project(ir: IR, extra: dict[str, object] | None = None) -> dict[str, 
         "bound_literal": literal(ir.output.bound_raw * out.lsb),
         **(extra or {}),
     }
-    return {dst: env.get_template(src).render(**ctx) for src, dst in FILES}
+    files = {dst: env.get_template(src).render(**ctx) for src, dst in FILES}
+    files.update({rel: (templates_dir() / rel).read_text(encoding="utf-8") for rel in STATIC})
+    return files
 
 
 def write_rendered(files: dict[str, str], root: Path) -> None:

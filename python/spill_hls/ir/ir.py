@@ -115,7 +115,7 @@ class IR(Part):
             )
             ops.append(build(OPS[op], ld, f"layers[{i}]"))
         ir = build(cls, {**d, "layers": []}, "ir")
-        ir.layers = ops  # type: ignore[assignment]
+        ir.layers = ops
         validate(ir)
         return ir
 

@@ -25,6 +25,7 @@ class Op(Part):
     #: The precision classes a `LayerName:` entry may set for a layer of this op.
     CLASSES: ClassVar[tuple[str, ...]]
 
+    op: str  #: the op's name in ir.json, equal to OP
     name: str
     inputs: list[str]
     output: str
