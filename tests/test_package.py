@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import spill_hls
 from spill_hls import _core
@@ -10,6 +11,18 @@ from spill_hls.cli import main
 
 def test_core_extension_loads():
     assert _core.__version__ == spill_hls.__version__
+
+
+def test_version_is_written_once():
+    """__init__.py holds it; the installed metadata and the C++ module read it from there."""
+    from importlib.metadata import version
+
+    assert version("spill-hls") == spill_hls.__version__ == _core.__version__
+    root = Path(spill_hls.__file__).resolve().parents[2]
+    if (root / "pyproject.toml").is_file():  # a source checkout
+        assert 'dynamic = ["version"]' in (root / "pyproject.toml").read_text()
+        module = (root / "cpp" / "bindings" / "module.cpp").read_text()
+        assert spill_hls.__version__ not in module
 
 
 def test_unknown_command_exits_2_with_one_line(capsys):
