@@ -252,3 +252,5 @@ def test_generated_gru_pragmas_follow_each_matrix_reuse_factor(tmp_path):
     cell = text[text.index("struct cell_cfg") :].split("};", 1)[0]
     assert "reuse_factor = 8;" in cell  # the interval: max(4, 8)
     assert "multipliers_ih = 384;" in cell and "multipliers_hh = 96;" in cell  # 1536 / 4, 768 / 8
+    readme = (p / "README.md").read_text()
+    assert "| cell | gru |" in readme and "| 4 (W_ih) / 8 (W_hh) |" in readme  # both, not W_ih's alone

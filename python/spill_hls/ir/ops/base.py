@@ -49,6 +49,10 @@ class Op(Part):
         """Physical multipliers for `products` (default: all of the op's) at its reuse factor."""
         return max(1, math.ceil((self.products() if products is None else products) / self.reuse_factor))
 
+    def reuse_text(self) -> str:
+        """The reuse factor(s) as the project's README states them."""
+        return str(self.reuse_factor)
+
     def check(self, ir: IR, n_in: int) -> None:
         """The op's own rules, after the common ones (names resolve, one input precision)."""
         raise NotImplementedError

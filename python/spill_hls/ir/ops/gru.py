@@ -47,6 +47,11 @@ class GRU(Op):
     def reuse_hh(self) -> int:
         return self.reuse_factor if self.recurrent_reuse_factor is None else self.recurrent_reuse_factor
 
+    def reuse_text(self) -> str:
+        if self.reuse_hh == self.reuse_factor:
+            return str(self.reuse_factor)
+        return f"{self.reuse_factor} (W_ih) / {self.reuse_hh} (W_hh)"
+
     def interval(self) -> int:
         """The kernel's initiation interval: the slower of the two matrix-vector products."""
         return max(self.reuse_factor, self.reuse_hh)
