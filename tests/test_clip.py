@@ -1,7 +1,7 @@
-"""The `clip` op end to end: a GRU controller that clamps its error gets a `clip` layer from the
-frontend; the emulator equals the generated project's csim bit for bit; ir.json without one of the
-op's fields is refused in one line naming it, by Python and by the C++ reader; the estimator counts
-it (no multiplier)."""
+"""The `clip` op end to end: a GRU controller that clamps its error (`error_clip`, kept in
+model.pt) gets a `clip` layer from `convert`; the emulator equals the generated project's csim bit
+for bit; ir.json without one of the op's fields is refused in one line naming it, by Python and by
+the C++ reader; the estimator counts it (no multiplier); and the op lives in its own files."""
 
 from __future__ import annotations
 
@@ -13,14 +13,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from _cli import one_error_line
 from spill_hls._core import emulator as _emu
 
+from spill_hls.artifact import load_model, save_model
 from spill_hls.controllers import GRUController
-from spill_hls.convert.frontend import build_ir
+from spill_hls.convert.api import convert
 from spill_hls.convert.precision import config_from_dict
 from spill_hls.errors import SpillHlsError
 from spill_hls.estimate.estimate import estimate
-from spill_hls.hls.project import write_project
 from spill_hls.ir import IR, load_ir
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillBatch
@@ -38,18 +39,9 @@ LO, HI = -0.05, 0.04
 NARROW = {"LayerName": {"error_clip": {"Precision": {"activation": "ap_fixed<9,2,AP_RND,AP_SAT>"}}}}
 
 
-class ClippedGRU(GRUController):
-    """A GRU controller that clamps its error to [LO, HI] before embedding it (`error_clip`)."""
-
-    error_clip = (LO, HI)
-
-    def step_error(self, e: torch.Tensor) -> torch.Tensor:
-        return super().step_error(torch.clamp(e, *self.error_clip))
-
-
-def _model(seed: int) -> ClippedGRU:
+def _model(seed: int) -> GRUController:
     torch.manual_seed(seed)
-    c = ClippedGRU(6, clip=10.0)
+    c = GRUController(6, clip=10.0, error_clip=(LO, HI))
     with torch.no_grad():  # an active controller: actions of several amperes, gates off centre
         c.embed_error.weight.mul_(300.0)
         c.head.weight.mul_(8.0)
@@ -64,8 +56,9 @@ def projects(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     root = tmp_path_factory.mktemp("clip")
     out = {}
     for name, (seed, cfg) in MODELS.items():
-        c = _model(seed)
-        out[name] = write_project(build_ir(c, config_from_dict(cfg), name), c, root / name)
+        save_model(root / f"{name}.pt", _model(seed))
+        convert(root / f"{name}.pt", root / name, config_from_dict(cfg))
+        out[name] = root / name
     return out
 
 
@@ -130,3 +123,54 @@ def test_the_estimator_counts_the_clip(projects: dict[str, Path]) -> None:
     est = estimate(load_ir(projects["clip"]))
     row = next(ly for ly in est.layers if ly.name == "error_clip")
     assert row.op == "clip" and row.multipliers == 0 and row.dsp == 0 and row.lut > 0 and row.cycles >= 1
+
+
+def test_error_clip_is_kept_in_model_pt_and_clamps(tmp_path: Path) -> None:
+    c = _model(0)
+    save_model(tmp_path / "m.pt", c)
+    back = load_model(tmp_path / "m.pt")
+    assert isinstance(back, GRUController) and back.error_clip == (LO, HI)
+    assert back.hyperparameters() == {"hidden": 6, "error_clip": [LO, HI]}
+    assert torch.equal(back.clamp_error(torch.tensor([-1.0, 0.0, 1.0])), torch.tensor([LO, 0.0, HI]))
+    assert GRUController(4).hyperparameters() == {"hidden": 4}  # older models load unchanged
+    with pytest.raises(ValueError, match="lo < hi"):
+        GRUController(4, error_clip=(0.1, -0.1))
+
+
+def test_train_refuses_a_bad_error_clip(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    for argv, text in (
+        (["train", "gru", "--error-clip", "0.5"], "--error-clip must be LO,HI"),
+        (["train", "gru", "--error-clip", "1,-1"], "LO < HI"),
+        (["train", "tcn", "--error-clip=-1,1"], "--error-clip is for gru"),
+    ):
+        assert text in one_error_line(capsys, *argv, "-o", str(tmp_path / "x.pt"))
+    assert not (tmp_path / "x.pt").exists()
+
+
+def test_the_op_lives_in_its_own_files() -> None:
+    """What names the clip op (its class, its files, its kernel) is only in the files named after it,
+    IR.md, kernels.h, the estimator and the frontend that emits it: nothing registers it."""
+    import subprocess
+
+    root = Path(__file__).resolve().parents[1]
+    if not (root / ".git").exists() or shutil.which("git") is None:
+        pytest.skip("needs the git checkout")
+    names = [r"import Clip", r"\bClip\(", r"struct Clip", r"class Clip", r"-> Clip", r": Clip\b"]
+    pattern = "|".join([*names, r"ops/clip", r"ops\.clip", r"spill::clip", r"void clip\("])
+    hits = subprocess.run(
+        ["git", "grep", "-l", "-E", pattern, "--", "python", "cpp", "hls_templates", "CMakeLists.txt"],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
+    allowed = {
+        "python/spill_hls/ir/ops/clip.py",
+        "cpp/emulator/ops/clip.hpp",
+        "hls_templates/ops/clip.j2",
+        "python/spill_hls/convert/IR.md",
+        "hls_templates/firmware/kernels.h",
+        "python/spill_hls/estimate/estimate.py",
+        "python/spill_hls/convert/frontend.py",
+    }
+    assert "python/spill_hls/ir/ops/clip.py" in hits and set(hits) <= allowed, sorted(set(hits) - allowed)

@@ -24,10 +24,23 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--train-spills", type=int, default=100, help="training set size (100)")
     p.add_argument("--clip", type=float, default=None, help="action clip in A (default none)")
     p.add_argument(
-        "--epochs", type=int, default=None, help="passes over the training set (default: --steps Adam steps)"
+        "--error-clip",
+        default=None,
+        metavar="LO,HI",
+        help="gru: clamp the error s - 1 to [LO, HI] before the network (a `clip` layer on the FPGA); "
+        "write a negative LO as --error-clip=-1,2",
+    )
+    p.add_argument(
+        "--epochs",
+        type=int,
+        default=None,
+        help="passes over the training set (default: --steps Adam steps); "
+        "with --teacher: passes over the gathered data per DAgger round (20)",
     )
     p.add_argument("--steps", type=int, default=None, help="Adam steps (gru/tcn 300, pid-gd 60)")
-    p.add_argument("--batch", type=int, default=32, help="spills per Adam step (32)")
+    p.add_argument(
+        "--batch", type=int, default=None, help="spills per Adam step (32; with --teacher: sequences, 64)"
+    )
     p.add_argument("--lr", type=float, default=None, help="Adam learning rate")
     p.add_argument(
         "--loss",
@@ -45,9 +58,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--rounds",
         type=int,
-        default=2,
-        help="observer: passes of the coordinate search over its constants; "
-        "gru/tcn --teacher: DAgger rounds (2)",
+        default=None,
+        help="observer: passes of the coordinate search over its constants (2); "
+        "gru/tcn --teacher: DAgger rounds (8)",
     )
     p.add_argument(
         "--val-spills",
@@ -120,12 +133,13 @@ def command_line(args: argparse.Namespace) -> str:
     if args.method == "observer-gru":
         parts += ["--base", str(args.base)]
     if args.teacher is not None:
-        parts += ["--teacher", str(args.teacher), "--rounds", str(args.rounds)]
+        parts += ["--teacher", str(args.teacher), "--rounds", str(_rounds(args))]
     if args.init is not None:
         parts += ["--init", str(args.init)]
     parts += ["--train-spills", str(args.train_spills)]
     for flag, value in (
         ("--clip", args.clip),
+        ("--error-clip", args.error_clip),
         ("--epochs", args.epochs),
         ("--steps", args.steps),
         ("--lr", args.lr),
@@ -137,18 +151,47 @@ def command_line(args: argparse.Namespace) -> str:
         if args.truncate is not None:
             parts += ["--truncate", str(args.truncate)]
     if args.method == "observer":
-        parts += ["--rounds", str(args.rounds), "--val-spills", str(args.val_spills)]
+        parts += ["--rounds", str(_rounds(args)), "--val-spills", str(args.val_spills)]
         if args.hypotheses is not None:
             parts += ["--hypotheses", args.hypotheses]
         if args.randomize is not None:
             parts += ["--randomize", args.randomize, "--machines", str(args.machines)]
     elif args.method != "pid-grid":
-        parts += ["--batch", str(args.batch), "--seed", str(args.seed)]
+        if args.batch is not None:
+            parts += ["--batch", str(args.batch)]
+        parts += ["--seed", str(args.seed)]
     parts += ["-o", str(args.output)]
     return " ".join(shlex.quote(p) for p in parts)
 
 
+def _rounds(args: argparse.Namespace) -> int:
+    """--rounds, or the method's default: DAgger rounds for a student, search passes for the observer."""
+    if args.rounds is not None:
+        return int(args.rounds)
+    from spill_hls.training.distill import DistillConfig
+    from spill_hls.training.observer_tune import ObserverTuneConfig
+
+    return DistillConfig.rounds if args.teacher is not None else ObserverTuneConfig.rounds
+
+
+def parse_error_clip(text: str | None) -> tuple[float, float] | None:
+    """--error-clip LO,HI: two finite numbers with LO < HI."""
+    if text is None:
+        return None
+    try:
+        lo, hi = (float(v) for v in text.split(","))
+    except ValueError:
+        raise SpillHlsError(f"--error-clip must be LO,HI (two numbers), got {text[:40]!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise SpillHlsError(f"--error-clip must be finite with LO < HI, got {text[:40]!r}")
+    return lo, hi
+
+
 def _check(args: argparse.Namespace) -> None:
+    if args.error_clip is not None:
+        if args.method != "gru":
+            raise SpillHlsError("--error-clip is for gru")
+        parse_error_clip(args.error_clip)
     if args.hidden < 1 or args.hidden > 1024:
         raise SpillHlsError(f"--hidden must be in [1, 1024], got {args.hidden}")
     if not 1 <= args.train_spills <= 500_000:
@@ -161,7 +204,7 @@ def _check(args: argparse.Namespace) -> None:
             raise SpillHlsError(f"--{name} must be >= 1, got {value}")
     if not 1 <= args.val_spills <= 100_000:
         raise SpillHlsError(f"--val-spills must be in [1, 100000], got {args.val_spills}")
-    if not 1 <= args.rounds <= 20:
+    if args.rounds is not None and not 1 <= args.rounds <= 20:
         raise SpillHlsError(f"--rounds must be in [1, 20], got {args.rounds}")
     if args.lr is not None and not 0 < args.lr < math.inf:
         raise SpillHlsError(f"--lr must be finite and > 0, got {args.lr:g}")
@@ -291,7 +334,7 @@ def run(args: argparse.Namespace) -> int:
         pcfg = PIDGDConfig(
             train_spills=args.train_spills,
             clip=args.clip,
-            batch=args.batch,
+            batch=args.batch or PIDGDConfig.batch,
             seed=args.seed,
             steps=args.steps or PIDGDConfig.steps,
             lr=args.lr or PIDGDConfig.lr,
@@ -304,11 +347,13 @@ def run(args: argparse.Namespace) -> int:
             kind=args.method,
             hidden=args.hidden,
             train_spills=args.train_spills,
-            rounds=args.rounds,
-            batch=args.batch,
+            rounds=_rounds(args),
+            epochs=args.epochs or DistillConfig.epochs,
+            batch=args.batch or DistillConfig.batch,
             lr=args.lr or DistillConfig.lr,
             teacher=args.teacher,
             clip=args.clip,
+            error_clip=parse_error_clip(args.error_clip),
             seed=args.seed,
         )
         result = distill(dcfg, device=device, progress=progress)
@@ -317,7 +362,7 @@ def run(args: argparse.Namespace) -> int:
 
         tune = ObserverTuneConfig(
             train_spills=args.train_spills,
-            rounds=args.rounds,
+            rounds=_rounds(args),
             val_spills=args.val_spills,
             clip=args.clip,
             hypotheses=parse_hypotheses(args.hypotheses),
@@ -332,9 +377,10 @@ def run(args: argparse.Namespace) -> int:
             hidden=args.hidden,
             train_spills=args.train_spills,
             clip=args.clip,
+            error_clip=parse_error_clip(args.error_clip),
             epochs=args.epochs,
             steps=args.steps or SLConfig.steps,
-            batch=args.batch,
+            batch=args.batch or SLConfig.batch,
             lr=args.lr or SLConfig.lr,
             seed=args.seed,
             loss=args.loss,

@@ -7,10 +7,11 @@ actually applied, so its label is what the observer would do from *this* history
 is then fitted to all labels gathered so far with its whole 430-tick sequence at once
 (teacher-forced: the inputs are the recorded errors and applied actions), which runs the GRU as
 one fused torch.nn.GRU call (the TCN as one causal convolution per layer) instead of 430 steps
-and a spill model. The previous-action input
-gets noise during fitting, so the student cannot just copy it (the failure of plain behaviour
-cloning in the review). The result can be fine-tuned through the loop on 1 - SDF (`train gru
---init`).
+and a spill model. The fit is measured where it matters: by the intensity error the student's
+action error causes, through the model's impulse response (`response_loss`). The previous-action
+input gets noise during fitting, so the student cannot just copy it (the failure of plain
+behaviour cloning in the review). The result can be fine-tuned through the loop on 1 - SDF
+(`train gru --init`).
 """
 
 from __future__ import annotations
@@ -31,12 +32,13 @@ from spill_hls.sim import SpillBatch, SpillConfig, SpillModel
 from spill_hls.sim.sets import training_seeds, validation_seeds
 from spill_hls.training.common import TrainResult, seed_everything, tune_threads
 from spill_hls.training.evaluate import per_spill_sdf
+from spill_hls.training.response import action_response
 from spill_hls.training.spills import draw, subset
 
 #: The students a teacher can be distilled into, by kind, from their size.
 STUDENTS = {
-    "gru": lambda size, clip: GRUController(hidden=size, clip=clip),
-    "tcn": lambda size, clip: TCNController(channels=size, clip=clip),
+    "gru": lambda size, clip, error_clip: GRUController(hidden=size, clip=clip, error_clip=error_clip),
+    "tcn": lambda size, clip, error_clip: TCNController(channels=size, clip=clip),
 }
 
 
@@ -47,17 +49,22 @@ class DistillConfig:
     kind: str = "gru"  #: the student: gru or tcn
     hidden: int = 64  #: GRU hidden size (TCN: channels)
     train_spills: int = 1000
-    rounds: int = 6  #: DAgger rounds (rollout + fit)
+    rounds: int = 8  #: DAgger rounds (rollout + fit)
     spills_per_round: int = 250  #: rollout spills per round, cycling through the training set
     beta: float = 0.5  #: teacher share of the applied action in round 1, then x0.5
-    epochs: int = 10  #: passes over the gathered data per round
+    epochs: int = 20  #: passes over the gathered data per round
     batch: int = 64
     lr: float = 3e-3
     action_noise: float = 0.3  #: std (A) of the noise on the previous-action input while fitting
-    smooth: float = 30.0  #: weight of the tick-to-tick action increments in the fit loss
+    loss: str = "response"  #: fit loss: "response" (the intensity error it causes) or "increments"
+    mse_weight: float = 0.05  #: "response": weight of the plain squared action error beside it
+    response_lags: int = 32  #: "response": length of the model's impulse response, ticks
+    smooth: float = 30.0  #: "increments": weight of the tick-to-tick action increments
+    action_init_scale: float = 0.25  #: GRU: the previous-action embedding's initial weights x this
     lr_decay: float = 0.8  #: learning rate factor from one round to the next
     teacher: str = "builtin:observer"
     clip: float | None = None
+    error_clip: tuple[float, float] | None = None  #: GRU: clamp of the error input (lo, hi)
     seed: int = 0
     val_spills: int = 200
 
@@ -73,6 +80,17 @@ class DistillConfig:
             raise ValueError("DistillConfig.lr must be > 0 and action_noise >= 0")
         if not (self.smooth >= 0 and math.isfinite(self.smooth)) or not 0 < self.lr_decay <= 1:
             raise ValueError("DistillConfig.smooth must be >= 0 and lr_decay in (0, 1]")
+        if self.loss not in LOSSES:
+            raise ValueError(f"DistillConfig.loss must be one of {list(LOSSES)}, got {self.loss!r}")
+        weight_ok = self.mse_weight >= 0 and math.isfinite(self.mse_weight)
+        if not weight_ok or not 2 <= self.response_lags <= 100:
+            raise ValueError("DistillConfig.mse_weight must be >= 0 and response_lags in [2, 100]")
+        if not (self.action_init_scale > 0 and math.isfinite(self.action_init_scale)):
+            raise ValueError("DistillConfig.action_init_scale must be > 0")
+
+
+#: The fit losses a student can be distilled with.
+LOSSES = ("response", "increments")
 
 
 def fit_loss(actions: torch.Tensor, labels: torch.Tensor, smooth: float) -> torch.Tensor:
@@ -88,6 +106,23 @@ def fit_loss(actions: torch.Tensor, labels: torch.Tensor, smooth: float) -> torc
     if smooth > 0 and err.shape[-1] > 1:
         loss = loss + smooth * err.diff(dim=-1).square().mean()
     return loss
+
+
+def response_loss(
+    actions: torch.Tensor, labels: torch.Tensor, kernel: torch.Tensor, mse_weight: float
+) -> torch.Tensor:
+    """Mean square of the intensity error the action error causes, plus mse_weight x the plain one.
+
+    `kernel` is the spill model's impulse response h (`training.response.action_response`):
+    to first order the action error err adds (h * err)_k to sample k, so this is the intensity
+    variance the student adds (bench/results/observer.md: a white 0.1 A error costs the observer
+    0.027 SDF, which h predicts). h sums to about zero, so a constant offset costs nothing in it;
+    the small plain term keeps the student from drifting.
+    """
+    err = (actions - labels).unsqueeze(1)  # (B, 1, T)
+    h = kernel.to(err).flip(0).view(1, 1, -1)
+    seen = nn.functional.conv1d(nn.functional.pad(err, (h.shape[-1] - 1, 0)), h)
+    return seen.square().mean() + mse_weight * err.square().mean()
 
 
 @torch.no_grad()
@@ -156,7 +191,7 @@ def gru_sequence_actions(student: GRUController, errors: torch.Tensor, prev: tor
         ],
         1,
     )  # (3H, 2)
-    x = torch.stack([errors, prev], -1)  # (B, T, 2)
+    x = torch.stack([student.clamp_error(errors), prev], -1)  # (B, T, 2)
     gru = nn.GRU(2, hid, batch_first=True).to(x)
     params = {
         "weight_ih_l0": w_in,
@@ -184,7 +219,19 @@ def distill(
     teacher = load_model_with_payload(cfg.teacher)[0]
     if not isinstance(teacher, HarmonicObserver):
         raise ValueError(f"the teacher must be an observer model, {cfg.teacher} is a {teacher.kind}")
-    student = STUDENTS[cfg.kind](cfg.hidden, cfg.clip).to(device)
+    student = STUDENTS[cfg.kind](cfg.hidden, cfg.clip, cfg.error_clip).to(device)
+    if isinstance(student, GRUController):
+        with torch.no_grad():  # the action (std ~3 A, up to 16) would saturate the gates at init
+            student.embed_action.weight.mul_(cfg.action_init_scale)
+    kernel = None
+    if cfg.loss == "response":
+        kernel = action_response(teacher, spill_config, lags=cfg.response_lags, device=device)
+
+    def loss_of(actions: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
+        if kernel is None:
+            return fit_loss(actions, labels, cfg.smooth)
+        return response_loss(actions, labels, kernel, cfg.mse_weight)
+
     seeds = training_seeds(cfg.train_spills)
     val_seeds = validation_seeds(cfg.val_spills)
     train = draw(seeds, spill_config, device=device)
@@ -204,7 +251,7 @@ def distill(
         for _ in range(cfg.epochs):
             for piece in torch.randperm(errors.shape[0], generator=gen).split(cfg.batch):
                 noisy = prev[piece] + cfg.action_noise * torch.randn(prev[piece].shape, generator=gen)
-                loss = fit_loss(sequence_actions(student, errors[piece], noisy), labels[piece], cfg.smooth)
+                loss = loss_of(sequence_actions(student, errors[piece], noisy), labels[piece])
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 torch.nn.utils.clip_grad_norm_(student.parameters(), 1.0)
@@ -235,7 +282,13 @@ def distill(
         "train_spills": cfg.train_spills,
         "training_seeds": [seeds[0], seeds[-1] + 1],
         "teacher": cfg.teacher,
-        "loss": "mean squared difference to the teacher's action + smooth x that of its increments (DAgger)",
+        "loss": (
+            "mean square of the intensity error the action error causes (the model's impulse response"
+            " `response`) + mse_weight x the squared action error (DAgger)"
+            if kernel is not None
+            else "mean squared difference to the teacher's action + smooth x that of its increments (DAgger)"
+        ),
+        "response": None if kernel is None else [round(float(v), 6) for v in kernel],
         "validation_seeds": [val_seeds[0], val_seeds[-1] + 1],
         "validation_spills": cfg.val_spills,
         "validation_sdf": best_sdf,

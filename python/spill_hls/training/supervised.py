@@ -42,6 +42,7 @@ class SLConfig:
     hidden: int = 16  #: GRU hidden size (TCN: channels)
     train_spills: int = 100
     clip: float | None = None
+    error_clip: tuple[float, float] | None = None  #: GRU: clamp of the error input (lo, hi)
     epochs: int | None = None  #: passes over the training set; None: use `steps`
     steps: int = 300  #: Adam steps when epochs is None
     batch: int = 32
@@ -75,7 +76,13 @@ class SLConfig:
 LOSSES = {"sl": (sl_loss, "L_SL = mean |I_corr - 1|"), "sdf": (sdf_loss, "1 - mean SDF")}
 
 
-def make_controller(kind: str, hidden: int, clip: float | None, base: str | None = None) -> TorchController:
+def make_controller(
+    kind: str,
+    hidden: int,
+    clip: float | None,
+    base: str | None = None,
+    error_clip: tuple[float, float] | None = None,
+) -> TorchController:
     if kind == "observer-gru":
         from spill_hls.artifact import load_model_with_payload
 
@@ -84,7 +91,7 @@ def make_controller(kind: str, hidden: int, clip: float | None, base: str | None
             raise ValueError(f"--base must be an observer model, {base} is a {observer.kind}")
         return ObserverResidual(observer, hidden=hidden, clip=clip)
     if kind == "gru":
-        return GRUController(hidden=hidden, clip=clip)
+        return GRUController(hidden=hidden, clip=clip, error_clip=error_clip)
     if kind == "tcn":
         return TCNController(channels=hidden, clip=clip)
     raise ValueError(f"supervised training is for gru, tcn or observer-gru, not {kind!r}")
@@ -102,7 +109,7 @@ def train_supervised(
     tune_threads()
     device = torch.device(device)
     gen = seed_everything(cfg.seed)
-    ctrl = make_controller(cfg.kind, cfg.hidden, cfg.clip, cfg.base).to(device)
+    ctrl = make_controller(cfg.kind, cfg.hidden, cfg.clip, cfg.base, cfg.error_clip).to(device)
     if cfg.init is not None:
         from spill_hls.artifact import load_model_with_payload
 

@@ -8,7 +8,8 @@ import importlib
 import pkgutil
 
 from spill_hls.ir.ops.base import Op
-from spill_hls.ir.ops.clip import Clip
+
+# the ops the rest of the package names; a new op needs no line here (see _discover)
 from spill_hls.ir.ops.conv1d_stream import Conv1DStream
 from spill_hls.ir.ops.dense import Dense
 from spill_hls.ir.ops.gru import GRU
@@ -35,4 +36,4 @@ def _discover() -> dict[str, type[Op]]:
 
 OPS: dict[str, type[Op]] = _discover()
 
-__all__ = ["GRU", "OPS", "PID", "Clip", "Conv1DStream", "Dense", "Layer", "Op"]
+__all__ = ["GRU", "OPS", "PID", "Conv1DStream", "Dense", "Layer", "Op"]
