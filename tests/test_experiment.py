@@ -87,10 +87,11 @@ def test_table1_quick_then_resume(tmp_path, capsys):
     md = (out / "table1.md").read_text()
     data = json.loads((out / "table1.json").read_text())
     assert "not run" not in md and "| PID+GS |" in md and "| Observer |" in md and "Oracle" in md
+    assert "| GRU, distilled |" in md and "| TCN, distilled |" in md
     assert all(c is not None and 0 < c["sdf_mean"] <= 1 for c in data["cells"])
     for name, mtime in first.items():  # cached cells were not redone
         assert (out / "cells" / name).stat().st_mtime_ns == mtime
-    assert len(list((out / "cells").glob("*.json"))) == 10
+    assert len(list((out / "cells").glob("*.json"))) == 14  # 7 methods x 2 sizes
 
 
 def test_seeds_train_the_seeded_cells_again_and_the_table_gives_their_range(tmp_path):
@@ -100,7 +101,7 @@ def test_seeds_train_the_seeded_cells_again_and_the_table_gives_their_range(tmp_
     one = {p.name for p in (out / "cells").glob("*.json")}
     assert main(["experiment", "table1", "--quick", "--seeds", "2", "--quiet", "-o", str(out)]) == 0
     two = {p.name for p in (out / "cells").glob("*.json")}
-    assert one < two and len(two - one) == 6 and all("-s1-" in n for n in two - one)
+    assert one < two and len(two - one) == 10 and all("-s1-" in n for n in two - one)
     rows: dict[str, str] = {}  # the first table is ours (then the paper's)
     for line in (out / "table1.md").read_text().splitlines():
         if line.startswith("| "):

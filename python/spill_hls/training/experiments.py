@@ -75,9 +75,11 @@ METHOD_LABEL = {
     "gru": "GRU+SL",
     "tcn": "TCN+SL",
     "observer": "Observer",
+    "gru-distill": "GRU, distilled",
+    "tcn-distill": "TCN, distilled",
 }
 #: Methods whose result depends on the training seed (the grid and the observer's search do not).
-SEEDED = ("pid-gd", "gru", "tcn")
+SEEDED = ("pid-gd", "gru", "tcn", "gru-distill", "tcn-distill")
 
 
 @dataclass(frozen=True)
@@ -108,6 +110,9 @@ class Budget:
     obs_rounds: int = 1  #: observer: passes of the coordinate search
     obs_factors: tuple[float, ...] = (0.6, 0.8, 1.25, 1.6)
     obs_val_spills: int = 200
+    dist_rounds: int = 8  #: distilled GRU/TCN: DAgger rounds from builtin:observer (DistillConfig)
+    dist_epochs: int = 20
+    dist_val_spills: int = 200
     eval_spills: int = 1000
     seeds: int = 1  #: training seeds per cell of a seeded method (SEEDED)
 
@@ -128,6 +133,9 @@ class Budget:
             pid_val_spills=2,
             obs_factors=(2.0,),
             obs_val_spills=2,
+            dist_rounds=1,
+            dist_epochs=1,
+            dist_val_spills=2,
             eval_spills=8,
         )
 
@@ -139,7 +147,13 @@ class Budget:
 
     def fields_for(self, method: str) -> dict[str, Any]:
         """The budget fields that determine a cell of `method` (its hash covers only these)."""
-        prefix = {"pid-grid": ("grid",), "pid-gd": ("gd_",), "observer": ("obs_",)}.get(method, ("sl_",))
+        prefix = {
+            "pid-grid": ("grid",),
+            "pid-gd": ("gd_",),
+            "observer": ("obs_",),
+            "gru-distill": ("dist_",),
+            "tcn-distill": ("dist_",),
+        }.get(method, ("sl_",))
         shared = ("pid_val_spills",) if method.startswith("pid") else ()
         return {
             k: v for k, v in asdict(self).items() if k.startswith(prefix) or k in shared or k == "eval_spills"
@@ -158,7 +172,7 @@ class Cell:
 
     @property
     def name(self) -> str:
-        h = f"-h{self.hidden}" if self.method in ("gru", "tcn") else ""
+        h = f"-h{self.hidden}" if self.method in ("gru", "tcn", "gru-distill", "tcn-distill") else ""
         c = "" if self.clip is None else f"-clip{self.clip:g}"
         seed = f"-s{self.seed}" if self.seed else ""
         return f"{self.method}{h}-n{self.train_spills}{c}{seed}"
@@ -226,6 +240,20 @@ def train_cell(cell: Cell, budget: Budget, device: torch.device, progress: bool)
             clip=cell.clip,
         )
         return train_observer(tune, device=device, progress=progress)
+    if cell.method in ("gru-distill", "tcn-distill"):
+        from spill_hls.training.distill import DistillConfig, distill
+
+        dcfg = DistillConfig(
+            kind=cell.method.removesuffix("-distill"),
+            hidden=cell.hidden,
+            train_spills=cell.train_spills,
+            rounds=budget.dist_rounds,
+            epochs=budget.dist_epochs,
+            val_spills=budget.dist_val_spills,
+            clip=cell.clip,
+            seed=cell.seed,
+        )
+        return distill(dcfg, device=device, progress=progress)
     if cell.method == "pid-gd":
         gd = PIDGDConfig(
             train_spills=cell.train_spills,
@@ -488,7 +516,10 @@ def _recipe(budget: Budget) -> str:
         f"{budget.sl_steps} steps of {budget.sl_batch} spills at most. Observer: "
         f"{budget.obs_rounds} round(s) of coordinate search (x{factors}) "
         f"on the cell's training spills, from the shipped constants (themselves tuned on the "
-        f"1000 training spills). {seeds[0].upper() + seeds[1:]}."
+        f"1000 training spills). Distilled GRU/TCN (table 1): {budget.dist_rounds} DAgger rounds "
+        f"x {budget.dist_epochs} epochs from builtin:observer (tuned on the 1000 training spills) "
+        f"on the cell's training spills, fitted on the intensity error the action error causes. "
+        f"{seeds[0].upper() + seeds[1:]}."
     )
 
 
@@ -500,10 +531,9 @@ def table1(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     sizes, hidden, channels = _sizes(quick), (8 if quick else 64), (4 if quick else 16)
     rows: list[tuple[str, list[Any]]] = []
     cells: list[dict[str, Any] | None] = []
-    for method in ("pid-grid", "pid-gd", "observer", "gru", "tcn"):
-        recs = [
-            _seeded(cache, Cell(method, n, hidden=hidden if method == "gru" else channels)) for n in sizes
-        ]
+    for method in ("pid-grid", "pid-gd", "observer", "gru", "tcn", "gru-distill", "tcn-distill"):
+        size = hidden if method.startswith("gru") else channels
+        recs = [_seeded(cache, Cell(method, n, hidden=size)) for n in sizes]
         cells += [r for seeds in recs for r in seeds]
         rows.append((METHOD_LABEL[method], recs))
     rows.append(("Oracle (limit)", _reference(sizes, cache)))
