@@ -91,9 +91,10 @@ def test_tcn_streaming_equals_causal_convolution():
     assert torch.allclose(streamed, full, atol=1e-5)
 
 
-def test_tcn_rejects_window_overflow():
-    with pytest.raises(ValueError, match="receptive field"):
-        TCNController(dilations=(1, 2, 4, 8, 16))
+def test_tcn_rejects_a_receptive_field_beyond_a_spill():
+    assert TCNController(dilations=(1, 2, 4, 8, 16, 32, 64, 128)).receptive_field == 511
+    with pytest.raises(ValueError, match="receptive field 767 exceeds 512"):
+        TCNController(dilations=(1, 2, 4, 8, 16, 32, 64, 128, 128))
 
 
 def test_tcn_state_does_not_break_module_methods():

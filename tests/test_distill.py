@@ -148,3 +148,22 @@ def test_fit_loss_weights_the_increments_of_the_error() -> None:
     assert torch.isclose(fit_loss(offset, labels, 0.0), fit_loss(jitter, labels, 0.0))
     assert torch.isclose(fit_loss(offset, labels, 10.0), torch.tensor(0.25))
     assert torch.isclose(fit_loss(jitter, labels, 10.0), torch.tensor(0.25 + 10.0 * 1.0))
+
+
+def test_train_tcn_takes_dilations_up_to_a_spill(capsys, tmp_path) -> None:
+    """--dilations reaches a whole spill (a distilled TCN needs more than one mains period);
+    beyond 512 samples, or for another method, it is refused in one line."""
+    from _cli import one_error_line
+
+    from spill_hls.artifact import load_model
+    from spill_hls.cli import main
+
+    out = tmp_path / "tcn.pt"
+    argv = ["train", "tcn", "--dilations", "1,4,32,128", "--hidden", "3", "--train-spills", "2"]
+    assert main([*argv, "--steps", "1", "--batch", "2", "--quiet", "-o", str(out)]) == 0
+    tcn = load_model(out)
+    assert isinstance(tcn, TCNController) and tcn.dilations == (1, 4, 32, 128) and tcn.receptive_field == 331
+    assert "exceeds 512" in one_error_line(capsys, "train", "tcn", "--dilations", "256,256", "-o", str(out))
+    line = one_error_line(capsys, "train", "gru", "--dilations", "1,2", "-o", str(out))
+    assert "--dilations is for tcn" in line
+    assert "integers" in one_error_line(capsys, "train", "tcn", "--dilations", "1,x", "-o", str(out))

@@ -31,6 +31,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "write a negative LO as --error-clip=-1,2",
     )
     p.add_argument(
+        "--dilations",
+        default=None,
+        metavar="D1,D2,...",
+        help="tcn: the layers' dilations (default 1,2,4,8,14: the paper's 59-sample window; "
+        "1,2,4,8,16,32,64,128 sees 511 samples, a whole spill)",
+    )
+    p.add_argument(
         "--epochs",
         type=int,
         default=None,
@@ -140,6 +147,7 @@ def command_line(args: argparse.Namespace) -> str:
     for flag, value in (
         ("--clip", args.clip),
         ("--error-clip", args.error_clip),
+        ("--dilations", args.dilations),
         ("--epochs", args.epochs),
         ("--steps", args.steps),
         ("--lr", args.lr),
@@ -187,7 +195,28 @@ def parse_error_clip(text: str | None) -> tuple[float, float] | None:
     return lo, hi
 
 
+def parse_dilations(text: str | None) -> tuple[int, ...] | None:
+    """--dilations D1,D2,...: positive integers whose receptive field a TCN can have."""
+    if text is None:
+        return None
+    try:
+        dilations = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise SpillHlsError(f"--dilations must be integers D1,D2,..., got {text[:40]!r}") from None
+    from spill_hls.controllers import TCNController
+
+    try:
+        TCNController(dilations=dilations)
+    except ValueError as exc:
+        raise SpillHlsError(f"--dilations: {exc}") from None
+    return dilations
+
+
 def _check(args: argparse.Namespace) -> None:
+    if args.dilations is not None:
+        if args.method != "tcn":
+            raise SpillHlsError("--dilations is for tcn")
+        parse_dilations(args.dilations)
     if args.error_clip is not None:
         if args.method != "gru":
             raise SpillHlsError("--error-clip is for gru")
@@ -354,6 +383,7 @@ def run(args: argparse.Namespace) -> int:
             teacher=args.teacher,
             clip=args.clip,
             error_clip=parse_error_clip(args.error_clip),
+            dilations=parse_dilations(args.dilations),
             seed=args.seed,
         )
         result = distill(dcfg, device=device, progress=progress)
@@ -378,6 +408,7 @@ def run(args: argparse.Namespace) -> int:
             train_spills=args.train_spills,
             clip=args.clip,
             error_clip=parse_error_clip(args.error_clip),
+            dilations=parse_dilations(args.dilations),
             epochs=args.epochs,
             steps=args.steps or SLConfig.steps,
             batch=args.batch or SLConfig.batch,

@@ -3,7 +3,9 @@
 Each layer's input is zero-padded on the left (a standard causal TCN), so computing only the
 newest output of each layer from a line buffer of its input is exact: the torch step and the
 HLS kernel are the same computation. The default receptive field (59 samples) fits the
-paper's 60-sample window.
+paper's 60-sample window. Longer dilations may reach a whole spill (MAX_RECEPTIVE_FIELD): a
+distilled TCN needs more than one mains period (16.7 ms, 167 ticks) of history to follow the
+ripple (bench/results/observer.md: RF 511 distils to 0.740 where RF 59 gives 0.676 validation).
 """
 
 from __future__ import annotations
@@ -15,7 +17,10 @@ from torch import nn
 
 from spill_hls.controllers.base import TorchController
 
-WINDOW = 60
+WINDOW = 60  #: the paper's TCN window, samples (the default dilations reach 59)
+#: The longest receptive field: a whole spill (430 ticks) and a little more; line buffers of
+#: (kernel_size - 1) x dilation + 1 entries per layer stay small (257 x channels at dilation 128).
+MAX_RECEPTIVE_FIELD = 512
 #: Layers at most: with kernel_size 1 the receptive field no longer bounds them, and each costs
 #: channels^2 weights (a 406-byte-per-layer model file could ask for tens of GB).
 MAX_LAYERS = 16
@@ -40,8 +45,8 @@ class TCNController(TorchController):
         if any(d < 1 for d in dilations):
             raise ValueError(f"dilations must be >= 1, got {dilations}")
         self.channels, self.kernel_size, self.dilations = channels, kernel_size, dilations
-        if self.receptive_field > WINDOW:
-            raise ValueError(f"receptive field {self.receptive_field} exceeds the {WINDOW}-sample window")
+        if self.receptive_field > MAX_RECEPTIVE_FIELD:
+            raise ValueError(f"receptive field {self.receptive_field} exceeds {MAX_RECEPTIVE_FIELD} samples")
         ins = [1] + [channels] * (len(dilations) - 1)
         self.convs = nn.ModuleList(
             nn.Conv1d(i, channels, kernel_size, dilation=d) for i, d in zip(ins, dilations, strict=True)

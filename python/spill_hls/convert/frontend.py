@@ -24,7 +24,7 @@ from spill_hls.controllers import (
     TorchController,
     limit_action,
 )
-from spill_hls.controllers.tcn import WINDOW
+from spill_hls.controllers.tcn import MAX_RECEPTIVE_FIELD
 from spill_hls.convert.precision import HLSConfig, resolve_accum
 from spill_hls.convert.rules import difference_precision, integrator_precision
 from spill_hls.errors import SpillHlsError
@@ -185,8 +185,8 @@ def _gru(c: GRUController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
 
 
 def _tcn(c: TCNController, b: _Builder) -> tuple[list[Any], list[Any], str, str | None]:
-    if c.receptive_field > WINDOW:
-        raise SpillHlsError(f"TCN receptive field {c.receptive_field} exceeds the {WINDOW}-sample window")
+    if c.receptive_field > MAX_RECEPTIVE_FIELD:
+        raise SpillHlsError(f"TCN receptive field {c.receptive_field} exceeds {MAX_RECEPTIVE_FIELD} samples")
     layers: list[Any] = []
     x = "e"
     cfg = b.cfg

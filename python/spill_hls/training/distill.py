@@ -35,11 +35,8 @@ from spill_hls.training.evaluate import per_spill_sdf
 from spill_hls.training.response import action_response
 from spill_hls.training.spills import draw, subset
 
-#: The students a teacher can be distilled into, by kind, from their size.
-STUDENTS = {
-    "gru": lambda size, clip, error_clip: GRUController(hidden=size, clip=clip, error_clip=error_clip),
-    "tcn": lambda size, clip, error_clip: TCNController(channels=size, clip=clip),
-}
+#: The kinds of student a teacher can be distilled into.
+STUDENTS = ("gru", "tcn")
 
 
 @dataclass(frozen=True)
@@ -65,6 +62,7 @@ class DistillConfig:
     teacher: str = "builtin:observer"
     clip: float | None = None
     error_clip: tuple[float, float] | None = None  #: GRU: clamp of the error input (lo, hi)
+    dilations: tuple[int, ...] | None = None  #: TCN: its layers' dilations (None: the paper's)
     seed: int = 0
     val_spills: int = 200
 
@@ -91,6 +89,15 @@ class DistillConfig:
 
 #: The fit losses a student can be distilled with.
 LOSSES = ("response", "increments")
+
+
+def make_student(cfg: DistillConfig) -> TorchController:
+    """The untrained student of `cfg`: a GRU-H or a TCN with H channels."""
+    if cfg.kind == "tcn":
+        if cfg.dilations is None:
+            return TCNController(channels=cfg.hidden, clip=cfg.clip)
+        return TCNController(channels=cfg.hidden, dilations=cfg.dilations, clip=cfg.clip)
+    return GRUController(hidden=cfg.hidden, clip=cfg.clip, error_clip=cfg.error_clip)
 
 
 def fit_loss(actions: torch.Tensor, labels: torch.Tensor, smooth: float) -> torch.Tensor:
@@ -219,7 +226,7 @@ def distill(
     teacher = load_model_with_payload(cfg.teacher)[0]
     if not isinstance(teacher, HarmonicObserver):
         raise ValueError(f"the teacher must be an observer model, {cfg.teacher} is a {teacher.kind}")
-    student = STUDENTS[cfg.kind](cfg.hidden, cfg.clip, cfg.error_clip).to(device)
+    student = make_student(cfg).to(device)
     if isinstance(student, GRUController):
         with torch.no_grad():  # the action (std ~3 A, up to 16) would saturate the gates at init
             student.embed_action.weight.mul_(cfg.action_init_scale)

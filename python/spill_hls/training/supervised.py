@@ -43,6 +43,7 @@ class SLConfig:
     train_spills: int = 100
     clip: float | None = None
     error_clip: tuple[float, float] | None = None  #: GRU: clamp of the error input (lo, hi)
+    dilations: tuple[int, ...] | None = None  #: TCN: its layers' dilations (None: the paper's)
     epochs: int | None = None  #: passes over the training set; None: use `steps`
     steps: int = 300  #: Adam steps when epochs is None
     batch: int = 32
@@ -82,6 +83,7 @@ def make_controller(
     clip: float | None,
     base: str | None = None,
     error_clip: tuple[float, float] | None = None,
+    dilations: tuple[int, ...] | None = None,
 ) -> TorchController:
     if kind == "observer-gru":
         from spill_hls.artifact import load_model_with_payload
@@ -93,7 +95,9 @@ def make_controller(
     if kind == "gru":
         return GRUController(hidden=hidden, clip=clip, error_clip=error_clip)
     if kind == "tcn":
-        return TCNController(channels=hidden, clip=clip)
+        if dilations is None:
+            return TCNController(channels=hidden, clip=clip)
+        return TCNController(channels=hidden, dilations=dilations, clip=clip)
     raise ValueError(f"supervised training is for gru, tcn or observer-gru, not {kind!r}")
 
 
@@ -109,7 +113,7 @@ def train_supervised(
     tune_threads()
     device = torch.device(device)
     gen = seed_everything(cfg.seed)
-    ctrl = make_controller(cfg.kind, cfg.hidden, cfg.clip, cfg.base, cfg.error_clip).to(device)
+    ctrl = make_controller(cfg.kind, cfg.hidden, cfg.clip, cfg.base, cfg.error_clip, cfg.dilations).to(device)
     if cfg.init is not None:
         from spill_hls.artifact import load_model_with_payload
 
