@@ -190,8 +190,10 @@ def test_unsupported_models_refused_with_one_line(projects, tmp_path, capsys):
     src = projects["tcn"][2].parent
     wide = tmp_path / "wide.pt"
     shutil.copy(src / "tcn.pt", wide)
-    _payload_with(wide, hyperparameters={"channels": 4, "kernel_size": 3, "dilations": [1, 2, 4, 8, 16]})
-    assert "window" in _error_line(capsys, ["convert", str(wide), "-o", str(tmp_path / "a")])
+    _payload_with(
+        wide, hyperparameters={"channels": 4, "kernel_size": 3, "dilations": [1, 128, 128, 128, 128]}
+    )
+    assert "exceeds 512" in _error_line(capsys, ["convert", str(wide), "-o", str(tmp_path / "a")])
     extra = tmp_path / "extra.pt"
     shutil.copy(src / "gru4.pt", extra)
     _payload_with(extra, extra_key=True)

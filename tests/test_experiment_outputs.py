@@ -32,7 +32,7 @@ def test_user_notes_at_a_table_path_refused_without_force(capsys, tmp_path):
 
 
 def test_parallel_runs_both_write_the_complete_table(tmp_path):
-    """D12: two runs on one folder both exited 0 with "5 of 8 cells done"."""
+    """D12: two runs on one folder both exited 0 with "5 of 8 cells done" (now 14 cells)."""
     out = tmp_path / "same"
     cmd = [
         sys.executable,
@@ -51,4 +51,4 @@ def test_parallel_runs_both_write_the_complete_table(tmp_path):
         assert p.returncode == 0, err.decode()[-2000:]
     data = json.loads((out / "table1.json").read_text())
     assert all(c is not None for c in data["cells"])
-    assert "10 of 10 cells done" in (out / "table1.md").read_text()
+    assert "14 of 14 cells done" in (out / "table1.md").read_text()
