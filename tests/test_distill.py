@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 import torch
 
@@ -60,6 +62,28 @@ def test_distill_runs_and_records(tmp_path) -> None:
         distill(DistillConfig(teacher="builtin:pid", rounds=1, train_spills=2, val_spills=2), progress=False)
     with pytest.raises(ValueError, match="beta"):
         DistillConfig(beta=2.0)
+
+
+def test_distill_over_randomised_machines(tmp_path, capsys) -> None:
+    """--randomize: the training spills are split among the machines, each round rolls out on
+    every one of them (the teacher's strict SpillConfig check lifted), and the machines are recorded."""
+    from _cli import one_error_line
+
+    from spill_hls.training.observer_tune import Randomization
+
+    teacher = save_model(tmp_path / "t.pt", HarmonicObserver(params=ObserverParams(bank=1)))
+    machines = Randomization(choices=(("latency", (2, 3)),), configs=2)
+    cfg = DistillConfig(
+        hidden=3, rounds=1, train_spills=4, spills_per_round=4, epochs=1, val_spills=2, teacher=str(teacher)
+    )
+    res = distill(replace(cfg, randomize=machines), progress=False)
+    assert res.provenance["machines"] == [{}, {"latency": 3}]  # latency 2 is the nominal machine's
+    assert res.history[0]["samples"] == 4  # 2 spills of each machine
+    assert distill(cfg, progress=False).provenance["machines"] == []
+    with pytest.raises(ValueError, match="cannot go to 2 machines"):
+        distill(replace(cfg, train_spills=1, randomize=machines), progress=False)
+    line = one_error_line(capsys, "train", "gru", "--randomize", "latency=2|3", "-o", str(tmp_path / "x.pt"))
+    assert "--randomize is for train observer, or gru/tcn with --teacher" in line
 
 
 def test_cli_distil_then_fine_tune(tmp_path) -> None:

@@ -88,15 +88,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--randomize",
         default=None,
         metavar="SPEC",
-        help="observer: tune over a distribution of machines (domain randomisation), "
-        "e.g. 'latency=2|3 slow_fraction=0.7:1.3 f_screen=0.7:1.5': FIELD=LO:HI "
+        help="observer, or gru/tcn --teacher: train over a distribution of machines (domain "
+        "randomisation), e.g. 'latency=2|3 slow_fraction=0.7:1.3 f_screen=0.7:1.5': FIELD=LO:HI "
         "multiplies the nominal value by U(LO, HI), FIELD=A|B picks a value",
     )
     p.add_argument(
         "--machines",
         type=int,
         default=8,
-        help="observer --randomize: machines drawn; the training spills are split among them (8)",
+        help="--randomize: machines drawn; the training spills are split among them (8)",
     )
     p.add_argument(
         "--base",
@@ -141,6 +141,8 @@ def command_line(args: argparse.Namespace) -> str:
         parts += ["--base", str(args.base)]
     if args.teacher is not None:
         parts += ["--teacher", str(args.teacher), "--rounds", str(_rounds(args))]
+        if args.randomize is not None:
+            parts += ["--randomize", args.randomize, "--machines", str(args.machines)]
     if args.init is not None:
         parts += ["--init", str(args.init)]
     parts += ["--train-spills", str(args.train_spills)]
@@ -244,8 +246,12 @@ def _check(args: argparse.Namespace) -> None:
             raise SpillHlsError("--truncate is for gru, tcn or observer-gru trained through the loop")
     if not 0 <= args.seed < 2**63:  # torch.manual_seed takes a 64-bit integer
         raise SpillHlsError(f"--seed must be in [0, 2^63), got {str(args.seed)[:30]}")
-    if args.method != "observer" and (args.hypotheses is not None or args.randomize is not None):
-        raise SpillHlsError("--hypotheses and --randomize are for train observer")
+    if args.method != "observer" and args.hypotheses is not None:
+        raise SpillHlsError("--hypotheses is for train observer")
+    if args.randomize is not None and args.method != "observer" and args.teacher is None:
+        raise SpillHlsError("--randomize is for train observer, or gru/tcn with --teacher")
+    if args.randomize is not None and args.teacher is not None:
+        parse_randomize(args.randomize, args.machines, args.train_spills)
     if args.method == "observer":
         parse_hypotheses(args.hypotheses)
         parse_randomize(args.randomize, args.machines, args.train_spills)
@@ -384,6 +390,7 @@ def run(args: argparse.Namespace) -> int:
             clip=args.clip,
             error_clip=parse_error_clip(args.error_clip),
             dilations=parse_dilations(args.dilations),
+            randomize=parse_randomize(args.randomize, args.machines, args.train_spills),
             seed=args.seed,
         )
         result = distill(dcfg, device=device, progress=progress)

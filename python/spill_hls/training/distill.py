@@ -19,8 +19,9 @@ from __future__ import annotations
 import copy
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
+import numpy as np
 import torch
 from torch import nn
 from torch.func import functional_call
@@ -32,6 +33,7 @@ from spill_hls.sim import SpillBatch, SpillConfig, SpillModel
 from spill_hls.sim.sets import training_seeds, validation_seeds
 from spill_hls.training.common import TrainResult, seed_everything, tune_threads
 from spill_hls.training.evaluate import per_spill_sdf
+from spill_hls.training.observer_tune import Randomization, changed_fields
 from spill_hls.training.response import action_response
 from spill_hls.training.spills import draw, subset
 
@@ -63,6 +65,8 @@ class DistillConfig:
     clip: float | None = None
     error_clip: tuple[float, float] | None = None  #: GRU: clamp of the error input (lo, hi)
     dilations: tuple[int, ...] | None = None  #: TCN: its layers' dilations (None: the paper's)
+    #: roll out on a distribution of machines (domain randomisation); the spills are split among them
+    randomize: Randomization = field(default_factory=Randomization)
     seed: int = 0
     val_spills: int = 200
 
@@ -241,7 +245,17 @@ def distill(
 
     seeds = training_seeds(cfg.train_spills)
     val_seeds = validation_seeds(cfg.val_spills)
-    train = draw(seeds, spill_config, device=device)
+    nominal = spill_config or SpillConfig()
+    machines = [nominal] if cfg.randomize.empty else cfg.randomize.draw(nominal)
+    if not cfg.randomize.empty:
+        if cfg.train_spills < len(machines):
+            raise ValueError(f"{cfg.train_spills} training spills cannot go to {len(machines)} machines")
+        teacher.strict = False  # the randomised machines differ from its model on purpose
+    groups = [
+        draw(part.tolist(), m, device=device)
+        for part, m in zip(np.array_split(np.asarray(seeds), len(machines)), machines, strict=True)
+    ]
+    per_machine = max(1, cfg.spills_per_round // len(machines))
     opt = torch.optim.Adam(student.parameters(), lr=cfg.lr)
     data: list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]] = []
     history: list[dict[str, float]] = []
@@ -249,10 +263,11 @@ def distill(
     start, cursor = time.perf_counter(), 0
     bar = tqdm(total=cfg.rounds, desc=f"distil {cfg.kind}{cfg.hidden}", disable=not progress, leave=False)
     for rnd in range(cfg.rounds):
-        idx = [(cursor + i) % cfg.train_spills for i in range(min(cfg.spills_per_round, cfg.train_spills))]
-        cursor += len(idx)
         beta = cfg.beta * 0.5**rnd if rnd < cfg.rounds - 1 else 0.0
-        data.append(shadow_rollout(student.eval(), teacher, subset(train, idx), beta))
+        for spills in groups:  # one group of training spills per machine (one without --randomize)
+            idx = [(cursor + i) % spills.size for i in range(min(per_machine, spills.size))]
+            data.append(shadow_rollout(student.eval(), teacher, subset(spills, idx), beta))
+        cursor += per_machine
         errors, prev, labels = (torch.cat(t) for t in zip(*data, strict=True))
         student.train()
         for _ in range(cfg.epochs):
@@ -289,6 +304,7 @@ def distill(
         "train_spills": cfg.train_spills,
         "training_seeds": [seeds[0], seeds[-1] + 1],
         "teacher": cfg.teacher,
+        "machines": [] if cfg.randomize.empty else [changed_fields(m, nominal) for m in machines],
         "loss": (
             "mean square of the intensity error the action error causes (the model's impulse response"
             " `response`) + mse_weight x the squared action error (DAgger)"

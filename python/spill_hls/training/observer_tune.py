@@ -119,7 +119,8 @@ def _set(cfg: SpillConfig, name: str, value: float) -> SpillConfig:
     return replace(cfg, **changes)
 
 
-def _changes(cfg: SpillConfig, nominal: SpillConfig) -> dict[str, Any]:
+def changed_fields(cfg: SpillConfig, nominal: SpillConfig) -> dict[str, Any]:
+    """The randomisable fields in which machine `cfg` differs from `nominal` (for provenance)."""
     return {f: getattr(cfg, f) for f in RANDOMIZABLE if getattr(cfg, f) != getattr(nominal, f)}
 
 
@@ -236,7 +237,7 @@ def train_observer(
             "hypotheses": asdict(cfg.hypotheses),
             "randomize": cfg.randomize.to_dict(),
         },
-        "machines": [_changes(m, spill_config) for m in machines] if not cfg.randomize.empty else [],
+        "machines": [changed_fields(m, spill_config) for m in machines] if not cfg.randomize.empty else [],
         "training_seeds": [seeds[0], seeds[-1] + 1],
         "train_spills": cfg.train_spills,
         "loss": "highest mean SDF over the training spills (coordinate search)",
