@@ -22,31 +22,38 @@ import torch
 
 from spill_hls.artifact import load_model_with_payload
 from spill_hls.controllers.base import limit_action
-from spill_hls.sim import SpillBatch, SpillModel
+from spill_hls.loop import run_loop
+from spill_hls.sim import SpillBatch
 from spill_hls.sim.sets import evaluation_seeds
 from spill_hls.training.response import action_response
 from spill_hls.training.spills import draw
 
 
-def noisy_observer_sdf(spills: SpillBatch, rms: float, alpha: float, seed: int = 1) -> float:
-    """Mean SDF of builtin:observer whose applied action carries AR(1) noise of this rms."""
-    obs = load_model_with_payload("builtin:observer")[0]
-    gen = torch.Generator().manual_seed(seed)
-    model = SpillModel.for_spills(spills)
-    state = model.initial_state(spills)
-    obs.reset(spills)
-    a = torch.zeros(spills.size)
-    noise = torch.zeros(spills.size)
-    samples = []
-    for _ in range(model.config.cycles):
-        s = model.step(state, a)
-        samples.append(s)
-        noise = alpha * noise + rms * math.sqrt(1 - alpha**2) * torch.randn(spills.size, generator=gen)
-        a = limit_action(obs.propose(s).float() + noise, obs.clip)
-        obs.commit(a)
-    x = torch.stack(samples, 1)
-    x = x / x.mean(1, keepdim=True)
-    return float((1.0 / (1.0 + x.var(1, unbiased=False))).mean())
+class NoisyObserver:
+    """builtin:observer whose applied action carries AR(1) noise of `rms` (correlation `alpha`
+    per tick); it replays what was applied, as a student's teacher does."""
+
+    def __init__(self, rms: float, alpha: float, seed: int = 1) -> None:
+        self.obs = load_model_with_payload("builtin:observer")[0]
+        self.rms, self.alpha, self.seed = rms, alpha, seed
+
+    def reset(self, spills: SpillBatch) -> None:
+        self.obs.reset(spills)
+        self.gen = torch.Generator().manual_seed(self.seed)
+        self.noise = torch.zeros(spills.size)
+
+    def step(self, s: torch.Tensor) -> torch.Tensor:
+        white = torch.randn(s.shape[0], generator=self.gen)
+        self.noise = self.alpha * self.noise + self.rms * math.sqrt(1 - self.alpha**2) * white
+        a = limit_action(self.obs.propose(s).float() + self.noise, self.obs.clip)
+        self.obs.commit(a)
+        return a
+
+
+def noisy_observer_sdf(spills: SpillBatch, rms: float, alpha: float) -> float:
+    """Mean SDF of the noisy observer in the project's loop."""
+    with torch.no_grad():
+        return float(run_loop(NoisyObserver(rms, alpha), spills).sdf.mean())
 
 
 def gain(h: torch.Tensor, f_hz: float, dt: float) -> float:

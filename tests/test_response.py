@@ -5,8 +5,8 @@ from __future__ import annotations
 import torch
 
 from spill_hls.controllers import PIDController
+from spill_hls.controllers.baselines import Replay
 from spill_hls.loop import run_loop
-from spill_hls.sim import SpillModel
 from spill_hls.sim.sets import training_seeds
 from spill_hls.training.distill import response_loss
 from spill_hls.training.response import action_response
@@ -26,14 +26,9 @@ def test_response_matches_a_finite_difference_of_the_plant() -> None:
         applied = run_loop(pid, draw(training_seeds(n))).action.double()
     batch = draw(training_seeds(n), dtype=torch.float64)
 
-    def s_k(actions: torch.Tensor) -> float:
-        model = SpillModel(batch.config, dtype=torch.float64)
-        state = model.initial_state(batch)
-        a = torch.zeros(n, dtype=torch.float64)
-        for i in range(k + 1):
-            s = model.step(state, a)
-            a = actions[:, i]
-        return float(s.mean())
+    def s_k(actions: torch.Tensor) -> float:  # the plant in float64, the actions replayed
+        with torch.no_grad():
+            return float(run_loop(Replay(actions), batch).intensity[:, k].mean())
 
     base, delta = s_k(applied), 1e-3
     for j in (1, 2, 3):

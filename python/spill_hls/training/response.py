@@ -15,8 +15,9 @@ from __future__ import annotations
 import torch
 
 from spill_hls.controllers.base import Controller
+from spill_hls.controllers.baselines import Replay
 from spill_hls.loop import run_loop
-from spill_hls.sim import SpillConfig, SpillModel
+from spill_hls.sim import SpillConfig
 from spill_hls.sim.sets import training_seeds
 from spill_hls.training.spills import draw
 
@@ -42,15 +43,9 @@ def action_response(
     with torch.no_grad():
         applied = run_loop(controller, batch).action  # (B, T), a_k answering s_k
     actions = applied.clone().requires_grad_(True)
-    model = SpillModel.for_spills(batch)
-    state = model.initial_state(batch)
-    a = torch.zeros(batch.size, device=batch.device, dtype=batch.dtype)
-    samples = []
-    for k in range(max(ticks) + 1):
-        samples.append(model.step(state, a))
-        a = actions[:, k]
+    samples = run_loop(Replay(actions), batch).intensity  # the same loop, differentiable in them
     h = torch.zeros(lags, dtype=torch.float64)
     for k in ticks:
-        (g,) = torch.autograd.grad(samples[k].sum(), actions, retain_graph=True)
+        (g,) = torch.autograd.grad(samples[:, k].sum(), actions, retain_graph=True)
         h += g[:, k - lags : k].flip(1).sum(0).double().cpu()  # j = 0 is a_{k-1}
     return (h / (len(ticks) * batch.size)).float()
