@@ -191,3 +191,6 @@ def test_train_tcn_takes_dilations_up_to_a_spill(capsys, tmp_path) -> None:
     line = one_error_line(capsys, "train", "gru", "--dilations", "1,2", "-o", str(out))
     assert "--dilations is for tcn" in line
     assert "integers" in one_error_line(capsys, "train", "tcn", "--dilations", "1,x", "-o", str(out))
+    for teacher in ([], ["--teacher", "builtin:observer"]):  # a TCN's channels, both recipes
+        line = one_error_line(capsys, "train", "tcn", "--hidden", "300", *teacher, "-o", str(out))
+        assert "tcn with --hidden 300: channels in [1, 256]" in line

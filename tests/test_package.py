@@ -18,11 +18,11 @@ def test_version_is_written_once():
     from importlib.metadata import version
 
     assert version("spill-hls") == spill_hls.__version__ == _core.__version__
-    root = Path(spill_hls.__file__).resolve().parents[2]
-    if (root / "pyproject.toml").is_file():  # a source checkout
-        assert 'dynamic = ["version"]' in (root / "pyproject.toml").read_text()
-        module = (root / "cpp" / "bindings" / "module.cpp").read_text()
-        assert spill_hls.__version__ not in module
+    root = Path(__file__).resolve().parents[1]  # the checkout the tests run from
+    assert 'dynamic = ["version"]' in (root / "pyproject.toml").read_text()
+    assert '\nversion = "' not in (root / "pyproject.toml").read_text()
+    module = (root / "cpp" / "bindings" / "module.cpp").read_text()
+    assert "SPILL_HLS_VERSION" in module and spill_hls.__version__ not in module
 
 
 def test_unknown_command_exits_2_with_one_line(capsys):

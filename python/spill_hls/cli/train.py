@@ -198,27 +198,30 @@ def parse_error_clip(text: str | None) -> tuple[float, float] | None:
 
 
 def parse_dilations(text: str | None) -> tuple[int, ...] | None:
-    """--dilations D1,D2,...: positive integers whose receptive field a TCN can have."""
+    """--dilations D1,D2,...: integers (the TCN itself checks them, see _check)."""
     if text is None:
         return None
     try:
-        dilations = tuple(int(v) for v in text.split(","))
+        return tuple(int(v) for v in text.split(","))
     except ValueError:
         raise SpillHlsError(f"--dilations must be integers D1,D2,..., got {text[:40]!r}") from None
+
+
+def _check_tcn(args: argparse.Namespace) -> None:
+    """Build the TCN once before any training: --hidden (its channels) and --dilations."""
     from spill_hls.controllers import TCNController
 
     try:
-        TCNController(dilations=dilations)
+        TCNController(channels=args.hidden, dilations=parse_dilations(args.dilations))
     except ValueError as exc:
-        raise SpillHlsError(f"--dilations: {exc}") from None
-    return dilations
+        raise SpillHlsError(f"tcn with --hidden {args.hidden}: {exc}") from None
 
 
 def _check(args: argparse.Namespace) -> None:
-    if args.dilations is not None:
-        if args.method != "tcn":
-            raise SpillHlsError("--dilations is for tcn")
-        parse_dilations(args.dilations)
+    if args.dilations is not None and args.method != "tcn":
+        raise SpillHlsError("--dilations is for tcn")
+    if args.method == "tcn":
+        _check_tcn(args)
     if args.error_clip is not None:
         if args.method != "gru":
             raise SpillHlsError("--error-clip is for gru")

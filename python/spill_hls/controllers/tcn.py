@@ -17,6 +17,7 @@ from torch import nn
 
 from spill_hls.controllers.base import TorchController
 
+DILATIONS = (1, 2, 4, 8, 14)  #: the default (the paper's): a 59-sample receptive field
 WINDOW = 60  #: the paper's TCN window, samples (the default dilations reach 59)
 #: The longest receptive field: a whole spill (430 ticks) and a little more; line buffers of
 #: (kernel_size - 1) x dilation + 1 entries per layer stay small (257 x channels at dilation 128).
@@ -33,10 +34,11 @@ class TCNController(TorchController):
         self,
         channels: int = 16,
         kernel_size: int = 3,
-        dilations: tuple[int, ...] | list[int] = (1, 2, 4, 8, 14),
+        dilations: tuple[int, ...] | list[int] | None = None,
         clip: float | None = None,
     ) -> None:
         super().__init__(clip)
+        dilations = DILATIONS if dilations is None else dilations
         if not 1 <= len(dilations) <= MAX_LAYERS:  # bounded before anything is built (a model file sets it)
             raise ValueError(f"a TCN has 1 to {MAX_LAYERS} layers (dilations), got {len(dilations)}")
         dilations = tuple(int(d) for d in dilations)

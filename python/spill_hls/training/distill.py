@@ -98,8 +98,6 @@ LOSSES = ("response", "increments")
 def make_student(cfg: DistillConfig) -> TorchController:
     """The untrained student of `cfg`: a GRU-H or a TCN with H channels."""
     if cfg.kind == "tcn":
-        if cfg.dilations is None:
-            return TCNController(channels=cfg.hidden, clip=cfg.clip)
         return TCNController(channels=cfg.hidden, dilations=cfg.dilations, clip=cfg.clip)
     return GRUController(hidden=cfg.hidden, clip=cfg.clip, error_clip=cfg.error_clip)
 

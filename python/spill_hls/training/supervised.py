@@ -95,8 +95,6 @@ def make_controller(
     if kind == "gru":
         return GRUController(hidden=hidden, clip=clip, error_clip=error_clip)
     if kind == "tcn":
-        if dilations is None:
-            return TCNController(channels=hidden, clip=clip)
         return TCNController(channels=hidden, dilations=dilations, clip=clip)
     raise ValueError(f"supervised training is for gru, tcn or observer-gru, not {kind!r}")
 
