@@ -122,3 +122,21 @@ def test_figure1_draws_one_spill(tmp_path, capsys):
     assert (tmp_path / "figure1.png").read_bytes()[:4] == b"\x89PNG"
     info = json.loads((tmp_path / "figure1.json").read_text())
     assert info["corrected_sdf"] > 0 and info["model"] == "builtin:gru16"
+
+
+def test_a_distilled_cell_key_covers_the_recipe_and_the_teachers_bytes(monkeypatch, tmp_path):
+    """A new DistillConfig default or a retrained builtin:observer must not reuse cached cells."""
+    from spill_hls.training import experiments
+
+    cell, budget = Cell("gru-distill", 2, hidden=4), Budget.quick()
+    key = cell_key(cell, budget)
+    assert cell_key(Cell("gru", 2, hidden=4), budget) != key
+    recipe = experiments.distill_config
+    monkeypatch.setattr(experiments, "distill_config", lambda c, b: replace(recipe(c, b), lr=1e-4))
+    assert cell_key(cell, budget) != key
+    monkeypatch.setattr(experiments, "distill_config", recipe)
+    assert cell_key(cell, budget) == key
+    other = tmp_path / "observer.pt"
+    other.write_bytes(experiments.resolve_model_path("builtin:observer").read_bytes() + b"\0")
+    monkeypatch.setattr(experiments, "resolve_model_path", lambda spec: other)
+    assert cell_key(cell, budget) != key

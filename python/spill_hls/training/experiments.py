@@ -27,11 +27,12 @@ from typing import Any
 import torch
 
 from spill_hls import __version__
-from spill_hls.artifact import save_model
+from spill_hls.artifact import resolve_model_path, save_model
 from spill_hls.errors import SpillHlsError
 from spill_hls.outputs import atomic_path, write_text_atomic
 from spill_hls.sim import SpillConfig, summarize
 from spill_hls.sim.sets import evaluation_seeds
+from spill_hls.training.distill import DistillConfig, distill
 from spill_hls.training.evaluate import oracle_sdf, per_spill_sdf
 from spill_hls.training.experiment_files import check_experiment_outputs
 from spill_hls.training.grid import PIDGrid, train_pid_grid
@@ -172,7 +173,7 @@ class Cell:
 
     @property
     def name(self) -> str:
-        h = f"-h{self.hidden}" if self.method in ("gru", "tcn", "gru-distill", "tcn-distill") else ""
+        h = f"-h{self.hidden}" if self.method in ("gru", "tcn", *DISTILLED) else ""
         c = "" if self.clip is None else f"-clip{self.clip:g}"
         seed = f"-s{self.seed}" if self.seed else ""
         return f"{self.method}{h}-n{self.train_spills}{c}{seed}"
@@ -208,18 +209,37 @@ def cell_key(cell: Cell, budget: Budget) -> str:
     if "sl_lr" in fields:  # likewise the rate in effect, not the rule
         fields["sl_lr"] = budget.lr_for(cell)
         del fields["sl_lr_width"]
-    blob = json.dumps(
-        {
-            "cell": asdict(cell),
-            "budget": fields,
-            "spill_config": SpillConfig().to_dict(),
-            "version": __version__,
-            "physics": physics_fingerprint(),
-        },
-        sort_keys=True,
-        default=str,
-    )
+    what: dict[str, Any] = {
+        "cell": asdict(cell),
+        "budget": fields,
+        "spill_config": SpillConfig().to_dict(),
+        "version": __version__,
+        "physics": physics_fingerprint(),
+    }
+    if cell.method in DISTILLED:  # the recipe's defaults and the teacher's bytes decide it too
+        recipe = distill_config(cell, budget)
+        teacher = resolve_model_path(recipe.teacher).read_bytes()
+        what["recipe"] = {**asdict(recipe), "teacher_sha256": hashlib.sha256(teacher).hexdigest()}
+    blob = json.dumps(what, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+
+#: Methods whose cells are distilled from builtin:observer (training.distill).
+DISTILLED = ("gru-distill", "tcn-distill")
+
+
+def distill_config(cell: Cell, budget: Budget) -> DistillConfig:
+    """The DistillConfig of a distilled cell: what train_cell trains and cell_key digests."""
+    return DistillConfig(
+        kind=cell.method.removesuffix("-distill"),
+        hidden=cell.hidden,
+        train_spills=cell.train_spills,
+        rounds=budget.dist_rounds,
+        epochs=budget.dist_epochs,
+        val_spills=budget.dist_val_spills,
+        clip=cell.clip,
+        seed=cell.seed,
+    )
 
 
 def train_cell(cell: Cell, budget: Budget, device: torch.device, progress: bool):
@@ -240,20 +260,8 @@ def train_cell(cell: Cell, budget: Budget, device: torch.device, progress: bool)
             clip=cell.clip,
         )
         return train_observer(tune, device=device, progress=progress)
-    if cell.method in ("gru-distill", "tcn-distill"):
-        from spill_hls.training.distill import DistillConfig, distill
-
-        dcfg = DistillConfig(
-            kind=cell.method.removesuffix("-distill"),
-            hidden=cell.hidden,
-            train_spills=cell.train_spills,
-            rounds=budget.dist_rounds,
-            epochs=budget.dist_epochs,
-            val_spills=budget.dist_val_spills,
-            clip=cell.clip,
-            seed=cell.seed,
-        )
-        return distill(dcfg, device=device, progress=progress)
+    if cell.method in DISTILLED:
+        return distill(distill_config(cell, budget), device=device, progress=progress)
     if cell.method == "pid-gd":
         gd = PIDGDConfig(
             train_spills=cell.train_spills,
