@@ -17,7 +17,11 @@ set(SPILL_HLS_OPS_DIR ${CMAKE_CURRENT_SOURCE_DIR}/cpp/emulator/ops)
 set(SPILL_HLS_OPS_OUT ${CMAKE_CURRENT_BINARY_DIR}/generated/emulator/all_ops.hpp)
 include(cpp/emulator/ops.cmake)
 target_include_directories(_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
-target_compile_options(_core PRIVATE -O2)
+# An op's float arithmetic may be one source with the generated projects (a plain header of
+# hls_templates/firmware); no fused multiply-adds, so every float operation rounds as the csim's
+# and the HLS operators' do.
+target_include_directories(_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/hls_templates/firmware)
+target_compile_options(_core PRIVATE -O2 -ffp-contract=off)
 # The version is written once (python/spill_hls/__init__.py); scikit-build-core hands it over.
 if(NOT DEFINED SKBUILD_PROJECT_VERSION)
   message(FATAL_ERROR "build the module through pip (scikit-build-core), which passes the version")

@@ -46,6 +46,9 @@ def _runtime(lib: str) -> str:
 def _build_core(target: Path) -> None:
     pybind11 = pytest.importorskip("pybind11", reason="pybind11 is needed to build the sanitized core")
     incs = [f"-I{CPP}", f"-I{pybind11.get_include()}", f"-I{sysconfig.get_paths()['include']}"]
+    incs.append(
+        f"-I{CPP.parent / 'hls_templates' / 'firmware'}"
+    )  # the firmware's plain headers, as CMake does
     version = f'-DSPILL_HLS_VERSION="{spill_hls.__version__}"'  # what CMake passes the module
     generated = target.parent / f".gen-{os.getpid()}"  # the ops list, by CMake's own rule
     subprocess.run(
@@ -67,7 +70,19 @@ def _build_core(target: Path) -> None:
     def compile_one(src: Path) -> Path:
         obj = work / (src.stem + ".o")
         subprocess.run(
-            [CXX, "-std=c++17", *FLAGS, "-fPIC", version, *incs, "-c", str(src), "-o", str(obj)],
+            [
+                CXX,
+                "-std=c++17",
+                *FLAGS,
+                "-ffp-contract=off",
+                "-fPIC",
+                version,
+                *incs,
+                "-c",
+                str(src),
+                "-o",
+                str(obj),
+            ],
             check=True,
             capture_output=True,
         )

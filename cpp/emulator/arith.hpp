@@ -291,6 +291,7 @@ struct Built {
     Mac mac, mac2;  // gru: ih, hh
     int c_acc = -1, c_pre = -1;
     int n_in = 0;
+    int n_float = 0;  // floats of state per spill the op keeps itself (observer)
 };
 
 /// What a kernel is built against: the program's tensors and tables, and the overflow counters.
@@ -317,6 +318,8 @@ struct Tick {
     i128 *acc, *acc2;
     double* tmp;
     int64_t* gate;
+    float* fstate = nullptr;  // this layer's floats of spill b (Built::n_float of them)
+    bool reset = false;       // the first tick of spill b's spill (its state was just cleared)
 
     int64_t* at(int i) const { return data[size_t(i)].data() + size_t(b) * size_t(tensors[size_t(i)].size); }
     const Format& format(int i) const { return tensors[size_t(i)].precision; }

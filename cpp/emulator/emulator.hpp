@@ -46,6 +46,8 @@ class Emulator {
                 throw std::invalid_argument("table " + tb.name + ": index format");
         }
         for (const auto& ly : p_.layers) build(ly);
+        for (const Built& l : layers_) fstate_.emplace_back(size_t(B_) * size_t(l.n_float), 0.0f);
+        reset_pending_.assign(size_t(B_), 1);
         chk(p_.output.source, "output source");
         if (p_.output.feedback >= 0) chk(p_.output.feedback, "output feedback");
         if (p_.output.precision.W > 53 || !p_.output.precision.S)
@@ -78,6 +80,11 @@ class Emulator {
                 const int n = p_.tensors[i].size;
                 std::fill(data_[i].begin() + b * n, data_[i].begin() + (b + 1) * n, 0);
             }
+            for (size_t li = 0; li < layers_.size(); ++li) {
+                const int n = layers_[li].n_float;
+                std::fill(fstate_[li].begin() + b * n, fstate_[li].begin() + (b + 1) * n, 0.0f);
+            }
+            reset_pending_[size_t(b)] = 1;
         }
     }
 
@@ -107,7 +114,9 @@ class Emulator {
     bool misround_ = false;
     std::vector<std::vector<int64_t>> data_;
     Counters counters_;
-    std::vector<Built> layers_;  // one per p_.layers
+    std::vector<Built> layers_;               // one per p_.layers
+    std::vector<std::vector<float>> fstate_;  // per layer: Built::n_float floats per spill
+    std::vector<char> reset_pending_;         // per spill: its next tick is its spill's first
     int c_s_ = -1, c_out_ = -1, e_ = -1, scratch_ = 0;
 
     int find(const std::string& n) const {
@@ -159,9 +168,12 @@ class Emulator {
                     n += sz;
                 }
                 int64_t* out = tick.at(ly.output);
+                tick.fstate = fstate_[li].data() + size_t(b) * size_t(layers_[li].n_float);
+                tick.reset = reset_pending_[size_t(b)] != 0;
                 // dispatch on the op's variant index (no string compares per tick)
                 std::visit([&](const auto& op) { op.run(layers_[li], ly, x.data(), out, tick); }, ly.fields);
             }
+            reset_pending_[size_t(b)] = 0;
             // output stage: clamp to [-bound, bound] in the output format
             const OutputSpec& os = p_.output;
             const Format& yf = fmt(os.source);

@@ -13,6 +13,7 @@
 #define SPILL_KERNELS_H
 
 #include "ap_fixed.h"
+#include "spill_observer.h"
 #include "spill_pragmas.h"
 
 namespace spill {
@@ -156,6 +157,18 @@ void clip(const x_t x[CFG::n_in], y_t y[CFG::n_in], const typename CFG::bound_ra
         else if (x[i] < lo) y[i] = lo;
         else y[i] = x[i];
     }
+}
+
+// Harmonic observer (controllers/observer.py): its float32 tick is spill_observer.h's, on the
+// state of one spill held here; s = e + 1 and the applied action come in as doubles rounded to
+// float, the action goes out as y_t(double(a)) (exact, then y_t's own rounding and overflow).
+template <class CFG, class e_t, class a_t, class y_t>
+void observer(const e_t e[1], const a_t applied[1], bool reset, y_t y[1]) {
+    static spill_obs::State<CFG> state;
+    const CFG c;
+    const float s = float(e[0].to_double() + 1.0);
+    const float a = spill_obs::tick(c, state, reset, s, float(applied[0].to_double()));
+    y[0] = y_t(double(a));
 }
 
 // Output stage: clamp to [-bound, bound] (the action limit and the 80 A rail), saturating.

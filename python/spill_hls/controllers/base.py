@@ -31,6 +31,16 @@ def limit_action(a: torch.Tensor, clip: float | None) -> torch.Tensor:
     return torch.clamp(a, -bound, bound)
 
 
+def spill_config_of(controller: Any) -> Any:
+    """The SpillConfig a model-based controller was built for (its `config`, or that of the
+    observer inside it), or None for a controller that carries none (a GRU, a TCN, the PID)."""
+    for c in (controller, getattr(controller, "observer", None)):
+        cfg = getattr(c, "config", None)
+        if cfg is not None:
+            return cfg
+    return None
+
+
 class TorchController(nn.Module):
     """Base of the trainable controllers: the input is the error e = s - 1, the output is limited.
 

@@ -191,6 +191,36 @@ def ripple_prior_std(cfg: SpillConfig) -> np.ndarray:
     return np.sqrt(base * base * spread2 * factor2 / 2.0)  # A sin + B cos: E[A^2] / 2 each
 
 
+def transit_filter(cfg: SpillConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The transit filter's cycle map f and observation vector h (float64), from the model's own
+    `transit_cycle_system`: state [compartments (R_nom units) at a cycle's start, r_k, r_{k-1}]."""
+    a, b, h, d = transit_cycle_system(cfg)
+    nc = a.shape[0]
+    f = np.zeros((nc + 2, nc + 2))
+    f[:nc, :nc], f[:nc, nc] = a, b
+    f[nc + 1, nc] = 1.0  # r_k becomes r_{k-1}
+    return f, np.concatenate([h, [float(d)], [0.0]]) * cfg.r_nom
+
+
+def bank_scale(params: ObserverParams) -> np.ndarray:
+    """The relative mains-frequency offset of every hypothesis of the bank, (bank,) float64."""
+    p = params
+    scale = (
+        torch.linspace(-p.bank_span, p.bank_span, p.bank, dtype=torch.float64)
+        if p.bank > 1
+        else torch.zeros(1)
+    )
+    return scale.double().numpy()
+
+
+def priors(cfg: SpillConfig, params: ObserverParams) -> tuple[np.ndarray, np.ndarray]:
+    """Prior variances and per-tick random walks of the regression's [cos, sin, bias, E_0]."""
+    p, sd = params, ripple_prior_std(cfg)
+    prior = np.concatenate([sd, sd, [p.bias_std, p.e0_std]])
+    walk = np.concatenate([(p.drift * sd) ** 2, (p.drift * sd) ** 2, [p.bias_drift**2, 0.0]])
+    return prior**2, walk
+
+
 class HarmonicObserver(TorchController):
     """Model-based ripple observer and feed-forward; a controller like the PID (see module doc).
 
@@ -268,6 +298,12 @@ class HarmonicObserver(TorchController):
 
     # --- the loop ------------------------------------------------------------------------------
     def reset(self, spills: Any) -> None:
+        self.check_spills(spills)
+        self._out_dtype = getattr(spills, "dtype", torch.float32)
+        self.reset_state(int(spills.size), torch.device(getattr(spills, "device", "cpu")), torch.float64)
+
+    def check_spills(self, spills: Any) -> None:
+        """Refuse spills drawn for another SpillConfig than the observer's (unless not `strict`)."""
         theirs = getattr(spills, "config", self.config)
         if self.strict and theirs != self.config:
             differ = [f for f in SpillConfig.field_names() if getattr(theirs, f) != getattr(self.config, f)]
@@ -276,8 +312,6 @@ class HarmonicObserver(TorchController):
                 f"({', '.join(differ)} differ); build it for that config, or set strict = False to "
                 f"study the mismatch"
             )
-        self._out_dtype = getattr(spills, "dtype", torch.float32)
-        self.reset_state(int(spills.size), torch.device(getattr(spills, "device", "cpu")), torch.float64)
 
     def reset_state(self, batch: int, device: torch.device, dtype: torch.dtype) -> None:
         cfg, p = self.config, self.params
@@ -300,16 +334,8 @@ class HarmonicObserver(TorchController):
         self._tr_ix = torch.as_tensor(self._tr_index, device=device)
         self._i_f_end = torch.zeros(batch, ng, **opts)  # I_f / I_span, end of cycle k-1
         # transit filters (t): state [compartments (R_nom units) at the start of cycle k, r_k, r_{k-1}]
-        fs, ths = [], []
-        for c in self._transit_cfgs:
-            a, b, h, d = transit_cycle_system(c)
-            nc = a.shape[0]
-            f = np.zeros((nc + 2, nc + 2))
-            f[:nc, :nc], f[:nc, nc] = a, b
-            f[nc + 1, nc] = 1.0  # r_k becomes r_{k-1}
-            fs.append(f)
-            ths.append(np.concatenate([h, [float(d)], [0.0]]) * cfg.r_nom)
-        self._nc = nc
+        fs, ths = zip(*(transit_filter(c) for c in self._transit_cfgs), strict=True)
+        self._nc = nc = fs[0].shape[0] - 2
         self._nt = nt = len(fs)
         self._tq = torch.zeros(nc + 2, nc + 2, **opts)
         self._tq[nc, nc] = p.release_std**2
@@ -329,13 +355,9 @@ class HarmonicObserver(TorchController):
         self._exit_var = torch.zeros(batch, **opts)
         # harmonic regression bank: state [cos (H), sin (H), bias, E_0] per hypothesis
         # (actuator-major, then mains frequency)
+        nh = len(cfg.harmonics)
         freqs = torch.as_tensor(cfg.harmonics, **opts)
-        nh = freqs.numel()
-        scale = (
-            torch.linspace(-p.bank_span, p.bank_span, p.bank, **opts)
-            if p.bank > 1
-            else torch.zeros(1, **opts)
-        )
+        scale = torch.as_tensor(bank_scale(p), **opts)
         omega = 2.0 * math.pi * (1.0 + scale)[:, None] * freqs[None, :]  # (NB, H) rad/s
         self._omega = omega if ng == 1 else omega.repeat(ng, 1)  # (NG*NB, H)
         nk = ng * p.bank
@@ -345,14 +367,11 @@ class HarmonicObserver(TorchController):
         )
         n = 2 * nh + 2
         self._n, self._nh = n, nh
-        sd = torch.as_tensor(ripple_prior_std(cfg), **opts)
-        prior = torch.cat([sd, sd, torch.tensor([p.bias_std, p.e0_std], **opts)])
-        self._q = torch.cat(
-            [(p.drift * sd) ** 2, (p.drift * sd) ** 2, torch.tensor([p.bias_drift**2, 0.0], **opts)]
-        )
+        prior_var, walk = priors(cfg, p)
+        self._q = torch.as_tensor(walk, **opts)
         self._x = torch.zeros(batch, nk, n, **opts)
         self._x[..., n - 1] = p.e0_mean
-        self._p = torch.diag(prior**2).expand(batch, nk, n, n).clone()
+        self._p = torch.diag(torch.as_tensor(prior_var, **opts)).expand(batch, nk, n, n).clone()
         self._loglik = torch.zeros(batch, nk, **opts)
         self._residual = torch.zeros(batch, **opts)
 

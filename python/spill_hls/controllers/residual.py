@@ -45,10 +45,11 @@ class ObserverResidual(TorchController):
             self.head.bias.zero_()
 
     def reset(self, spills: Any) -> None:
-        self.observer.reset(spills)
+        self.observer.check_spills(spills)
         super().reset(spills)
 
     def reset_state(self, batch: int, device: torch.device, dtype: torch.dtype) -> None:
+        self.observer.reset_state(batch, device, dtype)
         self._h = torch.zeros(batch, self.hidden, device=device, dtype=dtype)
         self._prev = torch.zeros(batch, device=device, dtype=dtype)
 

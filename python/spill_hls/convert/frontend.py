@@ -24,6 +24,8 @@ from spill_hls.controllers import (
     TorchController,
     limit_action,
 )
+from spill_hls.controllers.observer import HarmonicObserver, bank_scale, priors, transit_filter
+from spill_hls.controllers.residual import ACTION_SCALE, ObserverResidual
 from spill_hls.controllers.tcn import MAX_RECEPTIVE_FIELD
 from spill_hls.convert.precision import HLSConfig, resolve_accum
 from spill_hls.convert.rules import difference_precision, integrator_precision
@@ -31,8 +33,10 @@ from spill_hls.errors import SpillHlsError
 from spill_hls.ir import GRU, IR, PID, Const, Conv1DStream, Dense, Output, Target, Tensor, validate
 from spill_hls.ir.ops.clip import Clip
 from spill_hls.ir.ops.conv1d_stream import buffer_length
+from spill_hls.ir.ops.observer import MAX_COMPARTMENTS, MAX_HYPOTHESES, MAX_LINES, Observer, float32
 from spill_hls.ir.precision import Precision
 from spill_hls.ir.tables import build_table
+from spill_hls.sim.model import cycle_matrices, programmed_ramp
 
 
 class _Builder:
@@ -257,11 +261,164 @@ def _pid(c: PIDController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
     return [pid], [], out, None
 
 
+def _observer(c: HarmonicObserver, b: _Builder) -> tuple[list[Any], list[Any], str, str | None]:
+    """The fixed harmonic observer as one float32 op; its constants from the SpillConfig it was
+    built for, by the model's own functions (the screening map, the ramp, the transit filter)."""
+    op = _observer_op(c, b)
+    return [op], [], op.output, op.prev_action
+
+
+def _observer_gru(c: ObserverResidual, b: _Builder) -> tuple[list[Any], list[Any], str, str | None]:
+    """The observer + residual GRU: the observer's action `base`, the GRU on [e, base/4, prev/4]
+    (the embedding folded into the cell's input matrix, identity dense layers bringing e and the
+    two actions to one precision), a = base + head(h) as a dense of weights [1, 1]."""
+    obs = _observer_op(c.observer, b)
+    h = c.hidden
+    one = _linear(torch.ones(1, 1))
+    emb_e = b.dense("embed_error", one, ["e"], "linear", False)
+    scale = torch.eye(2, dtype=torch.float64) / ACTION_SCALE
+    emb_a = b.dense("embed_action", _linear(scale), [obs.output, obs.prev_action], "linear", False)
+    cfg = b.cfg
+    x_p = b.tensors_by_name([emb_e.output, emb_a.output])
+    w_p, b_p = cfg.precision_for("cell", "weight"), cfg.precision_for("cell", "bias")
+    st_p, act_p, tab_p = (cfg.precision_for("cell", k) for k in ("state", "activation", "table"))
+    accum = resolve_accum(cfg, "cell", [([(w_p, x_p, 3)], b_p), ([(w_p, st_p, h)], b_p)], b.warnings)
+    hid = b.tensor("h", h, st_p, "state")
+    tables = [
+        build_table(fn, cfg.tables[fn].size, cfg.tables[fn].range, cfg.tables[fn].indexing, act_p, tab_p)
+        for fn in ("sigmoid", "tanh")
+    ]
+    cell = c.cell
+    w_in = cell.weight_ih.detach().double() @ c.embed.weight.detach().double()  # (3H, 3)
+    gru = GRU(
+        name="cell",
+        inputs=[emb_e.output, emb_a.output],
+        output=hid,
+        n_in=3,
+        hidden=h,
+        reuse_factor=cfg.reuse_for("cell"),
+        recurrent_reuse_factor=cfg.recurrent_reuse_for("cell"),
+        accum=accum,
+        activation=act_p,
+        table=tab_p,
+        w_ih=b.const(w_in, [3 * h, 3], w_p, "cell.weight_ih @ embed.weight"),
+        w_hh=b.const(cell.weight_hh, [3 * h, h], w_p, "cell.weight_hh"),
+        b_ih=b.const(cell.bias_ih, [3 * h], b_p, "cell.bias_ih"),
+        b_hh=b.const(cell.bias_hh, [3 * h], b_p, "cell.bias_hh"),
+    )
+    head = b.dense("head", c.head, [hid], "linear", True)
+    total = b.dense("residual_sum", _linear(torch.ones(1, 2)), [obs.output, head.output], "linear", True)
+    return [obs, emb_e, emb_a, gru, head, total], tables, total.output, obs.prev_action
+
+
+def _linear(weight: torch.Tensor) -> torch.nn.Linear:
+    """A bias-free Linear holding `weight` (the fixed parts of a controller, as dense layers)."""
+    lin = torch.nn.Linear(weight.shape[1], weight.shape[0], bias=False, dtype=torch.float64)
+    with torch.no_grad():
+        lin.weight.copy_(weight)
+    return lin
+
+
+def _observer_op(c: HarmonicObserver, b: _Builder) -> Observer:
+    """The observer's op, its output (the action) and its `prev_action` state tensor."""
+    cfg, p = c.config, c.params
+    if not c.hypotheses.fixed:
+        raise SpillHlsError(
+            "cannot convert the self-calibrating observer (machine hypotheses) yet: only the fixed "
+            "observer (builtin:observer) has an FPGA kernel"
+        )
+    if cfg.slew is not None:
+        raise SpillHlsError("cannot convert an observer built for a slew-limited supply (SpillConfig.slew)")
+    f, th = transit_filter(cfg)
+    nc, nh = f.shape[0] - 2, len(cfg.harmonics)
+    for what, v, top in (
+        ("transit compartments", nc, MAX_COMPARTMENTS),
+        ("ripple lines", nh, MAX_LINES),
+        ("mains hypotheses", p.bank, MAX_HYPOTHESES),
+    ):
+        if v > top:
+            raise SpillHlsError(f"observer: {v} {what}, the kernel takes at most {top}")
+    m = cfg.substeps
+    wf, _ = cycle_matrices(cfg)  # column m: I_f at the cycle's end from [I_f0, cmd_1..M]
+    nu = (1.0 + bank_scale(p))[:, None] * np.asarray(cfg.harmonics, dtype=np.float64)[None, :]
+    prior_var, walk = priors(cfg, p)
+
+    def arr(v: Any) -> list[float]:
+        return [float32(x) for x in np.asarray(v, dtype=np.float64).reshape(-1)]
+
+    prev = b.tensor("a_prev", 1, b.out, "state")
+    out = b.tensor("observer_out", 1, b.out, "activation")
+    op = Observer(
+        name="observer",
+        inputs=["e"],
+        output=out,
+        prev_action=prev,
+        reuse_factor=1,  # set below, from the op's product count
+        accum=b.out,
+        cycles=cfg.cycles,
+        substeps=m,
+        latency=cfg.latency,
+        compartments=nc,
+        lines=nh,
+        hypotheses=p.bank,
+        w_if=float32(wf[0, m]),
+        current_max=float32(cfg.current_max),
+        plant_clip=float32(-1.0 if cfg.clip is None else cfg.clip),
+        r_nom=float32(cfg.r_nom),
+        r_nom2=float32(cfg.r_nom**2),
+        meas_noise=float32(cfg.meas_noise),
+        gate=float32(p.gate),
+        release_var=float32(p.release_std**2),
+        noise_scale=float32(p.noise_scale),
+        noise_floor2=float32(p.noise_floor**2),
+        c0=float32(cfg.c0),
+        span=float32(cfg.i_span),
+        e_lo=float32(math.exp(-cfg.c0) * 0.999),
+        e_hi=float32(1.0 - 1e-9),
+        bias_gain=float32(p.bias_gain),
+        nowcast=float32(p.nowcast),
+        tau=float32(cfg.tau_screen),
+        dt_sub=float32(cfg.dt_sub),
+        forget=float32(p.forget),
+        e0_mean=float32(p.e0_mean),
+        half_cycle=float32((m - 1) / 2.0),
+        w_cmd=arr(wf[1:, m]),
+        ramp=arr(programmed_ramp(cfg)),
+        tf=arr(f),
+        th=arr(th),
+        nu=arr(nu),
+        omega=arr(2.0 * math.pi * nu),
+        prior_var=arr(prior_var),
+        q=arr(walk),
+    )
+    op.reuse_factor = _observer_reuse(b.cfg, op)
+    return op
+
+
+#: Float multiply-add lanes of the observer by default: 4 fmul + 4 fadd (20 DSPs) do a tick's
+#: ~2 x 10^4 products in about 5,000 cycles, 25 us of the 100 us tick at 5 ns.
+OBSERVER_LANES = 4
+
+
+def _observer_reuse(cfg: HLSConfig, op: Observer) -> int:
+    """The observer's reuse factor: its own LayerName entry, else a model-wide one above 1, else
+    its products over OBSERVER_LANES (reuse 1, the fixed-point default, would be a float multiplier
+    per product: some 10^5 DSPs)."""
+    lc = cfg.layers.get(op.name)
+    if lc is not None and lc.reuse_factor:
+        return lc.reuse_factor
+    if cfg.reuse_factor > 1:
+        return cfg.reuse_factor
+    return math.ceil(op.products() / OBSERVER_LANES)
+
+
 #: One builder per controller kind: (layers, tables, the output's source tensor, its feedback tensor).
 _BUILDERS: dict[str, Callable[[Any, _Builder], tuple[list[Any], list[Any], str, str | None]]] = {
     "gru": _gru,
     "tcn": _tcn,
     "pid": _pid,
+    "observer": _observer,
+    "observer-gru": _observer_gru,
 }
 
 

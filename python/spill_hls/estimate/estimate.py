@@ -31,6 +31,7 @@ from spill_hls.estimate.csd import CSD_DSP_DIGITS, classify
 from spill_hls.estimate.parts import Family, Part, lookup_part
 from spill_hls.ir import GRU, IR, PID, Conv1DStream, Dense, Table
 from spill_hls.ir.ops.clip import Clip
+from spill_hls.ir.ops.observer import Observer
 from spill_hls.ir.precision import Precision
 
 _F = TypeVar("_F", bound=Callable[..., Any])
@@ -103,6 +104,9 @@ class Estimate:
     share: dict[str, float]
     fits_latency: bool
     fits_resources: bool
+    #: ops whose rules have no measured error (no public synthesis to compare with): the error
+    #: bands of the fixed-point rules do not apply to them
+    uncalibrated: list[str] = field(default_factory=list)
 
     @property
     def fits(self) -> bool:
@@ -499,6 +503,53 @@ def _clip(c: _Ctx, ly: Clip) -> LayerEstimate:
     return _finish(ly.name, ly.op, acc, path)
 
 
+#: Vitis HLS's single-precision operators, (DSP, FF, LUT, pipeline stages), as its csynth reports
+#: list them: fmul "max_dsp" 3 DSP, 143 FF, 321 LUT, 4 stages and fadd "full_dsp" 2 DSP, 205 FF,
+#: 390 LUT, 5 stages (the Instance section of a public csynth report of a float polynomial on
+#: xc7z020 at 10 ns, the "hwdesign" HLS pipelining demo; their names fmul_32ns_32ns_32_4_max_dsp_1
+#: and fadd_32ns_32ns_32_5_full_dsp_1 recur unchanged in public UltraScale+ reports); fdiv and fsqrt
+#: "no_dsp" 0 DSP, 16 stages (fdiv_32ns_32ns_32_16_no_dsp_1, fsqrt_32ns_32ns_32_16_no_dsp_1 in public
+#: reports; their fabric cost was not found in a public report and is not counted). Not calibrated
+#: against a synthesis of the observer itself.
+FMUL, FADD = (3, 143, 321, 4), (2, 205, 390, 5)
+#: Ops whose estimate has no measured error (verify and format_estimate say so instead of a band).
+UNCALIBRATED = frozenset({"observer"})
+FDIV_STAGES = FSQRT_STAGES = 16
+#: The observer's dependent chain per hypothesis and tick, in operator latencies: the separatrix
+#: (log: a division and 8 multiply-adds; a division and a square root), the innovation's square
+#: root and division, log Phi (a division, 10 multiply-adds, a log and an exp) and the gap's exp
+#: (8 multiply-adds), counted one after another: the hypotheses' chains do not overlap.
+_LOG = FDIV_STAGES + 8 * (FMUL[3] + FADD[3])
+_EXP = 8 * (FMUL[3] + FADD[3])
+OBSERVER_CHAIN = _LOG + 2 * FDIV_STAGES + FSQRT_STAGES + FSQRT_STAGES + FDIV_STAGES
+OBSERVER_CHAIN += FDIV_STAGES + 10 * (FMUL[3] + FADD[3]) + _LOG + _EXP + _EXP
+
+
+@_estimates("observer")
+def _observer(c: _Ctx, ly: Observer) -> LayerEstimate:
+    acc = _Acc()
+    lanes = ly.multipliers()
+    dsp = lanes * (FMUL[0] + FADD[0])
+    acc.multipliers = lanes
+    acc.dsp += dsp
+    acc.ff += lanes * (FMUL[1] + FADD[1])
+    acc.lut += lanes * (FMUL[2] + FADD[2])
+    # state: the bank's covariances and means in RAM, the ramp in ROM; the small filters in registers
+    words = ly.hypotheses * ly.n * ly.n + ly.hypotheses * ly.n
+    acc.bram += bram_blocks(words, 32, c.fam)
+    acc.rom(1, len(ly.ramp), 32, c.fam)
+    acc.ff += 32 * (ly.float_state() - words)
+    path = _Path(c.usable)
+    path.clocked(math.ceil(ly.products() / lanes))  # each lane's share of the products, II = 1
+    path.clocked(ly.hypotheses * 2 * OBSERVER_CHAIN)  # the bank's and the nowcast's chains
+    acc.notes.append(
+        f"float32: {ly.products():,} products a tick on {lanes} multiply-add lane(s) (fmul + fadd, "
+        f"{FMUL[0] + FADD[0]} DSPs each) at II = 1, then {ly.hypotheses} hypotheses x 2 chains of "
+        f"{OBSERVER_CHAIN} cycles (division, square root, log, exp); fdiv/fsqrt fabric not counted"
+    )
+    return _finish(ly.name, ly.op, acc, path)
+
+
 def _finish(name: str, op: str, acc: _Acc, path: _Path) -> LayerEstimate:
     path.close()  # the layer's result is registered
     return LayerEstimate(
@@ -606,6 +657,7 @@ def estimate(
         share=share,
         fits_latency=latency_us <= budget,
         fits_resources=all(v <= 1.0 for v in share.values()),
+        uncalibrated=sorted({ly.op for ly in ir.layers if ly.op in UNCALIBRATED}),
     )
 
 
@@ -689,6 +741,12 @@ def format_estimate(est: Estimate) -> str:
 
     figures = [band(k) for k in ("dsp", "lut", "ff", "bram")]
     lines.append(_row(["error, median / worst", "", "", *figures, "", band("cycles")]))
+    if est.uncalibrated:
+        lines += [
+            "",
+            f"Not calibrated: {', '.join(est.uncalibrated)} (float32 operators from public csynth "
+            "reports; no synthesis of this op is published, so the error row does not cover it).",
+        ]
     lines += [
         "",
         "Every figure above is an estimate. The error row is the estimator's measured |estimate / published",

@@ -24,8 +24,11 @@ FILES = [
     ("README.md.j2", "README.md"),
 ]
 
-#: Plain C++ headers (no template syntax, checked by clang-format as they are): copied verbatim.
-STATIC = ("firmware/kernels.h", "firmware/spill_pragmas.h")
+
+def static_headers() -> list[str]:
+    """The plain C++ headers of hls_templates/firmware (no template syntax, checked by clang-format
+    as they are), copied verbatim into every project: kernels.h and the headers it includes."""
+    return sorted(f"firmware/{p.name}" for p in (templates_dir() / "firmware").glob("*.h"))
 
 
 def literal(v: float) -> str:
@@ -97,7 +100,7 @@ def render_project(ir: IR, extra: dict[str, object] | None = None) -> dict[str, 
         **(extra or {}),
     }
     files = {dst: env.get_template(src).render(**ctx) for src, dst in FILES}
-    files.update({rel: (templates_dir() / rel).read_text(encoding="utf-8") for rel in STATIC})
+    files.update({rel: (templates_dir() / rel).read_text(encoding="utf-8") for rel in static_headers()})
     return files
 
 

@@ -9,6 +9,11 @@ precision: for the TCN (a finite window, no feedback) and for the PID (while it 
 nor clamps) it is a worst-case error propagation through every cast and quantised constant; for
 the GRU, whose recurrence admits no useful worst case, it is a loose sanity bound (5 % of the
 largest action plus 16 LSB), and bit accuracy is `spill-hls verify`'s job.
+
+The harmonic observer (alone or under a residual GRU) is the exception: it replays its own
+actions through its model of the machine, so open-loop samples contradict it (its gates flip and
+its estimates part from any reference). Its sequences are those of its own float closed loop,
+which it explains exactly.
 """
 
 from __future__ import annotations
@@ -22,7 +27,10 @@ import numpy as np
 import torch
 
 from spill_hls.controllers import PIDController, TCNController, TorchController
+from spill_hls.controllers.base import spill_config_of
 from spill_hls.controllers.baselines import OpenLoop
+from spill_hls.controllers.observer import HarmonicObserver
+from spill_hls.controllers.residual import ObserverResidual
 from spill_hls.ir import IR, PID, Const, Conv1DStream, Dense
 from spill_hls.ir.precision import Precision
 from spill_hls.loop import run_loop
@@ -168,7 +176,10 @@ def _pid_bound(c: PIDController, ir: IR, intensity: np.ndarray, expected: np.nda
 
 def make_vectors(controller: TorchController, ir: IR, spills: int = SPILLS) -> Vectors:
     """Inputs, float expectations and the csim tolerance for a project."""
-    intensity, seeds = open_loop_intensity(spills)
+    if isinstance(controller, (HarmonicObserver, ObserverResidual)):
+        intensity, seeds = closed_loop_intensity(controller, spills)
+    else:
+        intensity, seeds = open_loop_intensity(spills, spill_config_of(controller))
     expected = float_actions(controller, intensity)
     tol, kind = float("inf"), "worst-case"
     if isinstance(controller, TCNController):
@@ -179,3 +190,12 @@ def make_vectors(controller: TorchController, ir: IR, spills: int = SPILLS) -> V
         tol = 0.05 * float(np.abs(expected).max()) + 16 * Precision.parse(ir.output.precision).lsb
         kind = "sanity"
     return Vectors(intensity, expected, tol, kind, seeds)
+
+
+def closed_loop_intensity(controller: TorchController, spills: int = SPILLS) -> tuple[np.ndarray, list[int]]:
+    """(spills, cycles) observed intensity of the first evaluation spills under `controller` (float64)."""
+    seeds = evaluation_seeds(spills)
+    c = copy.deepcopy(controller).double().eval()
+    with _one_thread(), torch.no_grad():
+        batch = SpillBatch.draw(seeds, spill_config_of(c), device="cpu", dtype=torch.float64)
+        return run_loop(c, batch).intensity.numpy().copy(), seeds

@@ -38,7 +38,7 @@ from spill_hls.ir.program import emulator
 
 IR_FORMAT = "spill-hls-ir"
 IR_VERSION = 1
-KINDS = ("gru", "tcn", "pid")
+KINDS = ("gru", "tcn", "pid", "observer", "observer-gru")
 
 
 @dataclass(kw_only=True)

@@ -15,6 +15,7 @@ import torch
 
 from spill_hls.artifact import load_model, resolve_model_path
 from spill_hls.controllers import TorchController
+from spill_hls.controllers.base import spill_config_of
 from spill_hls.errors import SpillHlsError
 from spill_hls.hls.project import MODEL_FILE
 from spill_hls.ir import IR, load_ir
@@ -157,7 +158,8 @@ def verify_project(
     ir = load_ir(project)
     controller, notes = float_model(ir, project)
     controller.eval()
-    batch = SpillBatch.draw(evaluation_seeds(spills))
+    # a model-based controller is evaluated on the machine it was built for (the default for others)
+    batch = SpillBatch.draw(evaluation_seeds(spills), spill_config_of(controller))
     with torch.no_grad():
         ref = run_loop(controller, batch)
         emu = EmulatedController(ir, threads=threads)

@@ -46,17 +46,26 @@ def summary_lines(r: VerifyResult) -> list[str]:
         u = e["units"]
 
         def band(k: str) -> str:
+            if e.get("uncalibrated"):
+                return "uncalibrated"
             median, worst, _ = ERROR_BANDS[k]
             return f"median {100 * median:.0f} % / worst {100 * worst:.0f} %"
 
         lines.append(
             f"  latency    {e['latency_cycles']} cycles at {e['clock_period_ns']:g} ns = "
-            f"{e['latency_us']:.3f} us of {e['budget_us']:g} us (estimate, error {band('cycles')})"
+            f"{e['latency_us']:.3f} us of {e['budget_us']:g} us (estimate, "
+            + ("uncalibrated)" if e.get("uncalibrated") else f"error {band('cycles')})")
         )
-        lines.append(
-            f"  resources  on {e['part']}, estimates; the rules' error on public hls4ml reports, "
-            "median / worst:"
-        )
+        if e.get("uncalibrated"):
+            lines.append(
+                f"  resources  on {e['part']}, estimates, not calibrated for {', '.join(e['uncalibrated'])} "
+                "(float operators from public csynth reports):"
+            )
+        else:
+            lines.append(
+                f"  resources  on {e['part']}, estimates; the rules' error on public hls4ml reports, "
+                "median / worst:"
+            )
         for k, unit in (("dsp", u["dsp"]), ("lut", u["lut"]), ("ff", "FF"), ("bram", u["bram"])):
             lines.append(f"    {unit:<8} {e[k]:>8} ({100 * e['share'][k]:4.1f} %)  {band(k)}")
     if r.failures:
