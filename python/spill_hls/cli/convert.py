@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     ir = convert(args.model, args.output, cfg, force=args.force)
     for w in ir.warnings:
         sys.stderr.write(f"warning: {w}\n")
-    n_const = sum(c.size for ly in ir.layers for c in ly.constants())
+    n_const = sum(ly.constant_count() for ly in ir.layers)
     print(
         f"converted {args.model} ({ir.kind.upper()}, {len(ir.layers)} layers, {n_const} constants) "
         f"-> {args.output}"
@@ -57,9 +57,13 @@ def run(args: argparse.Namespace) -> int:
     for ly in ir.layers:
         res = ir.tensor(ly.output)
         print(
-            f"  {ly.name:<13} {ly.op:<14} -> {res.name}[{res.size}] {res.precision}  accum {ly.accum}  "
-            f"reuse {ly.reuse_factor}"
-            + (f" (W_hh {ly.reuse_hh})" if isinstance(ly, GRU) and ly.reuse_hh != ly.reuse_factor else "")
+            f"  {ly.name:<13} {ly.op:<14} -> {res.name}[{res.size}] {res.precision}  {ly.datapath_text()}  "
+            + (
+                f"reuse {ly.reuse_factor}"
+                + (f" (W_hh {ly.reuse_hh})" if ly.reuse_hh != ly.reuse_factor else "")
+                if isinstance(ly, GRU)
+                else f"reuse {ly.reuse_text()}"
+            )
         )
     for tb in ir.tables:
         print(

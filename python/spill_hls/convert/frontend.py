@@ -87,14 +87,21 @@ class _Builder:
         return self.cfg.precision_for(layer, "activation")
 
     def dense(
-        self, name: str, lin: torch.nn.Linear, inputs: list[str], activation: str, final: bool
+        self,
+        name: str,
+        lin: torch.nn.Linear,
+        inputs: list[str],
+        activation: str,
+        final: bool,
+        result: Precision | None = None,
     ) -> Dense:
+        """A dense layer; its result precision is `result` if given, else `self.result(...)`."""
         x = self.tensors_by_name(inputs)
         w_p = self.cfg.precision_for(name, "weight")
         b_p = self.cfg.precision_for(name, "bias") if lin.bias is not None else None
         n_in, n_out = lin.in_features, lin.out_features
         accum = resolve_accum(self.cfg, name, [([(w_p, x, n_in)], b_p)], self.warnings)
-        out = self.tensor(f"{name}_out", n_out, self.result(name, final), "activation")
+        out = self.tensor(f"{name}_out", n_out, result or self.result(name, final), "activation")
         bias = None if lin.bias is None or b_p is None else self.const(lin.bias, [n_out], b_p, f"{name}.bias")
         return Dense(
             name=name,
@@ -306,7 +313,11 @@ def _observer_gru(c: ObserverResidual, b: _Builder) -> tuple[list[Any], list[Any
         b_ih=b.const(cell.bias_ih, [3 * h], b_p, "cell.bias_ih"),
         b_hh=b.const(cell.bias_hh, [3 * h], b_p, "cell.bias_hh"),
     )
-    head = b.dense("head", c.head, [hid], "linear", True)
+    # the residual is amperes like the observer's action, which it is added to: the output
+    # precision, unless the head's own LayerName entry sets another (then the sum refuses the two)
+    lc = cfg.layers.get("head")
+    own = lc is not None and "activation" in lc.precision
+    head = b.dense("head", c.head, [hid], "linear", True, None if own else b.out)
     total = b.dense("residual_sum", _linear(torch.ones(1, 2)), [obs.output, head.output], "linear", True)
     return [obs, emb_e, emb_a, gru, head, total], tables, total.output, obs.prev_action
 

@@ -66,6 +66,7 @@ def write_project(ir: IR, controller: TorchController, out: str | Path, force: b
             "steps": vectors.intensity.shape[1],
             "tolerance": vectors.tolerance,
             "bound_kind": vectors.bound_kind,
+            "loop": vectors.loop,
             "seeds": f"{vectors.seeds[0]}..{vectors.seeds[-1]}",
         },
     )

@@ -47,6 +47,7 @@ class Vectors:
     tolerance: float
     bound_kind: str  # "worst-case" | "sanity"
     seeds: list[int]  # the spill-model seeds of the rows
+    loop: str = "open-loop"  # whose intensity: "open-loop", or "closed-loop" under the float model
 
 
 def open_loop_intensity(
@@ -176,8 +177,10 @@ def _pid_bound(c: PIDController, ir: IR, intensity: np.ndarray, expected: np.nda
 
 def make_vectors(controller: TorchController, ir: IR, spills: int = SPILLS) -> Vectors:
     """Inputs, float expectations and the csim tolerance for a project."""
+    loop = "open-loop"
     if isinstance(controller, (HarmonicObserver, ObserverResidual)):
         intensity, seeds = closed_loop_intensity(controller, spills)
+        loop = "closed-loop"
     else:
         intensity, seeds = open_loop_intensity(spills, spill_config_of(controller))
     expected = float_actions(controller, intensity)
@@ -189,7 +192,7 @@ def make_vectors(controller: TorchController, ir: IR, spills: int = SPILLS) -> V
     if not np.isfinite(tol):
         tol = 0.05 * float(np.abs(expected).max()) + 16 * Precision.parse(ir.output.precision).lsb
         kind = "sanity"
-    return Vectors(intensity, expected, tol, kind, seeds)
+    return Vectors(intensity, expected, tol, kind, seeds, loop)
 
 
 def closed_loop_intensity(controller: TorchController, spills: int = SPILLS) -> tuple[np.ndarray, list[int]]:

@@ -21,6 +21,7 @@ import yaml
 
 from spill_hls.artifact import load_model
 from spill_hls.controllers import TorchController
+from spill_hls.controllers.base import spill_config_of
 from spill_hls.convert.frontend import build_ir
 from spill_hls.convert.precision import HLSConfig, config_from_dict
 from spill_hls.convert.rules import DEFAULT_PRECISION, class_precision, min_table_size
@@ -104,7 +105,8 @@ class TuneResult:
 class _Evaluator:
     def __init__(self, controller: TorchController, name: str, spills: int, threads: int) -> None:
         self.controller, self.name, self.threads = controller, name, threads
-        self.batch = SpillBatch.draw(validation_seeds(spills))
+        # a model-based controller is tuned on the machine it was built for
+        self.batch = SpillBatch.draw(validation_seeds(spills), spill_config_of(controller))
         with torch.no_grad():
             self.sdf_float = run_loop(controller, self.batch).sdf.double().numpy()
 

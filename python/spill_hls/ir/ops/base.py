@@ -53,6 +53,14 @@ class Op(Part):
         """The reuse factor(s) as the project's README states them."""
         return str(self.reuse_factor)
 
+    def datapath_text(self) -> str:
+        """How the op computes, for `convert`'s summary: its accumulator."""
+        return f"accum {self.accum}"
+
+    def constant_count(self) -> int:
+        """Numbers the op holds as constants (weights, biases, gains, ...)."""
+        return sum(c.size for c in self.constants())
+
     def check(self, ir: IR, n_in: int) -> None:
         """The op's own rules, after the common ones (names resolve, one input precision)."""
         raise NotImplementedError

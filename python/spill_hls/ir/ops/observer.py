@@ -137,6 +137,15 @@ class Observer(Op):
         """Float multipliers: the products shared over the reuse factor (the bank's II)."""
         return max(1, math.ceil((self.products() if products is None else products) / self.reuse_factor))
 
+    def reuse_text(self) -> str:
+        return f"{self.reuse_factor} ({self.multipliers()} float multiply-add lanes)"
+
+    def datapath_text(self) -> str:
+        return f"float32 inside ({self.float_state():,} floats of state)"
+
+    def constant_count(self) -> int:
+        return len(self.SCALARS) + sum(len(getattr(self, a)) for a in self.ARRAYS)
+
     def float_literals(self, name: str) -> list[str]:
         """A float32 constant (scalar or array) as exact C++ hexadecimal float literals."""
         v = getattr(self, name)
