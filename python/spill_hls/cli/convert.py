@@ -16,7 +16,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--precision", metavar="TYPE", help='default precision, e.g. "ap_fixed<16,6,AP_RND,AP_SAT>"'
     )
-    p.add_argument("--reuse-factor", type=int, metavar="N", help="reuse factor of every layer")
+    p.add_argument(
+        "--reuse-factor",
+        type=_reuse_arg,
+        metavar="N|auto",
+        help="reuse factor of every layer; auto (the default): per layer, the fewest DSPs whose "
+        "estimated latency meets --latency-target-us",
+    )
+    p.add_argument(
+        "--latency-target-us",
+        type=float,
+        metavar="US",
+        help="auto's latency target (default 10 %% of the 100 us tick; a float observer adds its own)",
+    )
     p.add_argument(
         "--recurrent-reuse-factor",
         type=int,
@@ -28,6 +40,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--table-size", type=int, metavar="N", help="entries of the sigmoid and tanh tables")
     p.add_argument("--force", action="store_true", help="replace the contents of a non-empty output folder")
     p.set_defaults(run=run)
+
+
+def _reuse_arg(v: str) -> int | str:
+    if v == "auto":
+        return v
+    try:
+        return int(v)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer or 'auto', got {v!r}") from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -44,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
         args.part,
         args.clock_period,
         args.recurrent_reuse_factor,
+        args.latency_target_us,
     )
     args.model = args.model or DEFAULT_MODEL
     ir = convert(args.model, args.output, cfg, force=args.force)
@@ -69,6 +91,17 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"  table {tb.function:<7} {tb.size} entries over [-{tb.range:g}, {tb.range:g}), "
             f"{tb.indexing} indexing, {tb.values.precision}"
+        )
+    auto = ir.source.get("reuse")
+    if isinstance(auto, dict) and auto.get("auto"):
+        print(
+            f"  reuse auto: {auto['dsp']} DSPs, {auto['latency_us']:.2f} us estimated "
+            + (
+                f"within the {auto['latency_target_us']:g} us target"
+                if auto["latency_us"] <= auto["latency_target_us"]
+                else f"(the fastest design; the {auto['latency_target_us']:g} us target is not met)"
+            )
+            + " (--reuse-factor N or --latency-target-us to change)"
         )
     out = Precision.parse(ir.output.precision)
     print(

@@ -28,6 +28,7 @@ from spill_hls.controllers.observer import HarmonicObserver, bank_scale, priors,
 from spill_hls.controllers.residual import ACTION_SCALE, ObserverResidual
 from spill_hls.controllers.tcn import MAX_RECEPTIVE_FIELD
 from spill_hls.convert.precision import HLSConfig, resolve_accum
+from spill_hls.convert.reuse import auto_reuse
 from spill_hls.convert.rules import difference_precision, integrator_precision
 from spill_hls.errors import SpillHlsError
 from spill_hls.ir import GRU, IR, PID, Const, Conv1DStream, Dense, Output, Target, Tensor, validate
@@ -418,7 +419,7 @@ def _observer_reuse(cfg: HLSConfig, op: Observer) -> int:
     lc = cfg.layers.get(op.name)
     if lc is not None and lc.reuse_factor:
         return lc.reuse_factor
-    if cfg.reuse_factor > 1:
+    if cfg.reuse_factor is not None and cfg.reuse_factor > 1:
         return cfg.reuse_factor
     return math.ceil(op.products() / OBSERVER_LANES)
 
@@ -456,6 +457,9 @@ def build_ir(
         source=dict(source or {}),
         warnings=b.warnings,
     )
+    choice = auto_reuse(ir, cfg)  # the layers whose reuse factor is "auto": fewest DSPs within the target
+    if choice is not None:
+        ir.source["reuse"] = choice.record()
     validate(ir)
     return ir
 

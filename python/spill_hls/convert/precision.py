@@ -60,7 +60,10 @@ class HLSConfig:
     """Validated configuration; `precision_for` resolves one tensor class of one layer."""
 
     model: dict[str, str] = field(default_factory=dict)
-    reuse_factor: int = 1
+    #: every layer's reuse factor, or None: "auto", chosen per layer by the estimate (convert/reuse.py)
+    reuse_factor: int | None = None
+    #: auto's latency target in us (None: AUTO_LATENCY_SHARE of the tick)
+    latency_target_us: float | None = None
     recurrent_reuse_factor: int | None = None  # every GRU's W_hh (None: its ReuseFactor)
     layers: dict[str, LayerConfig] = field(default_factory=dict)
     tables: dict[str, TableConfig] = field(
@@ -87,8 +90,14 @@ class HLSConfig:
         return class_precision(cls, self.default)
 
     def reuse_for(self, layer: str) -> int:
+        """The layer's reuse factor as configured; 1 where auto will choose it (`auto_reuse`)."""
         lc = self.layers.get(layer)
-        return lc.reuse_factor if lc and lc.reuse_factor else self.reuse_factor
+        return lc.reuse_factor if lc and lc.reuse_factor else (self.reuse_factor or 1)
+
+    def reuse_is_auto(self, layer: str) -> bool:
+        """Whether auto chooses the layer's reuse factor: no model-wide number and none of its own."""
+        lc = self.layers.get(layer)
+        return self.reuse_factor is None and not (lc and lc.reuse_factor)
 
     def recurrent_reuse_for(self, layer: str) -> int | None:
         """A GRU's W_hh reuse factor: RecurrentReuseFactor (layer, then model), else None (= ReuseFactor)."""
@@ -129,7 +138,7 @@ def resolve_accum(cfg: HLSConfig, layer: str, sums: list[Sum], warnings: list[st
 
 # ----- YAML
 _TOP_KEYS = {"Model", "LayerName", "Part", "ClockPeriod"}
-_MODEL_KEYS = {"Precision", "ReuseFactor", "RecurrentReuseFactor", "Tables"}
+_MODEL_KEYS = {"Precision", "ReuseFactor", "RecurrentReuseFactor", "LatencyTargetUs", "Tables"}
 _LAYER_KEYS = {"Precision", "ReuseFactor", "RecurrentReuseFactor"}
 _TABLE_KEYS = {"Size", "Range", "Indexing"}
 
@@ -151,6 +160,21 @@ def _posint(v: Any, where: str) -> int:
     if isinstance(v, bool) or not isinstance(v, int) or v < 1:
         raise SpillHlsError(f"config: {where} must be a positive integer, got {shown(v)}")
     return v
+
+
+def _reuse(v: Any, where: str) -> int | None:
+    """A reuse factor: a positive integer, or "auto" (None: chosen per layer by the estimate)."""
+    if v == "auto":
+        return None
+    if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+        raise SpillHlsError(f"config: {where} must be a positive integer or 'auto', got {shown(v)}")
+    return v
+
+
+def _latency_target(v: Any, where: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0.0 < v <= 1e6) or not math.isfinite(v):
+        raise SpillHlsError(f"config: {where} must be a latency in us in (0, 1e6], got {shown(v)}")
+    return float(v)
 
 
 def _precisions(v: Any, where: str, allowed: tuple[str, ...]) -> dict[str, str]:
@@ -181,7 +205,9 @@ def config_from_dict(d: Any, where: str = "config") -> HLSConfig:
     if "Precision" in model:
         cfg.model = _precisions(model["Precision"], "Model.Precision", CLASSES)
     if "ReuseFactor" in model:
-        cfg.reuse_factor = _posint(model["ReuseFactor"], "Model.ReuseFactor")
+        cfg.reuse_factor = _reuse(model["ReuseFactor"], "Model.ReuseFactor")
+    if "LatencyTargetUs" in model:
+        cfg.latency_target_us = _latency_target(model["LatencyTargetUs"], "Model.LatencyTargetUs")
     if "RecurrentReuseFactor" in model:
         cfg.recurrent_reuse_factor = _posint(model["RecurrentReuseFactor"], "Model.RecurrentReuseFactor")
     for fn, td in _mapping(model.get("Tables", {}) or {}, "Model.Tables").items():
@@ -270,17 +296,20 @@ def load_config(path: str | Path | None) -> HLSConfig:
 def apply_overrides(
     cfg: HLSConfig,
     precision: str | None = None,
-    reuse_factor: int | None = None,
+    reuse_factor: int | str | None = None,
     table_size: int | None = None,
     part: str | None = None,
     clock_period_ns: float | None = None,
     recurrent_reuse_factor: int | None = None,
+    latency_target_us: float | None = None,
 ) -> HLSConfig:
     """Command-line options override the file's Model-level settings."""
     if precision is not None:
         cfg.model["default"] = canonical(precision)
     if reuse_factor is not None:
-        cfg.reuse_factor = _posint(reuse_factor, "--reuse-factor")
+        cfg.reuse_factor = _reuse(reuse_factor, "--reuse-factor")
+    if latency_target_us is not None:
+        cfg.latency_target_us = _latency_target(latency_target_us, "--latency-target-us")
     if recurrent_reuse_factor is not None:
         cfg.recurrent_reuse_factor = _posint(recurrent_reuse_factor, "--recurrent-reuse-factor")
     if table_size is not None:

@@ -29,7 +29,7 @@ from spill_hls.errors import SpillHlsError
 from spill_hls.estimate.bands import ERROR_BANDS
 from spill_hls.estimate.csd import CSD_DSP_DIGITS, classify
 from spill_hls.estimate.parts import Family, Part, lookup_part
-from spill_hls.ir import GRU, IR, PID, Conv1DStream, Dense, Table
+from spill_hls.ir import GRU, IR, PID, Conv1DStream, Dense, Op, Table
 from spill_hls.ir.ops.clip import Clip
 from spill_hls.ir.ops.observer import Observer
 from spill_hls.ir.precision import Precision
@@ -593,6 +593,18 @@ def _io_stage(c: _Ctx) -> LayerEstimate:
 
 #: The estimator's layouts: spill-hls's own kernels (kernels.h), or hls4ml's (hls4ml.py).
 LAYOUTS = ("spill-hls", "hls4ml")
+
+
+def layer_estimates(ir: IR, layers: list[Op] | None = None) -> tuple[list[LayerEstimate], LayerEstimate]:
+    """The estimate (spill-hls's kernels) of each of `layers` (default: all of `ir`'s) and of the
+    input/output stage, on `ir`'s part and clock: what `estimate` sums, asked per layer by the
+    reuse search of convert/reuse.py."""
+    c = _Ctx(ir, lookup_part(ir.target.part))
+    chosen = list(ir.layers) if layers is None else layers
+    unknown = [ly.op for ly in chosen if ly.op not in _LAYERS]
+    if unknown:
+        raise SpillHlsError(f"estimate: no estimate for op {unknown[0]!r}")
+    return [_LAYERS[ly.op](c, ly) for ly in chosen], _io_stage(c)
 
 
 def estimate(
