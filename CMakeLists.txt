@@ -31,5 +31,5 @@ install(TARGETS _core DESTINATION spill_hls)
 
 # The header-only core and hls_templates ship inside the package, so that a
 # generated project can build its csim from an installed spill-hls.
-install(DIRECTORY cpp/fixed cpp/ap_types DESTINATION spill_hls/include)
+install(DIRECTORY cpp/fixed cpp/ap_types cpp/ac_types DESTINATION spill_hls/include)
 install(DIRECTORY hls_templates/ DESTINATION spill_hls/hls_templates)

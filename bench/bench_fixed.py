@@ -31,7 +31,7 @@ import _fixed_harness as H  # noqa: E402
 from spill_hls._core import fixed as _fx  # noqa: E402
 
 from spill_hls.fixed import O_MODES, Q_MODES, Format, quantize, quantize_raw  # noqa: E402
-from spill_hls.vendor import vendor_ap_types_dir  # noqa: E402
+from spill_hls.vendor import vendor_ac_types_dir, vendor_ap_types_dir  # noqa: E402
 
 FMT = Format(16, 6, True, "AP_RND", "AP_SAT")
 N = 1_000_000
@@ -58,6 +58,14 @@ int main(int, char** argv) {
   return 0;
 }
 """
+
+#: The same loop on the vendor's ac_fixed (Intel/Mentor ac_types, hls4ml 1.3.0's Quartus templates).
+AC_FMT = "ac_fixed<16,6,true,AC_RND,AC_SAT>"
+AC_LOOP = LOOP.replace('#include "ap_fixed.h"', '#include "ac_fixed.h"').replace(
+    "ap_fixed<16,6,AP_RND,AP_SAT> v = x[i];\n      out[i] = (long long)v.range(15, 0).to_uint64();",
+    "ac_fixed<16,6,true,AC_RND,AC_SAT> v = x[i];\n"
+    "      out[i] = (long long)(v.template slc<16>(0).to_uint64() & 0xFFFF);",
+)
 
 SMALL_TU = r"""
 #include "ap_fixed.h"
@@ -114,17 +122,25 @@ def bench_quantise(vendor: Path, tmp: Path, reps: int) -> list[str]:
         for k, f in fns.items():
             if f is not None:
                 best[k] = min(best[k], best_of(f, 1))
+    ac_raw = quantize_raw(x, AC_FMT)
+    t_ac = min(best_of(lambda: quantize_raw(x, AC_FMT), 1) for _ in range(reps))
     rows = [(k, best[k], notes[k]) for k in fns]
-    for name, inc in (
-        ("vendor ap_fixed.h scalar loop (g++ -O2)", vendor),
-        ("our ap_fixed.h scalar loop (g++ -O2)", H.OURS),
-    ):
-        g_compile(LOOP, inc, tmp, "loop")
+    rows.append((f"spill_hls.fixed.quantize_raw to `{AC_FMT}` (fast path)", t_ac, "reference (ac_fixed)"))
+    loops = [
+        ("vendor ap_fixed.h scalar loop (g++ -O2)", vendor, LOOP, ours_raw),
+        ("our ap_fixed.h scalar loop (g++ -O2)", H.OURS, LOOP, ours_raw),
+    ]
+    ac_vendor = vendor_ac_types_dir(fetch=True)
+    if ac_vendor is not None:
+        name = f"vendor ac_fixed.h scalar loop (g++ -O2), `{AC_FMT}`"
+        loops.append((name, ac_vendor, AC_LOOP, ac_raw))
+    for name, inc, loop, ref_raw in loops:
+        g_compile(loop, inc, tmp, "loop")
         out = subprocess.run(
             [str(tmp / "loop"), str(N), str(tmp / "x.bin")], check=True, capture_output=True, text=True
         ).stdout.split()
         raw_sum = int(out[1])
-        wrapped = int(((ours_raw & 0xFFFF).astype(np.int64)).sum())
+        wrapped = int(((ref_raw & 0xFFFF).astype(np.int64)).sum())
         rows.append((name, float(out[0]), "raw sum equal" if raw_sum == wrapped else "DIFFERS"))
     lines = [
         f"Quantising {N:,} doubles uniform in [-40, 40) to `{FMT}` (best of {reps} "

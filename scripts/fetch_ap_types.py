@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Fetch the vendor's ap_types headers (hls4ml 1.3.0 wheel) into the cache and print the folder.
+"""Fetch the vendor's ap_types and ac_types headers (hls4ml 1.3.0 wheel) into the cache and print
+the folders.
 
 Prefers $XILINX_HLS/include when set; idempotent. Exit status 1 if the headers cannot be had.
 """
@@ -9,15 +10,16 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
 
-from spill_hls.vendor import vendor_ap_types_dir  # noqa: E402
+from spill_hls.vendor import vendor_ac_types_dir, vendor_ap_types_dir  # noqa: E402
 
 
 def main() -> int:
-    d = vendor_ap_types_dir(fetch=True)
-    if d is None:
-        print("error: could not fetch the vendor ap_types headers", file=sys.stderr)
-        return 1
-    print(d)
+    for name, find in (("ap_types", vendor_ap_types_dir), ("ac_types", vendor_ac_types_dir)):
+        d = find(fetch=True)
+        if d is None:
+            print(f"error: could not fetch the vendor {name} headers", file=sys.stderr)
+            return 1
+        print(d)
     return 0
 
 

@@ -26,7 +26,9 @@ constexpr int kFastMaxWidth = 53;
 
 /// Can the fast path take format f? (otherwise every value goes through quantise_double)
 constexpr bool fast_format(const Format& f) {
-    return format_error(f) == nullptr && f.W <= kFastMaxWidth && f.F() >= -1022 && f.F() <= 1022;
+    // ties to odd (ac_fixed's AC_RND_CONV_ODD) takes the general path: it has no vector loop
+    return format_error(f) == nullptr && f.W <= kFastMaxWidth && f.F() >= -1022 && f.F() <= 1022 &&
+           f.q != RND_CONV_ODD;
 }
 
 /// How the vector loop treats an out-of-range quantised integer: clamp to the rails (AP_SAT,
@@ -70,6 +72,7 @@ constexpr unsigned round_up_bits(unsigned neg, unsigned qb, unsigned r, unsigned
         case RND_MIN_INF: return qb & (neg | r);
         case RND_INF: return qb;
         case RND_CONV: return qb & (r | lsb);
+        case RND_CONV_ODD: return qb & (r | (lsb ^ 1));
     }
     return 0;
 }
@@ -85,7 +88,7 @@ constexpr bool round_up_bits_agree() {
 static_assert(round_up_bits_agree<RND>() && round_up_bits_agree<RND_ZERO>() &&
               round_up_bits_agree<RND_MIN_INF>() && round_up_bits_agree<RND_INF>() &&
               round_up_bits_agree<RND_CONV>() && round_up_bits_agree<TRN>() &&
-              round_up_bits_agree<TRN_ZERO>());
+              round_up_bits_agree<TRN_ZERO>() && round_up_bits_agree<RND_CONV_ODD>());
 
 /// The raw integer (sign-extended) of x in format ff.f, or false if x needs the general path.
 /// Q is ff.f.q; NegF is ff.f.F() < 0 (then the scaling can underflow).
@@ -277,6 +280,7 @@ void fast_quantise(const Format& f, const double* in, Out* out, long n) {
         case RND_CONV: return fast_loop<RND_CONV>(ff, in, out, n);
         case TRN: return fast_loop<TRN>(ff, in, out, n);
         case TRN_ZERO: return fast_loop<TRN_ZERO>(ff, in, out, n);
+        case RND_CONV_ODD: break;  // never a fast format (fast_format)
     }
 }
 

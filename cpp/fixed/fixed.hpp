@@ -129,7 +129,9 @@ class Num {
 
   public:
     static constexpr int width = W, iwidth = I, fwidth = W - I;
+    static constexpr int i_width = I;  // ac_types' name
     static constexpr bool is_signed = S, is_int = IsInt;
+    static constexpr bool sign = S;  // ac_types' name
     static constexpr Format format{W, I, S, Q, O, N};
     /// The raw integer, sign- or zero-extended from W bits (public, as hls4ml-style code uses .V).
     using raw_t = std::conditional_t<(W <= 64), std::conditional_t<S, long long, unsigned long long>,
@@ -202,6 +204,18 @@ class Num {
     }
     constexpr Int<W, false> range() const { return Int<W, false>::from_raw(bits()); }
     constexpr RangeRef<Num> operator()(int hi, int lo) { return range(hi, lo); }
+    /// ac_types' slice: WS raw bits from bit lsb, as an integer of WS bits and this type's sign.
+    template <int WS>
+    constexpr Num<WS, WS, S, TRN, WRAP, 0, false> slc(int lsb) const {
+        return Num<WS, WS, S, TRN, WRAP, 0, false>::from_raw((bits() >> lsb) & low_mask(WS));
+    }
+    /// ac_types' slice assignment: the raw bits of x into bits lsb.. of this value.
+    template <class X>
+    constexpr Num& set_slc(int lsb, const X& x) {
+        const u128 m = low_mask(X::width) << lsb;
+        set_bits((bits() & ~m) | ((x.bits() << lsb) & m));
+        return *this;
+    }
 
     // unary
     constexpr Num<W + 1, I + 1, true, IsInt ? TRN_ZERO : TRN, WRAP, 0, IsInt> operator-() const;

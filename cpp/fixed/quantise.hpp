@@ -6,7 +6,9 @@
 //   value = raw * 2^-(W-I); quantise first (Q, on the exact value), then overflow (O, N).
 // Quantisation of t = x / lsb:  AP_TRN floor; AP_TRN_ZERO toward zero; AP_RND ties to +inf;
 //   AP_RND_ZERO ties to zero; AP_RND_MIN_INF ties to -inf; AP_RND_INF ties away from zero;
-//   AP_RND_CONV ties to even. Non-tie values go to the nearest in every AP_RND* mode.
+//   AP_RND_CONV ties to even; RND_CONV_ODD (ac_fixed's AC_RND_CONV_ODD) ties to odd. Non-tie
+//   values go to the nearest in every AP_RND* mode. ac_fixed<W,I,S,Q,O> maps onto the same
+//   modes (AC_TRN = TRN, ..., AC_WRAP = WRAP with N = 0; spill_hls.fixed names them).
 // Overflow of the quantised integer k outside [kmin, kmax]:
 //   AP_SAT clamp; AP_SAT_ZERO 0; AP_SAT_SYM clamp to [-kmax, kmax] (signed; for W = 1 the
 //   lower bound is kmin); AP_WRAP keep the low W bits, with N > 0 the N top bits saturated
@@ -21,8 +23,8 @@ namespace spill_hls::fx {
 using u128 = unsigned __int128;
 using i128 = __int128;
 
-/// Quantisation modes, numbered as in the vendor's ap_q_mode.
-enum QMode : int { RND = 0, RND_ZERO, RND_MIN_INF, RND_INF, RND_CONV, TRN, TRN_ZERO };
+/// Quantisation modes, numbered as in the vendor's ap_q_mode, then ac_fixed's AC_RND_CONV_ODD.
+enum QMode : int { RND = 0, RND_ZERO, RND_MIN_INF, RND_INF, RND_CONV, TRN, TRN_ZERO, RND_CONV_ODD };
 /// Overflow modes, numbered as in the vendor's ap_o_mode.
 enum OMode : int { SAT = 0, SAT_ZERO, SAT_SYM, WRAP, WRAP_SM };
 
@@ -42,7 +44,7 @@ struct Format {
 /// nullptr if the format is supported, else why not (one line).
 constexpr const char* format_error(const Format& f) {
     if (f.W < 1 || f.W > kMaxWidth) return "width W must be between 1 and 128";
-    if (f.q < RND || f.q > TRN_ZERO) return "unknown quantisation mode";
+    if (f.q < RND || f.q > RND_CONV_ODD) return "unknown quantisation mode";
     if (f.o < SAT || f.o > WRAP_SM) return "unknown overflow mode";
     if (f.N < 0 || f.N > f.W) return "saturation bits N must be between 0 and W";
     if (!f.S && f.o == WRAP_SM) return "AP_WRAP_SM is not defined for unsigned types";
@@ -102,13 +104,14 @@ constexpr Exact exact_from_bits(u128 bits, int W, int F, bool S) {
 constexpr bool round_up(QMode q, bool neg, bool qb, bool r, bool lsb) {
     const bool above = qb && r, any = qb || r;
     switch (q) {
-        case TRN: return neg && any;                 // floor
-        case TRN_ZERO: return false;                 // toward zero
-        case RND: return neg ? above : qb;           // ties to +inf
-        case RND_ZERO: return above;                 // ties to zero
-        case RND_MIN_INF: return neg ? qb : above;   // ties to -inf
-        case RND_INF: return qb;                     // ties away from zero
-        case RND_CONV: return above || (qb && lsb);  // ties to even
+        case TRN: return neg && any;                      // floor
+        case TRN_ZERO: return false;                      // toward zero
+        case RND: return neg ? above : qb;                // ties to +inf
+        case RND_ZERO: return above;                      // ties to zero
+        case RND_MIN_INF: return neg ? qb : above;        // ties to -inf
+        case RND_INF: return qb;                          // ties away from zero
+        case RND_CONV: return above || (qb && lsb);       // ties to even
+        case RND_CONV_ODD: return above || (qb && !lsb);  // ties to odd
     }
     return false;
 }

@@ -1,4 +1,4 @@
-"""Fixed-point formats and numpy quantisation, bit-exact with Xilinx ap_fixed.
+"""Fixed-point formats and numpy quantisation, bit-exact with Xilinx ap_fixed (and ac_fixed).
 
 The rounding itself lives in the C++ core (cpp/fixed/quantise.hpp); this module parses
 format strings such as ``"ap_fixed<16,6,AP_RND,AP_SAT>"`` and moves numpy arrays across.
@@ -17,9 +17,23 @@ from spill_hls.errors import SpillHlsError
 
 Q_MODES = ("AP_RND", "AP_RND_ZERO", "AP_RND_MIN_INF", "AP_RND_INF", "AP_RND_CONV", "AP_TRN", "AP_TRN_ZERO")
 O_MODES = ("AP_SAT", "AP_SAT_ZERO", "AP_SAT_SYM", "AP_WRAP", "AP_WRAP_SM")
+#: Intel/Mentor ac_fixed's modes, numbered as the core's (cpp/fixed/quantise.hpp: QMode, OMode).
+AC_Q_MODES = {
+    "AC_RND": 0,
+    "AC_RND_ZERO": 1,
+    "AC_RND_MIN_INF": 2,
+    "AC_RND_INF": 3,
+    "AC_RND_CONV": 4,
+    "AC_TRN": 5,
+    "AC_TRN_ZERO": 6,
+    "AC_RND_CONV_ODD": 7,
+}
+AC_O_MODES = {"AC_SAT": 0, "AC_SAT_ZERO": 1, "AC_SAT_SYM": 2, "AC_WRAP": 3}
 MAX_WIDTH = int(_fx.MAX_WIDTH)
 
-_TYPE = re.compile(r"^\s*(ap_fixed|ap_ufixed|ap_int|ap_uint)\s*<(.*)>\s*$", re.S)
+_TYPE = re.compile(r"^\s*(ap_fixed|ap_ufixed|ap_int|ap_uint|ac_fixed|ac_int)\s*<(.*)>\s*$", re.S)
+#: A bool template argument as C++ reads one (ac_fixed's S, ac_int's S).
+_BOOLS = {"true": True, "false": False, "1": True, "0": False}
 #: An integer template argument: ASCII decimal digits only, no leading zero (C++ reads 020 as octal
 #: 16, and Unicode digits are not C++ at all), at most 9 digits (every bound below is far smaller).
 _INT = re.compile(r"[+-]?(?:0|[1-9][0-9]{0,8})", re.ASCII)
@@ -31,7 +45,8 @@ class FixedFormatError(SpillHlsError, ValueError):
 
 @dataclass(frozen=True)
 class Format:
-    """An ap_fixed / ap_ufixed format: value = raw * 2**-(W - I), then modes q, o and n."""
+    """An ap_fixed / ap_ufixed format (value = raw * 2**-(W - I), then modes q, o and n), or an
+    ac_fixed<W,I,S,Q,O> one (`family` "ac": modes spelled AC_*, no N)."""
 
     W: int
     I: int  # noqa: E741 - the vendor's name
@@ -39,12 +54,23 @@ class Format:
     q: str = "AP_TRN"
     o: str = "AP_WRAP"
     n: int = 0
+    family: str = "ap"
 
     def __post_init__(self) -> None:
-        if self.q not in Q_MODES:
-            raise FixedFormatError(f"unknown quantisation mode {self.q!r}")
-        if self.o not in O_MODES:
-            raise FixedFormatError(f"unknown overflow mode {self.o!r}")
+        if self.family == "ac":
+            if self.q not in AC_Q_MODES:
+                raise FixedFormatError(f"unknown ac_fixed quantisation mode {self.q!r}")
+            if self.o not in AC_O_MODES:
+                raise FixedFormatError(f"unknown ac_fixed overflow mode {self.o!r}")
+            if self.n != 0:
+                raise FixedFormatError("ac_fixed has no saturation-bits parameter N")
+        elif self.family != "ap":
+            raise FixedFormatError(f"unknown type family {self.family!r} (ap or ac)")
+        else:
+            if self.q not in Q_MODES:
+                raise FixedFormatError(f"unknown quantisation mode {self.q!r}")
+            if self.o not in O_MODES:
+                raise FixedFormatError(f"unknown overflow mode {self.o!r}")
         why = _fx.format_error(self.spec)
         if why is not None:
             raise FixedFormatError(f"{self}: {why}")
@@ -57,6 +83,8 @@ class Format:
     @property
     def spec(self) -> tuple[int, int, bool, int, int, int]:
         """The tuple the C++ core takes: (W, I, signed, q, o, N) with the vendor's numbering."""
+        if self.family == "ac":
+            return (self.W, self.I, self.signed, AC_Q_MODES[self.q], AC_O_MODES[self.o], 0)
         return (self.W, self.I, self.signed, Q_MODES.index(self.q), O_MODES.index(self.o), self.n)
 
     @property
@@ -84,7 +112,13 @@ class Format:
 
     def __str__(self) -> str:
         """The canonical C++ spelling: ap_fixed/ap_ufixed with trailing default parameters
-        (AP_TRN, AP_WRAP, 0) left out, so that one value has one spelling."""
+        (AP_TRN, AP_WRAP, 0) left out, so that one value has one spelling; ac_fixed<W,I,S,Q,O>
+        likewise (defaults true, AC_TRN, AC_WRAP)."""
+        if self.family == "ac":
+            acp = [str(self.W), str(self.I), "true" if self.signed else "false", self.q, self.o]
+            while len(acp) > 2 and acp[-1] == ("true", "AC_TRN", "AC_WRAP")[len(acp) - 3]:
+                acp.pop()
+            return f"ac_fixed<{','.join(acp)}>"
         base = "ap_fixed" if self.signed else "ap_ufixed"
         params = [str(self.W), str(self.I), self.q, self.o, str(self.n)]
         while len(params) > 2 and params[-1] == ("AP_TRN", "AP_WRAP", "0")[len(params) - 3]:
@@ -94,7 +128,8 @@ class Format:
 
 def parse_format(text: str | Format) -> Format:
     """Parse a C++ type spelling: ap_fixed / ap_ufixed with 2 to 5 parameters, or ap_int<W> /
-    ap_uint<W> (integers: truncation toward zero, wrap-around), spaces allowed."""
+    ap_uint<W> (integers: truncation toward zero, wrap-around); ac_fixed<W,I[,S[,Q[,O]]]> or
+    ac_int<W[,S]>; spaces allowed."""
     if isinstance(text, Format):
         return text
     return _parse(str(text))
@@ -108,6 +143,8 @@ def _parse(text: str) -> Format:
             f"not a fixed-point type: {text!r} (expected e.g. 'ap_fixed<16,6,AP_RND,AP_SAT>')"
         )
     kind, params = m.group(1), [p.strip() for p in m.group(2).split(",")]
+    if kind in ("ac_fixed", "ac_int"):
+        return _parse_ac(text, kind, params)
     if kind in ("ap_int", "ap_uint"):
         if len(params) != 1:
             raise FixedFormatError(f"{text!r}: {kind} takes one integer parameter, the width")
@@ -126,6 +163,35 @@ def _parse(text: str) -> Format:
     return _make(text, w, i, kind == "ap_fixed", q, o, n)
 
 
+def _parse_ac(text: str, kind: str, params: list[str]) -> Format:
+    """ac_fixed<W, I, S = true, Q = AC_TRN, O = AC_WRAP> or ac_int<W, S = true> (an integer:
+    value = raw; unlike ap_int, a double converts to it by floor, not toward zero, then wraps:
+    the vendor's ac_int, checked in tests/test_fixed_ac_vendor.py)."""
+    top = 2 if kind == "ac_int" else 5
+    low = 1 if kind == "ac_int" else 2
+    if not low <= len(params) <= top:
+        raise FixedFormatError(f"{text!r}: {kind} takes {low} to {top} parameters, got {len(params)}")
+    w = _literal(text, "W", params[0])
+    if kind == "ac_int":
+        signed = _bool(text, params[1]) if len(params) > 1 else True
+        return _make(text, w, w, signed, "AC_TRN", "AC_WRAP", 0, "ac")
+    i = _literal(text, "I", params[1])
+    signed = _bool(text, params[2]) if len(params) > 2 else True
+    q = params[3] if len(params) > 3 else "AC_TRN"
+    o = params[4] if len(params) > 4 else "AC_WRAP"
+    if q not in AC_Q_MODES:
+        raise FixedFormatError(f"{text!r}: unknown quantisation mode {q!r} (one of {', '.join(AC_Q_MODES)})")
+    if o not in AC_O_MODES:
+        raise FixedFormatError(f"{text!r}: unknown overflow mode {o!r} (one of {', '.join(AC_O_MODES)})")
+    return _make(text, w, i, signed, q, o, 0, "ac")
+
+
+def _bool(text: str, p: str) -> bool:
+    if p not in _BOOLS:
+        raise FixedFormatError(f"{text[:60]!r}: the signedness S must be true or false, got {p[:20]!r}")
+    return _BOOLS[p]
+
+
 def _literal(text: str, name: str, p: str) -> int:
     """A template argument's value; refuses what C++ would read otherwise or not at all."""
     if _INT.fullmatch(p):
@@ -140,11 +206,15 @@ def _literal(text: str, name: str, p: str) -> int:
     raise FixedFormatError(f"{text[:60]!r}: {name} must be an integer literal, got {shown!r} ({why})")
 
 
-def _make(text: str, w: int, i: int, signed: bool, q: str, o: str, n: int) -> Format:
-    why = _fx.format_error((w, i, signed, Q_MODES.index(q), O_MODES.index(o), n))
+def _make(text: str, w: int, i: int, signed: bool, q: str, o: str, n: int, family: str = "ap") -> Format:
+    if family == "ac":
+        spec = (w, i, signed, AC_Q_MODES[q], AC_O_MODES[o], 0)
+    else:
+        spec = (w, i, signed, Q_MODES.index(q), O_MODES.index(o), n)
+    why = _fx.format_error(spec)
     if why is not None:
         raise FixedFormatError(f"{text!r}: {why}")
-    return Format(w, i, signed, q, o, n)
+    return Format(w, i, signed, q, o, n, family)
 
 
 def _raw_array(raw: np.ndarray | tuple[np.ndarray, np.ndarray], fmt: Format) -> np.ndarray:
