@@ -119,6 +119,28 @@ def test_a_misordered_float_sum_fails_the_check(
     assert not acc.bit_exact and acc.mismatches > 0
 
 
+@needs_csim
+def test_the_vendor_headers_give_the_same_words(
+    projects: dict[str, Path], loops: dict[str, EmulatedController], tmp_path: Path
+) -> None:
+    """The residual's csim against the vendor's ap_types (-DAP_TYPES_DIR) equals the emulator too:
+    the float kernel and the fixed-point boundary casts do not depend on whose headers."""
+    from spill_hls.vendor import vendor_ap_types_dir
+
+    vendor = vendor_ap_types_dir(fetch=True)
+    if vendor is None:
+        pytest.skip("the vendor's ap_types headers cannot be fetched")
+    build = tmp_path / "build_vendor"
+    for cmd in (
+        ["cmake", "-S", str(projects["residual"]), "-B", str(build), f"-DAP_TYPES_DIR={vendor}"],
+        ["cmake", "--build", str(build), "--target", "csim"],
+    ):
+        subprocess.run(cmd, check=True, capture_output=True)
+    ctl = loops["residual"]
+    acc = compare(ctl.raw, run_csim(build / "csim", ctl.inputs))
+    assert acc.bit_exact, acc.summary()
+
+
 def test_the_fixed_point_observer_follows_the_float_one(projects: dict[str, Path]) -> None:
     r = verify_project(projects["observer"], spills=SPILLS, csim_spills=0, estimate=False)
     assert abs(float(r.sdf_loss.mean())) < 0.01, r.sdf_loss
