@@ -101,9 +101,7 @@ def auto_reuse(ir: IR, cfg: HLSConfig) -> ReuseChoice | None:
     est, io = layer_estimates(ir)
     cycles = io.cycles + sum(e.cycles for e in est)
     return ReuseChoice(
-        target_us=target_us
-        if budget == math.floor(target_us * 1000.0 / period)
-        else budget * period / 1000.0,
+        target_us=target_us,
         latency_us=cycles * period / 1000.0,
         dsp=sum(e.dsp for e in est),
         factors={ly.name: ly.reuse_factor for ly in tunable},
