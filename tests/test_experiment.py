@@ -3,9 +3,11 @@
 import json
 import os
 import platform
+import shutil
 import subprocess
 import sys
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
@@ -64,11 +66,21 @@ def test_cell_lock_is_exclusive_and_taken_over_from_a_dead_process(tmp_path):
     assert not CellLock(path).acquire()
 
 
-def test_a_locked_cell_is_left_to_the_run_that_holds_it(tmp_path, capsys):
+@pytest.fixture(scope="module")
+def quick_table1(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One complete `experiment table1 --quick` (its cells cached), trained once for the module."""
+    out = tmp_path_factory.mktemp("quick") / "exp"
+    assert main(["experiment", "table1", "--quick", "--quiet", "-o", str(out)]) == 0
+    return out
+
+
+def test_a_locked_cell_is_left_to_the_run_that_holds_it(quick_table1, tmp_path, capsys):
     out = tmp_path / "exp"
-    (out / "cells").mkdir(parents=True)
+    shutil.copytree(quick_table1, out)  # every other cell cached: only the locked one is at stake
     busy = Cell("gru", 2, hidden=8)
-    lock = out / "cells" / f"{busy.name}-{cell_key(busy, Budget.quick())}.lock"
+    stem = f"{busy.name}-{cell_key(busy, Budget.quick())}"
+    (out / "cells" / f"{stem}.json").unlink()
+    lock = out / "cells" / f"{stem}.lock"
     lock.write_text("another-host 1\n")
     assert main(["experiment", "table1", "--quick", "--quiet", "-o", str(out)]) == 0
     data = json.loads((out / "table1.json").read_text())
@@ -94,10 +106,10 @@ def test_table1_quick_then_resume(tmp_path, capsys):
     assert len(list((out / "cells").glob("*.json"))) == 14  # 7 methods x 2 sizes
 
 
-def test_seeds_train_the_seeded_cells_again_and_the_table_gives_their_range(tmp_path):
+def test_seeds_train_the_seeded_cells_again_and_the_table_gives_their_range(quick_table1, tmp_path):
     """--seeds 2: a second GRU/TCN/PID+GD cell per column (the grid and the observer once)."""
     out = tmp_path / "exp"
-    assert main(["experiment", "table1", "--quick", "--quiet", "-o", str(out)]) == 0
+    shutil.copytree(quick_table1, out)
     one = {p.name for p in (out / "cells").glob("*.json")}
     assert main(["experiment", "table1", "--quick", "--seeds", "2", "--quiet", "-o", str(out)]) == 0
     two = {p.name for p in (out / "cells").glob("*.json")}
