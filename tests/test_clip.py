@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import torch
 from _cli import one_error_line
+from _op_files import assert_lives_in_own_files
 from spill_hls._core import emulator as _emu
 
 from spill_hls.artifact import load_model, save_model
@@ -150,27 +151,8 @@ def test_train_refuses_a_bad_error_clip(capsys: pytest.CaptureFixture[str], tmp_
 def test_the_op_lives_in_its_own_files() -> None:
     """What names the clip op (its class, its files, its kernel) is only in the files named after it,
     IR.md, kernels.h, the estimator and the frontend that emits it: nothing registers it."""
-    import subprocess
-
-    root = Path(__file__).resolve().parents[1]
-    if not (root / ".git").exists() or shutil.which("git") is None:
-        pytest.skip("needs the git checkout")
     names = [r"import Clip", r"\bClip\(", r"struct Clip", r"class Clip", r"-> Clip", r": Clip\b"]
     pattern = "|".join([*names, r"ops/clip", r"ops\.clip", r"spill::clip", r"void clip\("])
-    hits = subprocess.run(
-        ["git", "grep", "-l", "-E", pattern, "--", "python", "cpp", "hls_templates", "CMakeLists.txt"],
-        cwd=root,
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout.split()
-    allowed = {
-        "python/spill_hls/ir/ops/clip.py",
-        "cpp/emulator/ops/clip.hpp",
-        "hls_templates/ops/clip.j2",
-        "python/spill_hls/convert/IR.md",
-        "hls_templates/firmware/kernels.h",
-        "python/spill_hls/estimate/estimate.py",
-        "python/spill_hls/convert/frontend.py",
-    }
-    assert "python/spill_hls/ir/ops/clip.py" in hits and set(hits) <= allowed, sorted(set(hits) - allowed)
+    assert_lives_in_own_files(
+        pattern, {"python/spill_hls/ir/ops/clip.py", "cpp/emulator/ops/clip.hpp", "hls_templates/ops/clip.j2"}
+    )

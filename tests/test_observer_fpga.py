@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 import torch
 from _cli import one_error_line
+from _op_files import assert_lives_in_own_files
 from spill_hls._core import emulator as _emu
 
 from spill_hls.artifact import save_model
@@ -197,9 +198,6 @@ def test_convert_refuses_the_self_calibrating_observer(
 def test_the_op_lives_in_its_own_files() -> None:
     """What names the observer op is only in the files named after it, IR.md, kernels.h, the
     estimator and the frontend that emits it."""
-    root = Path(__file__).resolve().parents[1]
-    if not (root / ".git").exists() or shutil.which("git") is None:
-        pytest.skip("needs the git checkout")
     names = [
         r"import Observer\b",
         r"\bObserver\(",
@@ -208,21 +206,10 @@ def test_the_op_lives_in_its_own_files() -> None:
         r"-> Observer\b",
     ]
     pattern = "|".join([*names, r"ops/observer", r"ops\.observer", r"spill::observer", r"spill_obs::"])
-    hits = subprocess.run(
-        ["git", "grep", "-l", "-E", pattern, "--", "python", "cpp", "hls_templates", "CMakeLists.txt"],
-        cwd=root,
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout.split()
-    allowed = {
+    own = {
         "python/spill_hls/ir/ops/observer.py",
         "cpp/emulator/ops/observer.hpp",
         "hls_templates/ops/observer.j2",
         "hls_templates/firmware/spill_observer.h",
-        "python/spill_hls/convert/IR.md",
-        "hls_templates/firmware/kernels.h",
-        "python/spill_hls/estimate/estimate.py",
-        "python/spill_hls/convert/frontend.py",
     }
-    assert "python/spill_hls/ir/ops/observer.py" in hits and set(hits) <= allowed, sorted(set(hits) - allowed)
+    assert_lives_in_own_files(pattern, own)

@@ -165,35 +165,46 @@ def _gru(c: GRUController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
         first.append(b.clip("error_clip", "e", float(bounds[0]), float(bounds[1])))
     emb_e = b.dense("embed_error", c.embed_error, [first[-1].output if first else "e"], "linear", False)
     emb_a = b.dense("embed_action", c.embed_action, [a_prev], "linear", False)
-    cfg = b.cfg
-    x_p = b.tensors_by_name([emb_e.output, emb_a.output])
+    gru, tables = _gru_cell(
+        b, c.cell, [emb_e.output, emb_a.output], 2 * h, c.cell.weight_ih, "cell.weight_ih"
+    )
+    hid = gru.output
+    head = b.dense("head", c.head, [hid], "linear", True)
+    return [*first, emb_e, emb_a, gru, head], tables, head.output, a_prev
+
+
+def _gru_cell(
+    b: _Builder, cell: torch.nn.GRUCell, inputs: list[str], n_in: int, w_ih: torch.Tensor, where: str
+) -> tuple[GRU, list[Any]]:
+    """The `cell` GRU layer (state tensor `h`) on `inputs` (n_in values) with input matrix `w_ih`,
+    and its sigmoid and tanh tables, at the config's precisions for "cell"."""
+    cfg, h = b.cfg, cell.hidden_size
+    x_p = b.tensors_by_name(inputs)
     w_p, b_p = cfg.precision_for("cell", "weight"), cfg.precision_for("cell", "bias")
     st_p, act_p, tab_p = (cfg.precision_for("cell", k) for k in ("state", "activation", "table"))
-    accum = resolve_accum(cfg, "cell", [([(w_p, x_p, 2 * h)], b_p), ([(w_p, st_p, h)], b_p)], b.warnings)
+    accum = resolve_accum(cfg, "cell", [([(w_p, x_p, n_in)], b_p), ([(w_p, st_p, h)], b_p)], b.warnings)
     hid = b.tensor("h", h, st_p, "state")
     tables = [
         build_table(fn, cfg.tables[fn].size, cfg.tables[fn].range, cfg.tables[fn].indexing, act_p, tab_p)
         for fn in ("sigmoid", "tanh")
     ]
-    cell = c.cell
     gru = GRU(
         name="cell",
-        inputs=[emb_e.output, emb_a.output],
+        inputs=inputs,
         output=hid,
-        n_in=2 * h,
+        n_in=n_in,
         hidden=h,
         reuse_factor=cfg.reuse_for("cell"),
         recurrent_reuse_factor=cfg.recurrent_reuse_for("cell"),
         accum=accum,
         activation=act_p,
         table=tab_p,
-        w_ih=b.const(cell.weight_ih, [3 * h, 2 * h], w_p, "cell.weight_ih"),
+        w_ih=b.const(w_ih, [3 * h, n_in], w_p, where),
         w_hh=b.const(cell.weight_hh, [3 * h, h], w_p, "cell.weight_hh"),
         b_ih=b.const(cell.bias_ih, [3 * h], b_p, "cell.bias_ih"),
         b_hh=b.const(cell.bias_hh, [3 * h], b_p, "cell.bias_hh"),
     )
-    head = b.dense("head", c.head, [hid], "linear", True)
-    return [*first, emb_e, emb_a, gru, head], tables, head.output, a_prev
+    return gru, tables
 
 
 def _tcn(c: TCNController, b: _Builder) -> tuple[list[Any], list[Any], str, str | None]:
@@ -281,39 +292,13 @@ def _observer_gru(c: ObserverResidual, b: _Builder) -> tuple[list[Any], list[Any
     (the embedding folded into the cell's input matrix, identity dense layers bringing e and the
     two actions to one precision), a = base + head(h) as a dense of weights [1, 1]."""
     obs = _observer_op(c.observer, b)
-    h = c.hidden
     one = _linear(torch.ones(1, 1))
     emb_e = b.dense("embed_error", one, ["e"], "linear", False)
     scale = torch.eye(2, dtype=torch.float64) / ACTION_SCALE
     emb_a = b.dense("embed_action", _linear(scale), [obs.output, obs.prev_action], "linear", False)
-    cfg = b.cfg
-    x_p = b.tensors_by_name([emb_e.output, emb_a.output])
-    w_p, b_p = cfg.precision_for("cell", "weight"), cfg.precision_for("cell", "bias")
-    st_p, act_p, tab_p = (cfg.precision_for("cell", k) for k in ("state", "activation", "table"))
-    accum = resolve_accum(cfg, "cell", [([(w_p, x_p, 3)], b_p), ([(w_p, st_p, h)], b_p)], b.warnings)
-    hid = b.tensor("h", h, st_p, "state")
-    tables = [
-        build_table(fn, cfg.tables[fn].size, cfg.tables[fn].range, cfg.tables[fn].indexing, act_p, tab_p)
-        for fn in ("sigmoid", "tanh")
-    ]
-    cell = c.cell
-    w_in = cell.weight_ih.detach().double() @ c.embed.weight.detach().double()  # (3H, 3)
-    gru = GRU(
-        name="cell",
-        inputs=[emb_e.output, emb_a.output],
-        output=hid,
-        n_in=3,
-        hidden=h,
-        reuse_factor=cfg.reuse_for("cell"),
-        recurrent_reuse_factor=cfg.recurrent_reuse_for("cell"),
-        accum=accum,
-        activation=act_p,
-        table=tab_p,
-        w_ih=b.const(w_in, [3 * h, 3], w_p, "cell.weight_ih @ embed.weight"),
-        w_hh=b.const(cell.weight_hh, [3 * h, h], w_p, "cell.weight_hh"),
-        b_ih=b.const(cell.bias_ih, [3 * h], b_p, "cell.bias_ih"),
-        b_hh=b.const(cell.bias_hh, [3 * h], b_p, "cell.bias_hh"),
-    )
+    w_in = c.cell.weight_ih.detach().double() @ c.embed.weight.detach().double()  # (3H, 3)
+    gru, tables = _gru_cell(b, c.cell, [emb_e.output, emb_a.output], 3, w_in, "cell.weight_ih @ embed.weight")
+    hid, cfg = gru.output, b.cfg
     # the residual is amperes like the observer's action, which it is added to: the output
     # precision, unless the head's own LayerName entry sets another (then the sum refuses the two)
     lc = cfg.layers.get("head")
