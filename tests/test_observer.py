@@ -172,8 +172,21 @@ def test_cli_train_evaluate_simulate_observer(tmp_path) -> None:
     assert r.returncode == 0 and str(out) in r.stdout, r.stderr
     r = cli("simulate", "--spills", "3", "--controller", "builtin:nope")
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "no built-in model" in r.stderr
-    r = cli("train", "observer", "--train-spills", "3", "--rounds", "0", "-o", str(tmp_path / "x.pt"))
+    r = cli("train", "observer", "--train-spills", "3", "--rounds", "21", "-o", str(tmp_path / "x.pt"))
     assert r.returncode == 2 and "--rounds" in r.stderr
+    # --init --rounds 0: the model's constants as they are, with the hypotheses given
+    again = tmp_path / "again.pt"
+    spec = "latency=0,1 line=80,100"
+    r = cli(
+        *("train", "observer", "--init", str(out), "--rounds", "0", "--hypotheses", spec),
+        *("--train-spills", "2", "--val-spills", "2", "--quiet", "-o", str(again)),
+    )
+    assert r.returncode == 0, r.stderr
+    first, back = load_model_with_payload(out)[0], load_model_with_payload(again)[0]
+    assert back.params == first.params and back.hypotheses.line == (80.0, 100.0)
+    assert back.hypotheses.latency == (0, 1) and "unmodelled line" in r.stdout
+    r = cli("train", "gru", "--init", str(out), "-o", str(tmp_path / "g.pt"))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--init must be a gru model" in r.stderr
 
 
 def test_cli_evaluate_of_an_observer_built_for_another_config_is_one_line(tmp_path) -> None:
@@ -263,6 +276,53 @@ def test_self_calibrating_observer_round_trips_through_model_pt(tmp_path) -> Non
         assert torch.equal(run_loop(obs, spills).action, run_loop(back, spills).action)
 
 
+def test_line_hypotheses_are_validated_and_make_the_observer_self_calibrating() -> None:
+    assert not ObserverHypotheses(line=(90.0,)).fixed
+    for bad, why in (
+        ({"line": (-5.0,)}, "line must"),
+        ({"line": (90.0, 90.0)}, "line must"),
+        ({"line_prior": 1.0}, "line_prior"),
+        ({"line_scale": 0.0}, "line_scale"),
+        ({"line_temper": 11.0}, "line_temper"),
+        ({"line_bank": 0}, "line_bank"),
+    ):
+        with pytest.raises(ValueError, match=why):
+            ObserverHypotheses(**bad)
+    with pytest.raises(ValueError, match="modelled harmonic"):
+        HarmonicObserver(CFG, hypotheses=ObserverHypotheses(line=(120.5,)))
+
+
+def test_line_hypotheses_find_a_line_the_model_lacks() -> None:
+    """A machine with a 90 Hz line the model lacks: the candidates beside it (80 and 100 Hz)
+    take the posterior and the observer gains; without the line the candidates cost nothing."""
+    hyp = ObserverHypotheses(line=(40.0, 80.0, 100.0, 200.0), line_prior=0.5, line_bank=1)
+    lined = replace(CFG, harmonics=tuple(sorted((*CFG.harmonics, 90.0))))
+    plain = HarmonicObserver(CFG, ObserverParams(bank=3))
+    mixed = HarmonicObserver(CFG, ObserverParams(bank=3), hypotheses=hyp)
+    plain.strict = mixed.strict = False
+    assert mixed.line_posterior is None and "4 candidate frequencies 40-200 Hz" in mixed.summary()
+    with torch.no_grad():
+        gain = {}
+        for name, cfg in (("nominal", CFG), ("line", lined)):
+            spills = SpillBatch.draw(evaluation_seeds(10), cfg)
+            gain[name] = run_loop(mixed, spills).sdf.mean().item() - run_loop(plain, spills).sdf.mean().item()
+            if name == "line":
+                posterior = mixed.line_posterior.mean(0)
+    assert gain["line"] > 0.008 and gain["nominal"] > -0.003, gain
+    assert posterior[1] + posterior[2] > 0.9, posterior
+
+
+def test_line_hypotheses_round_trip_through_model_pt(tmp_path) -> None:
+    hyp = ObserverHypotheses(latency=(0, 1), line=(80.0, 100.0), line_prior=0.2, line_bank=1)
+    obs = HarmonicObserver(CFG, ObserverParams(bank=1), hypotheses=hyp)
+    back, payload = load_model_with_payload(save_model(tmp_path / "l.pt", obs, {"method": "test"}))
+    assert payload["hyperparameters"]["hypotheses"]["line"] == [80.0, 100.0]
+    assert back.hypotheses == hyp and len(back.line_observers) == 2
+    spills = SpillBatch.draw(training_seeds(2), CFG)
+    with torch.no_grad():
+        assert torch.equal(run_loop(obs, spills).action, run_loop(back, spills).action)
+
+
 def test_randomization_draws_valid_machines_and_the_search_scores_all_of_them() -> None:
     rnd = Randomization(
         factors=(("slow_fraction", (0.7, 1.3)), ("f_screen", (0.7, 1.5))),
@@ -296,6 +356,9 @@ def test_cli_refuses_bad_hypotheses_and_randomisations_in_one_line(tmp_path) -> 
     for args, why in (
         (("observer", "--hypotheses", "latency=0.5"), "whole cycles"),
         (("observer", "--hypotheses", "latency=0,1 colour=2"), "unknown field"),
+        (("observer", "--hypotheses", "line=400:20:20"), "0 < LO <= HI"),
+        (("observer", "--hypotheses", "line=20:400:20 line_bank=1.5"), "whole number"),
+        (("observer", "--hypotheses", "line=60"), "modelled harmonic"),
         (("observer", "--randomize", "c0=0.9:1.1"), "cannot randomise"),
         (
             ("observer", "--randomize", "latency=2|3", "--machines", "9", "--train-spills", "4"),
@@ -339,3 +402,23 @@ def test_shipped_self_calibrating_observer_was_trained_by_the_projects_command()
     with torch.no_grad():
         sdf = run_loop(obs, SpillBatch.draw(training_seeds(2), replace(CFG, latency=3))).sdf
     assert torch.isfinite(sdf).all()
+
+
+def test_shipped_line_observer_is_the_self_calibrating_one_with_line_hypotheses() -> None:
+    """builtin:observer-adaptive-lines: builtin:observer-adaptive's constants and machine
+    hypotheses (train observer --init ... --rounds 0) plus one unmodelled line every 20 Hz."""
+    obs, payload = load_model_with_payload("builtin:observer-adaptive-lines")
+    base = load_model_with_payload("builtin:observer-adaptive")[0]
+    prov = payload["provenance"]
+    assert obs.params == base.params and obs.hypotheses.replace(line=()) == base.hypotheses.replace(
+        line_prior=obs.hypotheses.line_prior, line_temper=obs.hypotheses.line_temper
+    )
+    assert obs.hypotheses.line[:4] == (20.0, 40.0, 80.0, 100.0) and max(obs.hypotheses.line) == 400.0
+    assert not set(obs.hypotheses.line) & set(CFG.harmonics)
+    assert prov["command"].startswith("spill-hls train observer --init builtin:observer-adaptive ")
+    assert "--rounds 0" in prov["command"] and "line=20:400:20" in prov["command"]
+    ctl, payload = load_model_with_payload("builtin:observer-adaptive-lines-gru16")
+    command = payload["provenance"]["command"]
+    assert isinstance(ctl, ObserverResidual) and ctl.observer.hypotheses == obs.hypotheses
+    assert "--base builtin:observer-adaptive-lines " in command
+    assert "--init builtin:observer-adaptive-gru16 " in command

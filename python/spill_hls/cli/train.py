@@ -66,7 +66,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--rounds",
         type=int,
         default=None,
-        help="observer: passes of the coordinate search over its constants (2); "
+        help="observer: passes of the coordinate search over its constants (2; 0 keeps the "
+        "start's, for instance --init's); "
         "gru/tcn --teacher: DAgger rounds (8)",
     )
     p.add_argument(
@@ -82,7 +83,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="observer: carry what is not known exactly as hypotheses mixed by likelihood "
         "(the self-calibrating observer), e.g. 'latency=0,1 slow_fraction=0.7,1,1.3 "
         "machine_temper=0.03': latency offsets in cycles, factors on f_screen, "
-        "slow_fraction, slow_mean (default: none, the fixed observer)",
+        "slow_fraction, slow_mean; line=LO:HI:STEP (or F1,F2,...) adds one ripple line the model "
+        "lacks at each candidate frequency in Hz, modelled harmonics skipped (line_prior, "
+        "line_scale, line_temper, line_bank tune it) (default: none, the fixed observer)",
     )
     p.add_argument(
         "--randomize",
@@ -115,7 +118,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--init",
         default=None,
         metavar="MODEL",
-        help="gru/tcn/observer-gru: start from this model's weights (fine-tuning)",
+        help="gru/tcn/observer-gru: start from this model's weights (fine-tuning); observer: from "
+        "its constants and, unless --hypotheses is given, its hypotheses",
     )
     p.add_argument(
         "--truncate",
@@ -241,8 +245,9 @@ def _check(args: argparse.Namespace) -> None:
             raise SpillHlsError(f"--{name} must be >= 1, got {value}")
     if not 1 <= args.val_spills <= 100_000:
         raise SpillHlsError(f"--val-spills must be in [1, 100000], got {args.val_spills}")
-    if args.rounds is not None and not 1 <= args.rounds <= 20:
-        raise SpillHlsError(f"--rounds must be in [1, 20], got {args.rounds}")
+    low = 0 if args.method == "observer" else 1  # observer: 0 keeps the start's constants
+    if args.rounds is not None and not low <= args.rounds <= 20:
+        raise SpillHlsError(f"--rounds must be in [{low}, 20], got {args.rounds}")
     if args.lr is not None and not 0 < args.lr < math.inf:
         raise SpillHlsError(f"--lr must be finite and > 0, got {args.lr:g}")
     if args.truncate is not None:
@@ -289,17 +294,26 @@ def _number(text: str, flag: str) -> float:
 
 def parse_hypotheses(spec: str | None):  # -> ObserverHypotheses
     """--hypotheses 'latency=0,1 slow_fraction=0.7,1,1.3 machine_temper=0.03'."""
-    from spill_hls.controllers.observer import ObserverHypotheses
+    from spill_hls.controllers.observer import HarmonicObserver, ObserverHypotheses
+    from spill_hls.sim import SpillConfig
 
     if spec is None:
         return ObserverHypotheses()
-    fields = {"latency", "f_screen", "slow_fraction", "slow_mean", "machine_temper"}
+    scalars = {"machine_temper", "line_prior", "line_scale", "line_temper", "line_bank"}
+    fields = {"latency", "f_screen", "slow_fraction", "slow_mean", "line", *scalars}
     kw: dict = {}
     for name, value in _spec_items(spec, "--hypotheses"):
         if name not in fields:
             raise SpillHlsError(f"--hypotheses: unknown field {name!r} (one of: {', '.join(sorted(fields))})")
-        if name == "machine_temper":
+        if name in scalars:
             kw[name] = _number(value, "--hypotheses")
+            if name == "line_bank":
+                if kw[name] != int(kw[name]):
+                    raise SpillHlsError("--hypotheses: line_bank is a whole number of hypotheses")
+                kw[name] = int(kw[name])
+            continue
+        if name == "line" and value.count(":") == 2:
+            kw[name] = _line_grid(value)
             continue
         values = [_number(v, "--hypotheses") for v in value.split(",")]
         if name == "latency":
@@ -308,9 +322,23 @@ def parse_hypotheses(spec: str | None):  # -> ObserverHypotheses
             values = [int(v) for v in values]
         kw[name] = tuple(values)
     try:
-        return ObserverHypotheses(**kw)
+        hypotheses = ObserverHypotheses(**kw)
+        HarmonicObserver(SpillConfig(), hypotheses=hypotheses)  # every hypothesis a valid machine
     except ValueError as exc:
         raise SpillHlsError(f"--hypotheses: {exc}") from None
+    return hypotheses
+
+
+def _line_grid(value: str) -> tuple[float, ...]:
+    """line=LO:HI:STEP: every STEP Hz from LO to HI, skipping the nominal model's harmonics."""
+    from spill_hls.sim import SpillConfig
+
+    lo, hi, step = (_number(v, "--hypotheses") for v in value.split(":"))
+    if not (0 < lo <= hi and step > 0 and (hi - lo) / step <= 1000):
+        raise SpillHlsError(f"--hypotheses: line=LO:HI:STEP needs 0 < LO <= HI and STEP > 0, got {value!r}")
+    grid = [lo + i * step for i in range(int((hi - lo) / step + 1e-9) + 1)]
+    modelled = SpillConfig().harmonics
+    return tuple(round(f, 6) for f in grid if all(abs(f - h) >= 1.0 for h in modelled))
 
 
 def parse_randomize(spec: str | None, machines: int, train_spills: int):  # -> Randomization
@@ -354,11 +382,13 @@ def _check_models(args: argparse.Namespace) -> None:
         if read_artifact(args.teacher)["kind"] != "observer":
             raise SpillHlsError(f"--teacher must be an observer model, {args.teacher} is not")
     if args.init is not None:
-        if args.method not in ("gru", "tcn", "observer-gru") or args.teacher is not None:
-            raise SpillHlsError("--init is for gru, tcn or observer-gru trained through the loop")
+        if args.method not in ("gru", "tcn", "observer-gru", "observer") or args.teacher is not None:
+            raise SpillHlsError("--init is for observer, or for gru, tcn or observer-gru through the loop")
         init = read_artifact(args.init)
         if init["kind"] != args.method:
             raise SpillHlsError(f"--init must be a {args.method} model, {args.init} is not")
+        if args.method == "observer":
+            return
         size = init["hyperparameters"].get("channels" if args.method == "tcn" else "hidden")
         if size != args.hidden:
             raise SpillHlsError(f"--init {args.init} has size {size}, not --hidden {args.hidden}")
@@ -409,13 +439,21 @@ def run(args: argparse.Namespace) -> int:
     elif args.method == "observer":
         from spill_hls.training.observer_tune import ObserverTuneConfig, train_observer
 
+        start: dict = {}
+        if args.init is not None:  # its constants (E_0 prior included) and, by default, hypotheses
+            from spill_hls.artifact import load_model_with_payload
+
+            init = load_model_with_payload(args.init)[0]
+            start = {"start": init.params, "e0_from_spills": False, "hypotheses": init.hypotheses}
+        if args.hypotheses is not None or args.init is None:
+            start["hypotheses"] = parse_hypotheses(args.hypotheses)
         tune = ObserverTuneConfig(
             train_spills=args.train_spills,
             rounds=_rounds(args),
             val_spills=args.val_spills,
             clip=args.clip,
-            hypotheses=parse_hypotheses(args.hypotheses),
             randomize=parse_randomize(args.randomize, args.machines, args.train_spills),
+            **start,
         )
         result = train_observer(tune, device=device, progress=progress)
     else:

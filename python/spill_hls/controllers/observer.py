@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from torch import nn
 
 from spill_hls.controllers.base import TorchController, limit_action
 from spill_hls.errors import ConfigMismatchError
@@ -97,6 +98,14 @@ class ObserverHypotheses:
     `transit_cycle_system`; each carries a full mains bank, so the bank's hypothesis axis becomes
     (machine x mains frequency) and the harmonic regression's likelihood mixes them all. Each
     hypothesis predicts for its own latency and screening.
+
+    `line` adds the hypothesis of one ripple line the config does not model, at an unknown
+    frequency: one fixed observer (nominal machine, `line_bank` mains hypotheses) per candidate
+    frequency, with that line in its regression at `line_scale` x the ripple law's prior. They
+    are mixed with the observer without the line by their marginal likelihoods (scaled by
+    `line_temper`), with prior `line_prior` spread evenly over the candidates. A grid as fine as a
+    spill resolves (every 20 Hz over 43 ms) suffices: a line 10 Hz from its candidate is tracked
+    by the coefficients' random walk (bench/results/observer.md).
     """
 
     latency: tuple[int, ...] = (0,)  #: offsets from config.latency (cycles)
@@ -104,19 +113,48 @@ class ObserverHypotheses:
     slow_fraction: tuple[float, ...] = (1.0,)  #: factors on config.slow_fraction
     slow_mean: tuple[float, ...] = (1.0,)  #: factors on config.slow_mean
     machine_temper: float = 1.0  #: scale of the machine hypotheses' log-likelihoods
+    #: candidate frequencies (Hz) of one ripple line the config does not model (see the class doc)
+    line: tuple[float, ...] = ()
+    line_prior: float = 0.5  #: prior probability that the machine has such a line
+    line_scale: float = 0.3  #: prior std of its coefficients, x the ripple law's at its frequency
+    line_temper: float = 0.1  #: scale of the log-likelihoods that weigh the line hypotheses
+    line_bank: int = 3  #: mains-frequency hypotheses of each line hypothesis's observer
 
     def __post_init__(self) -> None:
         for f in fields(self):
             object.__setattr__(self, f.name, _as_tuple(getattr(self, f.name)))
-        t = self.machine_temper
-        if not (
-            isinstance(t, (int, float)) and not isinstance(t, bool) and math.isfinite(t) and 0.0 <= t <= 10.0
-        ):
-            raise ValueError(f"ObserverHypotheses.machine_temper must be in [0, 10], got {t!r}")
 
         def need(ok: bool, what: str) -> None:
             if not ok:
                 raise ValueError(f"ObserverHypotheses.{what}")
+
+        def number(v: Any) -> bool:
+            return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+        for name in ("machine_temper", "line_temper"):
+            t = getattr(self, name)
+            need(number(t) and 0.0 <= t <= 10.0, f"{name} must be in [0, 10], got {t!r}")
+        need(
+            number(self.line_prior) and 0.0 < self.line_prior < 1.0,
+            f"line_prior must be in (0, 1), got {self.line_prior!r}",
+        )
+        need(
+            number(self.line_scale) and 0.0 < self.line_scale <= 10.0,
+            f"line_scale must be in (0, 10], got {self.line_scale!r}",
+        )
+        need(
+            isinstance(self.line_bank, int)
+            and not isinstance(self.line_bank, bool)
+            and 1 <= self.line_bank <= 64,
+            f"line_bank must be an integer in [1, 64], got {self.line_bank!r}",
+        )
+        need(
+            isinstance(self.line, tuple)
+            and len(self.line) <= 64
+            and len(set(self.line)) == len(self.line)
+            and all(number(f) and f > 0.0 for f in self.line),
+            f"line must be at most 64 distinct frequencies > 0 Hz, got {self.line!r}",
+        )
 
         need(
             isinstance(self.latency, tuple)
@@ -148,12 +186,14 @@ class ObserverHypotheses:
 
     @property
     def fixed(self) -> bool:
-        """True if every set holds only the nominal value (the fixed observer)."""
+        """True if every set holds only the nominal value and no line is a candidate (the fixed
+        observer)."""
         return (
             self.latency == (0,)
             and self.f_screen == (1.0,)
             and self.slow_fraction == (1.0,)
             and self.slow_mean == (1.0,)
+            and not self.line
         )
 
     def machine_configs(self, cfg: SpillConfig) -> list[SpillConfig]:
@@ -181,9 +221,10 @@ class ObserverHypotheses:
         return ObserverHypotheses(**{**asdict(self), **changes})
 
 
-def ripple_prior_std(cfg: SpillConfig) -> np.ndarray:
-    """Prior std (A) of each cos and sin coefficient of the ripple lines, from the ripple law."""
-    f = np.asarray(cfg.harmonics, dtype=np.float64)
+def ripple_prior_std(cfg: SpillConfig, freqs: tuple[float, ...] | None = None) -> np.ndarray:
+    """Prior std (A) of each cos and sin coefficient of the ripple lines (cfg.harmonics, or the
+    lines at `freqs`), from the ripple law."""
+    f = np.asarray(cfg.harmonics if freqs is None else freqs, dtype=np.float64)
     base = cfg.ripple_amp * (f / cfg.ripple_ref_freq) ** cfg.ripple_exponent
     spread2 = cfg.harmonic_spread**2 / 3.0  # E[U(0, s)^2]
     lo, hi = cfg.spill_factor_lo, cfg.spill_factor_hi
@@ -213,9 +254,14 @@ def bank_scale(params: ObserverParams) -> np.ndarray:
     return scale.double().numpy()
 
 
-def priors(cfg: SpillConfig, params: ObserverParams) -> tuple[np.ndarray, np.ndarray]:
-    """Prior variances and per-tick random walks of the regression's [cos, sin, bias, E_0]."""
+def priors(
+    cfg: SpillConfig, params: ObserverParams, line: tuple[float, float] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Prior variances and per-tick random walks of the regression's [cos, sin, bias, E_0]; with
+    `line` (frequency, scale) that line follows cfg.harmonics at scale x the ripple law's prior."""
     p, sd = params, ripple_prior_std(cfg)
+    if line is not None:
+        sd = np.concatenate([sd, line[1] * ripple_prior_std(cfg, (line[0],))])
     prior = np.concatenate([sd, sd, [p.bias_std, p.e0_std]])
     walk = np.concatenate([(p.drift * sd) ** 2, (p.drift * sd) ** 2, [p.bias_drift**2, 0.0]])
     return prior**2, walk
@@ -266,6 +312,26 @@ class HarmonicObserver(TorchController):
             )
         #: refuse spills drawn for another SpillConfig (the robustness study turns this off)
         self.strict = True
+        #: (frequency, prior scale) of the candidate line this observer adds to its regression,
+        #: set on the line hypotheses' observers only
+        self._line: tuple[float, float] | None = None
+        self._members = self._line_hypotheses()  # typed view of the registered line_observers
+        self.line_observers = nn.ModuleList(self._members)
+
+    def _line_hypotheses(self) -> list[HarmonicObserver]:
+        """One fixed observer per candidate line frequency (`ObserverHypotheses.line`)."""
+        h, cfg = self.hypotheses, self.config
+        out = []
+        for f in h.line:
+            if any(abs(f - g) < 1.0 for g in cfg.harmonics) or f >= 0.5 / cfg.dt_sub:
+                raise ValueError(
+                    f"ObserverHypotheses.line: {f:g} Hz is within 1 Hz of a modelled harmonic or "
+                    f"above the sub-step Nyquist frequency ({0.5 / cfg.dt_sub:g} Hz)"
+                )
+            member = HarmonicObserver(cfg, self.params.replace(bank=h.line_bank), self.clip)
+            member._line = (float(f), h.line_scale)
+            out.append(member)
+        return out
 
     # --- model.pt ------------------------------------------------------------------------------
     def hyperparameters(self) -> dict[str, Any]:
@@ -281,6 +347,13 @@ class HarmonicObserver(TorchController):
     def parameter_count(self) -> int:
         return len(fields(ObserverParams))
 
+    @property
+    def line_posterior(self) -> torch.Tensor | None:
+        """Posterior probability of each candidate line (B, F) after the latest tick; None
+        without line hypotheses or before a spill."""
+        weights = self.__dict__.get("_line_weights")
+        return None if weights is None or not self.line_observers else weights[:, 1:]
+
     def summary(self) -> str:
         p, h = self.params, self.hypotheses
         text = (
@@ -294,6 +367,11 @@ class HarmonicObserver(TorchController):
                 f"{len(h.f_screen)} screening cutoffs x {len(h.slow_fraction)} slow shares x "
                 f"{len(h.slow_mean)} slow times"
             )
+            if h.line:
+                text += (
+                    f"; one unmodelled line at {len(h.line)} candidate frequencies "
+                    f"{min(h.line):g}-{max(h.line):g} Hz"
+                )
         return text + f"): {self.parameter_count()} constants"
 
     # --- the loop ------------------------------------------------------------------------------
@@ -355,8 +433,9 @@ class HarmonicObserver(TorchController):
         self._exit_var = torch.zeros(batch, **opts)
         # harmonic regression bank: state [cos (H), sin (H), bias, E_0] per hypothesis
         # (actuator-major, then mains frequency)
-        nh = len(cfg.harmonics)
-        freqs = torch.as_tensor(cfg.harmonics, **opts)
+        lines = cfg.harmonics if self._line is None else (*cfg.harmonics, self._line[0])
+        nh = len(lines)
+        freqs = torch.as_tensor(lines, **opts)
         scale = torch.as_tensor(bank_scale(p), **opts)
         omega = 2.0 * math.pi * (1.0 + scale)[:, None] * freqs[None, :]  # (NB, H) rad/s
         self._omega = omega if ng == 1 else omega.repeat(ng, 1)  # (NG*NB, H)
@@ -367,13 +446,20 @@ class HarmonicObserver(TorchController):
         )
         n = 2 * nh + 2
         self._n, self._nh = n, nh
-        prior_var, walk = priors(cfg, p)
+        prior_var, walk = priors(cfg, p, self._line)
         self._q = torch.as_tensor(walk, **opts)
         self._x = torch.zeros(batch, nk, n, **opts)
         self._x[..., n - 1] = p.e0_mean
         self._p = torch.diag(torch.as_tensor(prior_var, **opts)).expand(batch, nk, n, n).clone()
         self._loglik = torch.zeros(batch, nk, **opts)
         self._residual = torch.zeros(batch, **opts)
+        for member in self._members:
+            member.reset_state(batch, device, dtype)
+        if self.line_observers:
+            h, nf = self.hypotheses, len(self.line_observers)
+            prior = [math.log(1.0 - h.line_prior)] + [math.log(h.line_prior / nf)] * nf
+            self._line_log_prior = torch.as_tensor(prior, **opts)
+            self._line_weights = torch.softmax(self._line_log_prior, 0).expand(batch, -1)
 
     def step_error(self, e: torch.Tensor) -> torch.Tensor:
         a = self.propose(e + 1.0)
@@ -387,12 +473,24 @@ class HarmonicObserver(TorchController):
         Call `commit` with the action actually applied before the next sample: a controller
         built on the observer (a residual network, a student) may apply another one.
         """
-        self._observe(s.detach().to(torch.float64))
-        return self._predict_action()
+        s = s.detach().to(torch.float64)
+        self._observe(s)
+        action = self._predict_action()
+        if not self.line_observers:
+            return action
+        # the line hypotheses: each observer's marginal likelihood (its bank's mean likelihood)
+        actions = torch.stack([action, *(m.propose(s) for m in self._members)], 1)
+        ll = torch.stack(
+            [torch.logsumexp(o._loglik, 1) - math.log(o._loglik.shape[1]) for o in (self, *self._members)], 1
+        )
+        self._line_weights = torch.softmax(self.hypotheses.line_temper * ll + self._line_log_prior, 1)
+        return (self._line_weights * actions).sum(1)
 
     @torch.no_grad()
     def commit(self, applied: torch.Tensor) -> None:
         """Replay the commanded-current path of the cycle to come with the action applied."""
+        for member in self._members:
+            member.commit(applied)
         a = limit_action(applied.detach().to(torch.float64), self.clip)
         self._i_f_end = self._screened()  # end of cycle k
         if self._act.cycle < self.config.cycles:

@@ -153,10 +153,12 @@ class ObserverTuneConfig:
     hypotheses: ObserverHypotheses = field(default_factory=ObserverHypotheses)
     #: tune over this distribution of machines instead of the nominal one (domain randomisation)
     randomize: Randomization = field(default_factory=Randomization)
+    #: replace the start's E_0 prior by the training spills' (off when starting from a model)
+    e0_from_spills: bool = True
 
     def __post_init__(self) -> None:
-        if not 1 <= self.rounds <= 20:
-            raise ValueError(f"rounds must be in [1, 20], got {self.rounds}")
+        if not 0 <= self.rounds <= 20:
+            raise ValueError(f"rounds must be in [0, 20] (0: keep the start's constants), got {self.rounds}")
         if not self.factors or any(not f > 0 for f in self.factors):
             raise ValueError("factors must be positive numbers")
         if self.train_spills < self.randomize.configs and not self.randomize.empty:
@@ -216,8 +218,12 @@ def train_observer(
     spill_config = spill_config or SpillConfig()
     start = time.perf_counter()
     seeds = training_seeds(cfg.train_spills)
-    mean, std = initial_e_prior(seeds, spill_config)
-    first = cfg.start.replace(e0_mean=mean, e0_std=std)
+    if cfg.e0_from_spills:
+        mean, std = initial_e_prior(seeds, spill_config)
+        first = cfg.start.replace(e0_mean=mean, e0_std=std)
+    else:
+        first = cfg.start
+        mean, std = first.e0_mean, first.e0_std
     if cfg.randomize.empty:
         machines = [spill_config]
         groups = [draw(seeds, spill_config, device=device)]

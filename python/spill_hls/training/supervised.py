@@ -14,6 +14,7 @@ import copy
 import math
 import time
 from dataclasses import asdict, dataclass, field
+from typing import Any
 
 import numpy as np
 import torch
@@ -106,6 +107,13 @@ def make_controller(
     raise ValueError(f"supervised training is for gru, tcn or observer-gru, not {kind!r}")
 
 
+def _network(ctrl: TorchController) -> dict[str, Any]:
+    """The hyperparameters that shape a controller's weights (an observer-gru's observer aside)."""
+    hp = dict(ctrl.hyperparameters())
+    hp.pop("observer", None)
+    return hp
+
+
 def train_supervised(
     cfg: SLConfig,
     spill_config: SpillConfig | None = None,
@@ -123,8 +131,9 @@ def train_supervised(
         from spill_hls.artifact import load_model_with_payload
 
         start_from = load_model_with_payload(cfg.init)[0]
-        if start_from.kind != ctrl.kind or start_from.hyperparameters() != ctrl.hyperparameters():
+        if start_from.kind != ctrl.kind or _network(start_from) != _network(ctrl):
             raise ValueError(f"--init {cfg.init} is a {start_from.summary()}, not this {ctrl.kind}")
+        # an observer-gru's residual may move to another observer (--base): only weights load
         ctrl.load_state_dict(start_from.state_dict())
     seeds = training_seeds(cfg.train_spills)
     val_seeds = validation_seeds(cfg.val_spills)
