@@ -322,8 +322,8 @@ def _observer_op(c: HarmonicObserver, b: _Builder) -> Observer:
     cfg, p = c.config, c.params
     if not c.hypotheses.fixed:
         raise SpillHlsError(
-            "cannot convert the self-calibrating observer (machine hypotheses) yet: only the fixed "
-            "observer (builtin:observer) has an FPGA kernel"
+            "cannot convert the self-calibrating observer (machine or line hypotheses) yet: only "
+            "the fixed observer (builtin:observer) has an FPGA kernel"
         )
     if cfg.slew is not None:
         raise SpillHlsError("cannot convert an observer built for a slew-limited supply (SpillConfig.slew)")
