@@ -13,7 +13,7 @@ import torch
 
 from spill_hls.artifact import load_model_with_payload, save_model
 from spill_hls.controllers import HarmonicObserver, ObserverParams, ObserverResidual, PIDController
-from spill_hls.controllers.observer import ObserverHypotheses
+from spill_hls.controllers.observer import ObserverHypotheses, line_grid
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillBatch, SpillConfig, SpillModel
 from spill_hls.sim.model import transit_cycle_system
@@ -185,6 +185,9 @@ def test_cli_train_evaluate_simulate_observer(tmp_path) -> None:
     first, back = load_model_with_payload(out)[0], load_model_with_payload(again)[0]
     assert back.params == first.params and back.hypotheses.line == (80.0, 100.0)
     assert back.hypotheses.latency == (0, 1) and "unmodelled line" in r.stdout
+    other = save_model(tmp_path / "l3.pt", HarmonicObserver(replace(CFG, latency=3)))
+    r = cli("train", "observer", "--init", str(other), "--rounds", "0", "-o", str(tmp_path / "o.pt"))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "latency differ" in r.stderr, r.stderr
     r = cli("train", "gru", "--init", str(out), "-o", str(tmp_path / "g.pt"))
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--init must be a gru model" in r.stderr
 
@@ -312,6 +315,12 @@ def test_line_hypotheses_find_a_line_the_model_lacks() -> None:
     assert posterior[1] + posterior[2] > 0.9, posterior
 
 
+def test_line_grid_skips_the_modelled_harmonics() -> None:
+    grid = line_grid(CFG, 20.0, 200.0, 20.0)
+    assert grid == (20.0, 40.0, 80.0, 100.0, 140.0, 160.0, 200.0)
+    HarmonicObserver(CFG, hypotheses=ObserverHypotheses(line=grid))  # every candidate accepted
+
+
 def test_line_hypotheses_round_trip_through_model_pt(tmp_path) -> None:
     hyp = ObserverHypotheses(latency=(0, 1), line=(80.0, 100.0), line_prior=0.2, line_bank=1)
     obs = HarmonicObserver(CFG, ObserverParams(bank=1), hypotheses=hyp)
@@ -422,3 +431,33 @@ def test_shipped_line_observer_is_the_self_calibrating_one_with_line_hypotheses(
     assert isinstance(ctl, ObserverResidual) and ctl.observer.hypotheses == obs.hypotheses
     assert "--base builtin:observer-adaptive-lines " in command
     assert "--init builtin:observer-adaptive-gru16 " in command
+
+
+def test_a_residual_moves_onto_another_observer_with_its_weights(tmp_path) -> None:
+    """train observer-gru --base B --init R: R's GRU weights on observer B (here: with lines)."""
+    from spill_hls.training.supervised import SLConfig, train_supervised
+
+    small = ObserverParams(bank=1)
+    res = ObserverResidual(HarmonicObserver(CFG, small), hidden=4)
+    init = save_model(tmp_path / "r.pt", res, {"method": "test"})
+    base = save_model(
+        tmp_path / "b.pt",
+        HarmonicObserver(CFG, small, hypotheses=ObserverHypotheses(line=(90.0,), line_bank=1)),
+    )
+    cfg = SLConfig(
+        kind="observer-gru",
+        hidden=4,
+        base=str(base),
+        init=str(init),
+        train_spills=2,
+        steps=1,
+        batch=2,
+        lr=1e-12,
+        val_spills=2,
+        truncate=5,
+        loss="sdf",
+    )
+    moved = train_supervised(cfg, progress=False).controller
+    assert moved.observer.hypotheses.line == (90.0,)
+    for name, w in res.state_dict().items():
+        assert torch.allclose(moved.state_dict()[name], w, atol=1e-9), name

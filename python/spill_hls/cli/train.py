@@ -331,14 +331,13 @@ def parse_hypotheses(spec: str | None):  # -> ObserverHypotheses
 
 def _line_grid(value: str) -> tuple[float, ...]:
     """line=LO:HI:STEP: every STEP Hz from LO to HI, skipping the nominal model's harmonics."""
+    from spill_hls.controllers.observer import line_grid
     from spill_hls.sim import SpillConfig
 
     lo, hi, step = (_number(v, "--hypotheses") for v in value.split(":"))
     if not (0 < lo <= hi and step > 0 and (hi - lo) / step <= 1000):
         raise SpillHlsError(f"--hypotheses: line=LO:HI:STEP needs 0 < LO <= HI and STEP > 0, got {value!r}")
-    grid = [lo + i * step for i in range(int((hi - lo) / step + 1e-9) + 1)]
-    modelled = SpillConfig().harmonics
-    return tuple(round(f, 6) for f in grid if all(abs(f - h) >= 1.0 for h in modelled))
+    return line_grid(SpillConfig(), lo, hi, step)
 
 
 def parse_randomize(spec: str | None, machines: int, train_spills: int):  # -> Randomization
@@ -388,6 +387,15 @@ def _check_models(args: argparse.Namespace) -> None:
         if init["kind"] != args.method:
             raise SpillHlsError(f"--init must be a {args.method} model, {args.init} is not")
         if args.method == "observer":
+            from spill_hls.sim import SpillConfig
+
+            theirs, nominal = SpillConfig(**init["hyperparameters"]["config"]), SpillConfig()
+            differ = [f for f in SpillConfig.field_names() if getattr(theirs, f) != getattr(nominal, f)]
+            if differ:
+                raise SpillHlsError(
+                    f"--init {args.init} was built for another SpillConfig ({', '.join(differ)} differ); "
+                    "train observer tunes for the nominal one"
+                )
             return
         size = init["hyperparameters"].get("channels" if args.method == "tcn" else "hidden")
         if size != args.hidden:

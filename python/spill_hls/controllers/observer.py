@@ -221,6 +221,17 @@ class ObserverHypotheses:
         return ObserverHypotheses(**{**asdict(self), **changes})
 
 
+#: a candidate line closer than this to a modelled harmonic is indistinguishable from it
+LINE_SEPARATION_HZ = 1.0
+
+
+def line_grid(cfg: SpillConfig, lo: float, hi: float, step: float) -> tuple[float, ...]:
+    """Candidate frequencies of an unmodelled line: every `step` Hz from `lo` to `hi`, skipping
+    those within LINE_SEPARATION_HZ of cfg's harmonics (ObserverHypotheses.line)."""
+    grid = [lo + i * step for i in range(int((hi - lo) / step + 1e-9) + 1)]
+    return tuple(round(f, 6) for f in grid if all(abs(f - h) >= LINE_SEPARATION_HZ for h in cfg.harmonics))
+
+
 def ripple_prior_std(cfg: SpillConfig, freqs: tuple[float, ...] | None = None) -> np.ndarray:
     """Prior std (A) of each cos and sin coefficient of the ripple lines (cfg.harmonics, or the
     lines at `freqs`), from the ripple law."""
@@ -323,9 +334,10 @@ class HarmonicObserver(TorchController):
         h, cfg = self.hypotheses, self.config
         out = []
         for f in h.line:
-            if any(abs(f - g) < 1.0 for g in cfg.harmonics) or f >= 0.5 / cfg.dt_sub:
+            if any(abs(f - g) < LINE_SEPARATION_HZ for g in cfg.harmonics) or f >= 0.5 / cfg.dt_sub:
                 raise ValueError(
-                    f"ObserverHypotheses.line: {f:g} Hz is within 1 Hz of a modelled harmonic or "
+                    f"ObserverHypotheses.line: {f:g} Hz is within {LINE_SEPARATION_HZ:g} Hz of a "
+                    f"modelled harmonic or "
                     f"above the sub-step Nyquist frequency ({0.5 / cfg.dt_sub:g} Hz)"
                 )
             member = HarmonicObserver(cfg, self.params.replace(bank=h.line_bank), self.clip)
