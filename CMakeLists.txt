@@ -6,11 +6,13 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 
 find_package(Python COMPONENTS Interpreter Development.Module REQUIRED)
 find_package(pybind11 CONFIG REQUIRED)
+find_package(Threads REQUIRED)
 
 # One extension module; each part of the C++ core registers its bindings in it.
 file(GLOB SPILL_HLS_BINDINGS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/bindings/*.cpp)
 pybind11_add_module(_core MODULE ${SPILL_HLS_BINDINGS})
 target_include_directories(_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp)
+target_link_libraries(_core PRIVATE Threads::Threads)  # the training kernels split sequences over threads
 # The emulator's list of ops, generated from the headers in cpp/emulator/ops/ (one per op).
 file(GLOB SPILL_HLS_OP_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/emulator/ops/*.hpp)
 set(SPILL_HLS_OPS_DIR ${CMAKE_CURRENT_SOURCE_DIR}/cpp/emulator/ops)
@@ -22,6 +24,10 @@ target_include_directories(_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 # and the HLS operators' do.
 target_include_directories(_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/hls_templates/firmware)
 target_compile_options(_core PRIVATE -O2 -ffp-contract=off)
+# The training kernels need not round as the csim does (they fit weights, tests compare them with
+# torch to float rounding): contraction and full vectorisation there.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/cpp/bindings/training.cpp
+  PROPERTIES COMPILE_OPTIONS "-O3;-ffp-contract=fast")
 # The version is written once (python/spill_hls/__init__.py); scikit-build-core hands it over.
 if(NOT DEFINED SKBUILD_PROJECT_VERSION)
   message(FATAL_ERROR "build the module through pip (scikit-build-core), which passes the version")

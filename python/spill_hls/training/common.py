@@ -53,3 +53,15 @@ def tune_threads() -> int:
     n = os.environ.get("SPILL_HLS_THREADS")
     torch.set_num_threads(max(1, int(n)) if n else 1)
     return torch.get_num_threads()
+
+
+def kernel_threads() -> int:
+    """Threads of the C++ training kernels: SPILL_HLS_KERNEL_THREADS if set, else the CPUs this
+    process may use (at most 8). Unlike the loop's small ops, they split whole sequences between
+    threads, so a second core nearly halves a teacher-forced step (bench/results/training_speed.md).
+    """
+    n = os.environ.get("SPILL_HLS_KERNEL_THREADS")
+    if n:
+        return max(1, int(n))
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return max(1, min(8, cpus))

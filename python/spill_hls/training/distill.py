@@ -24,7 +24,6 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 import torch
 from torch import nn
-from torch.func import functional_call
 from tqdm import tqdm
 
 from spill_hls.controllers import GRUController, HarmonicObserver, TCNController, limit_action
@@ -33,6 +32,7 @@ from spill_hls.sim import SpillBatch, SpillConfig, SpillModel
 from spill_hls.sim.sets import training_seeds, validation_seeds
 from spill_hls.training.common import TrainResult, seed_everything, tune_threads
 from spill_hls.training.evaluate import per_spill_sdf
+from spill_hls.training.gru_kernel import gru_sequence
 from spill_hls.training.observer_tune import Randomization, changed_fields
 from spill_hls.training.response import action_response
 from spill_hls.training.spills import draw, subset
@@ -188,7 +188,8 @@ def gru_sequence_actions(student: GRUController, errors: torch.Tensor, prev: tor
     """The GRU's actions over whole recorded sequences (B, T), in one fused GRU call.
 
     The same computation as T calls of `GRUController.step_error` with these inputs (the cell's
-    own parameters run through torch.nn.GRU, which shares GRUCell's equations and gate order).
+    own parameters through `gru_kernel.gru_sequence`: GRUCell's equations and gate order, the
+    C++ kernel on the CPU).
     The two bias-free embeddings and the cell's input weights are folded into one (3H, 2) matrix
     first (the same linear map, equal to float rounding): two thirds fewer multiplications.
     """
@@ -201,14 +202,7 @@ def gru_sequence_actions(student: GRUController, errors: torch.Tensor, prev: tor
         1,
     )  # (3H, 2)
     x = torch.stack([student.clamp_error(errors), prev], -1)  # (B, T, 2)
-    gru = nn.GRU(2, hid, batch_first=True).to(x)
-    params = {
-        "weight_ih_l0": w_in,
-        "weight_hh_l0": cell.weight_hh,
-        "bias_ih_l0": cell.bias_ih,
-        "bias_hh_l0": cell.bias_hh,
-    }
-    out, _ = functional_call(gru, params, (x,))
+    out = gru_sequence(x, w_in, cell.weight_hh, cell.bias_ih, cell.bias_hh)
     return student.head(out).squeeze(-1)
 
 

@@ -1,0 +1,303 @@
+// A GRU over whole sequences, forward and backward, for teacher-forced training on the CPU.
+//
+// torch.nn.GRU's gate order and equations (r, z, n), one layer, h_0 = 0. The input projection
+// gi = x W_ih^T + b_ih is computed outside (one large matrix product, as is the weight gradient
+// dW_hh = sum_t dgh_t^T h_{t-1}); this is only the part that must run tick by tick, written as
+// one loop per sample so that no per-tick framework call is paid (ATen's CPU GRU pays about a
+// dozen per tick forward and more backward: bench/results/training_speed.md).
+//
+// Float arithmetic here need not match any other code bit for bit (it trains weights; the
+// emulator and the csim are what must agree), so this header is compiled with contraction
+// and a polynomial exp; tests compare it with torch.nn.GRU to float rounding.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <functional>
+#include <thread>
+#include <vector>
+
+namespace spill_hls::training {
+
+/// kLanes floats, one per sequence advanced together (GCC/Clang vector extension: AVX on an
+/// AVX2 machine, two SSE halves on the x86-64 baseline).
+constexpr int kLanes = 8;
+typedef float v8f __attribute__((vector_size(4 * kLanes)));
+typedef int32_t v8i __attribute__((vector_size(4 * kLanes)));
+/// The same in memory that numpy allocated (aligned to its float only).
+typedef float v8u __attribute__((vector_size(4 * kLanes), aligned(4)));
+
+/// n lanes vectors in memory that std::allocator need not align beyond a float.
+class LaneBuffer {
+  public:
+    explicit LaneBuffer(int64_t n) : f_(static_cast<size_t>(n * kLanes)) {}
+    v8u* data() { return reinterpret_cast<v8u*>(f_.data()); }
+    v8u& operator[](int64_t i) { return data()[i]; }
+    void zero() { std::fill(f_.begin(), f_.end(), 0.0f); }
+
+  private:
+    std::vector<float> f_;
+};
+
+inline v8f splat(float x) { return v8f{} + x; }
+
+/// exp(x) to about 2 ulp on [-87, 88], lane by lane and branch-free (Cephes expf).
+inline v8f fast_exp(v8f x) {
+    x = x < -87.0f ? splat(-87.0f) : x;
+    x = x > 88.0f ? splat(88.0f) : x;
+    const v8f magic = splat(12582912.0f);  // 1.5 * 2^23: adding it rounds to the nearest integer
+    const v8f n = (x * 1.44269504f + magic) - magic;
+    v8f r = x - n * 0.693145752f;  // Cody-Waite: ln 2 in two parts
+    r = r - n * 1.42860677e-6f;
+    v8f p = splat(1.98756912e-4f);  // exp(r) on [-ln2/2, ln2/2], degree 6
+    p = p * r + 1.39819995e-3f;
+    p = p * r + 8.33345205e-3f;
+    p = p * r + 4.16657962e-2f;
+    p = p * r + 1.66666657e-1f;
+    p = p * r + 5.00000012e-1f;
+    p = p * r * r + r + 1.0f;
+    const v8i e = (__builtin_convertvector(n, v8i) + 127) << 23;
+    return p * reinterpret_cast<const v8f&>(e);
+}
+
+inline v8f sigmoid(v8f x) { return 1.0f / (1.0f + fast_exp(-x)); }
+/// tanh(x) = 1 - 2 / (1 + exp(2x)): no cancellation for large |x|, about 1e-7 absolute near 0.
+inline v8f fast_tanh(v8f x) { return 1.0f - 2.0f / (1.0f + fast_exp(2.0f * x)); }
+
+/// Sizes of one call: B sequences of T ticks, I inputs, H hidden units.
+struct GruShape {
+    int64_t B, T, I, H;
+};
+
+/// torch.nn.GRU's parameters of one layer: w_ih (3H, I), w_hh (3H, H), b_ih and b_hh (3H).
+struct GruWeights {
+    const float *w_ih, *w_hh, *b_ih, *b_hh;
+};
+
+/// Their gradients, same shapes.
+struct GruGrads {
+    float *w_ih, *w_hh, *b_ih, *b_hh;
+};
+
+/// Floats of the forward's cache: per block of kLanes sequences and tick, r, z, n, the
+/// recurrent part of n's pre-activation (W_hn h + b_hn) and h, each H x kLanes.
+inline int64_t gru_cache_size(const GruShape& s) {
+    return (s.B + kLanes - 1) / kLanes * s.T * 5 * s.H * kLanes;
+}
+
+/// y[j] = init[j] + sum_k a[j * a_row + k * a_col] x[k] for j < m, k < n, over kLanes lanes;
+/// four rows at a time, so that four independent accumulator chains hide the multiply-add latency.
+inline void lanes_matvec(int64_t m, int64_t n, const float* a, int64_t a_row, int64_t a_col, const v8u* x,
+                         const v8u* init, v8u* y) {
+    int64_t j = 0;
+    for (; j + 4 <= m; j += 4) {
+        v8f y0 = init[j], y1 = init[j + 1], y2 = init[j + 2], y3 = init[j + 3];
+        const float* a0 = a + j * a_row;
+        for (int64_t k = 0; k < n; ++k) {
+            const v8f xk = x[k];
+            const float* ak = a0 + k * a_col;
+            y0 += ak[0] * xk;
+            y1 += ak[a_row] * xk;
+            y2 += ak[2 * a_row] * xk;
+            y3 += ak[3 * a_row] * xk;
+        }
+        y[j] = y0, y[j + 1] = y1, y[j + 2] = y2, y[j + 3] = y3;
+    }
+    for (; j < m; ++j) {
+        v8f acc = init[j];
+        for (int64_t k = 0; k < n; ++k) acc += a[j * a_row + k * a_col] * x[k];
+        y[j] = acc;
+    }
+}
+
+/// acc[j * n + k] += u[j] v[k] lane by lane (a rank-1 update of per-lane weight gradients).
+inline void lanes_outer(int64_t m, int64_t n, const v8u* u, const v8u* v, v8u* acc) {
+    for (int64_t j = 0; j < m; ++j) {
+        const v8f uj = u[j];
+        v8u* row = acc + j * n;
+        for (int64_t k = 0; k < n; ++k) row[k] += uj * v[k];
+    }
+}
+
+/// Sum over the lanes of each accumulator into out (the per-lane gradients of one parameter).
+inline void reduce_lanes(int64_t n, const v8u* acc, float* out) {
+    for (int64_t i = 0; i < n; ++i) {
+        float sum = 0.0f;
+        for (int l = 0; l < kLanes; ++l) sum += acc[i][l];
+        out[i] = sum;
+    }
+}
+
+/// Gather tick t of kLanes sequences (lanes past B zero) from a (B, T, n) array: dst[k][l].
+inline void gather_tick(const float* src, int64_t b0, int64_t lanes, int64_t t, int64_t T, int64_t n,
+                        v8u* dst) {
+    for (int64_t l = 0; l < lanes; ++l) {
+        const float* row = src + ((b0 + l) * T + t) * n;
+        for (int64_t k = 0; k < n; ++k) dst[k][l] = row[k];
+    }
+}
+
+/// acc[j * n + k] += sum_c u[c * m + j] v[c * n + k] lane by lane, over C ticks: the weight
+/// gradient of a chunk of ticks, summed in registers (2 x 4 tiles) before memory is touched.
+inline void lanes_outer_chunk(int64_t C, int64_t m, int64_t n, const v8u* u, const v8u* v, v8u* acc) {
+    int64_t j = 0;
+    for (; j + 2 <= m; j += 2) {
+        int64_t k = 0;
+        for (; k + 4 <= n; k += 4) {
+            v8f a0{}, a1{}, a2{}, a3{}, b0{}, b1{}, b2{}, b3{};
+            for (int64_t c = 0; c < C; ++c) {
+                const v8f u0 = u[c * m + j], u1 = u[c * m + j + 1];
+                const v8u* vc = v + c * n + k;
+                const v8f v0 = vc[0], v1 = vc[1], v2 = vc[2], v3 = vc[3];
+                a0 += u0 * v0, a1 += u0 * v1, a2 += u0 * v2, a3 += u0 * v3;
+                b0 += u1 * v0, b1 += u1 * v1, b2 += u1 * v2, b3 += u1 * v3;
+            }
+            v8u* r0 = acc + j * n + k;
+            v8u* r1 = r0 + n;
+            r0[0] += a0, r0[1] += a1, r0[2] += a2, r0[3] += a3;
+            r1[0] += b0, r1[1] += b1, r1[2] += b2, r1[3] += b3;
+        }
+        for (; k < n; ++k)
+            for (int64_t c = 0; c < C; ++c)
+                acc[j * n + k] += u[c * m + j] * v[c * n + k],
+                    acc[(j + 1) * n + k] += u[c * m + j + 1] * v[c * n + k];
+    }
+    for (; j < m; ++j)
+        for (int64_t k = 0; k < n; ++k)
+            for (int64_t c = 0; c < C; ++c) acc[j * n + k] += u[c * m + j] * v[c * n + k];
+}
+
+/// Ticks whose weight-gradient terms are summed together (lanes_outer_chunk).
+constexpr int64_t kChunk = 16;
+
+/// The forward over blocks [blk0, blk1) of kLanes sequences (one thread's share).
+__attribute__((target_clones("arch=x86-64-v3", "default"), flatten)) inline void gru_forward_blocks(
+    const GruShape& s, const float* x, const GruWeights& w, float* hs, float* cache, int64_t blk0,
+    int64_t blk1) {
+    const int64_t H = s.H, G = 3 * H;
+    LaneBuffer h(H), xt(s.I), g(G), gh(G), b_ih(G), b_hh(G);
+    for (int64_t j = 0; j < G; ++j) b_ih[j] = splat(w.b_ih[j]), b_hh[j] = splat(w.b_hh[j]);
+    for (int64_t blk = blk0; blk < blk1; ++blk) {
+        const int64_t b0 = blk * kLanes, lanes = std::min<int64_t>(kLanes, s.B - b0);
+        h.zero();
+        xt.zero();  // lanes past B stay zero
+        for (int64_t t = 0; t < s.T; ++t) {
+            v8u* c = reinterpret_cast<v8u*>(cache) + (blk * s.T + t) * 5 * H;
+            gather_tick(x, b0, lanes, t, s.T, s.I, xt.data());
+            lanes_matvec(G, s.I, w.w_ih, s.I, 1, xt.data(), b_ih.data(), g.data());  // W_ih x + b_ih
+            lanes_matvec(G, H, w.w_hh, H, 1, h.data(), b_hh.data(), gh.data());      // W_hh h + b_hh
+            for (int64_t i = 0; i < H; ++i) {
+                const v8f r = sigmoid(g[i] + gh[i]);
+                const v8f z = sigmoid(g[H + i] + gh[H + i]);
+                const v8f n = fast_tanh(g[2 * H + i] + r * gh[2 * H + i]);
+                h[i] = (1.0f - z) * n + z * h[i];
+                c[i] = r, c[H + i] = z, c[2 * H + i] = n, c[3 * H + i] = gh[2 * H + i], c[4 * H + i] = h[i];
+            }
+            for (int64_t l = 0; l < lanes; ++l) {
+                float* dst = hs + ((b0 + l) * s.T + t) * H;
+                for (int64_t k = 0; k < H; ++k) dst[k] = h[k][l];
+            }
+        }
+    }
+}
+
+/// Per-lane weight-gradient sums of one thread's blocks.
+struct LaneGrads {
+    LaneBuffer w_ih, w_hh, b_ih, b_hh;
+    explicit LaneGrads(const GruShape& s)
+        : w_ih(3 * s.H * s.I), w_hh(3 * s.H * s.H), b_ih(3 * s.H), b_hh(3 * s.H) {}
+};
+
+/// The backward over blocks [blk0, blk1): dx for their sequences, their weight gradients into acc.
+__attribute__((target_clones("arch=x86-64-v3", "default"), flatten)) inline void gru_backward_blocks(
+    const GruShape& s, const float* dhs, const float* x, const float* cache, const GruWeights& w, float* dx,
+    LaneGrads& acc, int64_t blk0, int64_t blk1) {
+    const int64_t H = s.H, G = 3 * H, I = s.I;
+    LaneBuffer dh(H), carry(H), d(H), dxt(I), zero(std::max(H, I)), dgi(G);
+    LaneBuffer dgh(kChunk * G), prev(kChunk * H), xt(kChunk * I), gi(kChunk * G);  // a chunk of ticks
+    for (int64_t blk = blk0; blk < blk1; ++blk) {
+        const int64_t b0 = blk * kLanes, lanes = std::min<int64_t>(kLanes, s.B - b0);
+        dh.zero();
+        d.zero();  // lanes past B stay zero: no gradient flows there
+        xt.zero();
+        int64_t filled = 0;
+        for (int64_t t = s.T - 1; t >= 0; --t) {
+            const v8u* c = reinterpret_cast<const v8u*>(cache) + (blk * s.T + t) * 5 * H;
+            v8u* u = dgh.data() + filled * G;
+            v8u* hp = prev.data() + filled * H;
+            v8u* xc = xt.data() + filled * I;
+            gather_tick(dhs, b0, lanes, t, s.T, H, d.data());
+            gather_tick(x, b0, lanes, t, s.T, I, xc);
+            for (int64_t i = 0; i < H; ++i) hp[i] = t > 0 ? v8f(c[i - H]) : v8f{};  // h_{t-1}
+            for (int64_t i = 0; i < H; ++i) {
+                const v8f r = c[i], z = c[H + i], n = c[2 * H + i], ghn = c[3 * H + i];
+                const v8f dt = dh[i] + d[i];
+                const v8f dan = dt * (1.0f - z) * (1.0f - n * n);
+                const v8f daz = dt * (hp[i] - n) * z * (1.0f - z);
+                const v8f dar = dan * ghn * r * (1.0f - r);
+                dgi[i] = dar, dgi[H + i] = daz, dgi[2 * H + i] = dan;
+                u[i] = dar, u[H + i] = daz, u[2 * H + i] = dan * r;
+                carry[i] = dt * z;
+            }
+            std::copy(dgi.data(), dgi.data() + G, gi.data() + filled * G);
+            for (int64_t j = 0; j < G; ++j) acc.b_hh[j] += u[j], acc.b_ih[j] += dgi[j];
+            lanes_matvec(I, G, w.w_ih, 1, I, dgi.data(), zero.data(), dxt.data());  // dx = W_ih^T dgi
+            for (int64_t l = 0; l < lanes; ++l) {
+                float* dst = dx + ((b0 + l) * s.T + t) * I;
+                for (int64_t m = 0; m < I; ++m) dst[m] = dxt[m][l];
+            }
+            lanes_matvec(H, G, w.w_hh, 1, H, u, carry.data(), dh.data());  // z dh + W_hh^T dgh
+            if (++filled == kChunk || t == 0) {
+                lanes_outer_chunk(filled, G, H, dgh.data(), prev.data(), acc.w_hh.data());  // dgh h_{t-1}^T
+                lanes_outer_chunk(filled, G, I, gi.data(), xt.data(), acc.w_ih.data());     // dgi x_t^T
+                filled = 0;
+            }
+        }
+    }
+}
+
+/// Blocks of kLanes sequences in B, and the first block of thread i of n.
+inline int64_t gru_blocks(const GruShape& s) { return (s.B + kLanes - 1) / kLanes; }
+inline int64_t first_block(const GruShape& s, int i, int n) { return gru_blocks(s) * i / n; }
+
+/// Forward from h_0 = 0. x (B, T, I) -> hs (B, T, H) and the cache for the backward
+/// (gru_cache_size floats, an internal layout); the sequences split over `threads` threads.
+inline void gru_forward(const GruShape& s, const float* x, const GruWeights& w, float* hs, float* cache,
+                        int threads = 1) {
+    const int n = static_cast<int>(std::max<int64_t>(1, std::min<int64_t>(threads, gru_blocks(s))));
+    std::vector<std::thread> pool;
+    for (int i = 1; i < n; ++i)
+        pool.emplace_back(gru_forward_blocks, std::cref(s), x, std::cref(w), hs, cache, first_block(s, i, n),
+                          first_block(s, i + 1, n));
+    gru_forward_blocks(s, x, w, hs, cache, 0, first_block(s, 1, n));
+    for (auto& th : pool) th.join();
+}
+
+/// Backward through the whole sequences. dhs (B, T, H): the loss's gradient on every output;
+/// x and the cache as the forward had them. Writes dx (B, T, I) and the weights' gradients.
+inline void gru_backward(const GruShape& s, const float* dhs, const float* x, const float* cache,
+                         const GruWeights& w, float* dx, const GruGrads& grad, int threads = 1) {
+    const int n = static_cast<int>(std::max<int64_t>(1, std::min<int64_t>(threads, gru_blocks(s))));
+    std::vector<LaneGrads> acc;
+    for (int i = 0; i < n; ++i) acc.emplace_back(s);
+    std::vector<std::thread> pool;
+    for (int i = 1; i < n; ++i)
+        pool.emplace_back(gru_backward_blocks, std::cref(s), dhs, x, cache, std::cref(w), dx,
+                          std::ref(acc[i]), first_block(s, i, n), first_block(s, i + 1, n));
+    gru_backward_blocks(s, dhs, x, cache, w, dx, acc[0], 0, first_block(s, 1, n));
+    for (auto& th : pool) th.join();
+    for (int i = 1; i < n; ++i) {  // fixed order: the sums do not depend on thread timing
+        const int64_t G = 3 * s.H;
+        for (int64_t j = 0; j < G * s.I; ++j) acc[0].w_ih[j] += acc[i].w_ih[j];
+        for (int64_t j = 0; j < G * s.H; ++j) acc[0].w_hh[j] += acc[i].w_hh[j];
+        for (int64_t j = 0; j < G; ++j) acc[0].b_ih[j] += acc[i].b_ih[j], acc[0].b_hh[j] += acc[i].b_hh[j];
+    }
+    reduce_lanes(3 * s.H * s.I, acc[0].w_ih.data(), grad.w_ih);
+    reduce_lanes(3 * s.H * s.H, acc[0].w_hh.data(), grad.w_hh);
+    reduce_lanes(3 * s.H, acc[0].b_ih.data(), grad.b_ih);
+    reduce_lanes(3 * s.H, acc[0].b_hh.data(), grad.b_hh);
+}
+
+}  // namespace spill_hls::training
