@@ -9,6 +9,7 @@ backward (bench/results/training_speed.md). Elsewhere (CUDA, float64) it is torc
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import torch
@@ -20,8 +21,10 @@ from spill_hls.training.common import kernel_threads
 
 
 def kernel_applies(x: torch.Tensor) -> bool:
-    """Whether the C++ kernel runs for this input (CPU float32); otherwise torch.nn.GRU does."""
-    return x.device.type == "cpu" and x.dtype == torch.float32
+    """Whether the C++ kernel runs for this input: CPU float32, unless SPILL_HLS_GRU_KERNEL=0
+    (torch.nn.GRU then, as on CUDA and in float64)."""
+    enabled = os.environ.get("SPILL_HLS_GRU_KERNEL", "1") != "0"
+    return enabled and x.device.type == "cpu" and x.dtype == torch.float32
 
 
 def _arrays(*tensors: torch.Tensor) -> list[Any]:
