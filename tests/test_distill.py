@@ -7,7 +7,7 @@ from dataclasses import replace
 import pytest
 import torch
 
-from spill_hls.artifact import save_model
+from spill_hls.artifact import load_model, save_model
 from spill_hls.controllers import GRUController, HarmonicObserver, ObserverParams, TCNController
 from spill_hls.loop import run_loop
 from spill_hls.sim.sets import training_seeds
@@ -48,6 +48,19 @@ def test_teacher_labels_equal_the_teacher_alone_when_it_acts() -> None:
     with torch.no_grad():
         alone = run_loop(HarmonicObserver(params=ObserverParams(bank=1)), spills).action
     assert torch.allclose(labels, alone, atol=1e-3)  # the float32 rounding of the applied action
+
+
+def test_residual_teacher_labels_equal_it_alone_when_it_acts() -> None:
+    """The observer with its residual GRU proposes, then commits what was applied: at beta = 1
+    its labels are its own closed loop, so it can teach a student in its place."""
+    spills = draw(training_seeds(3))
+    teacher = load_model("builtin:observer-gru16")
+    _, _, labels = shadow_rollout(GRUController(hidden=4), teacher, spills, 1.0)
+    with torch.no_grad():
+        alone = run_loop(load_model("builtin:observer-gru16"), spills).action
+    assert torch.allclose(labels, alone, atol=1e-3)
+    _, _, half = shadow_rollout(GRUController(hidden=4), teacher, spills, 0.5)
+    assert not torch.allclose(half, alone, atol=1e-2)  # a student acting changes what it labels
 
 
 def test_distill_runs_and_records(tmp_path) -> None:

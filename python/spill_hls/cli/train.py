@@ -111,8 +111,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--teacher",
         default=None,
         metavar="MODEL",
-        help="gru/tcn: distil from this observer (DAgger, --rounds rounds) instead of "
-        "backpropagation through the loop",
+        help="gru/tcn: distil from this observer, or observer with its residual GRU (observer-gru), "
+        "(DAgger, --rounds rounds) instead of backpropagation through the loop",
     )
     p.add_argument(
         "--init",
@@ -378,8 +378,8 @@ def _check_models(args: argparse.Namespace) -> None:
     if args.teacher is not None:
         if args.method not in ("gru", "tcn"):
             raise SpillHlsError("--teacher is for gru or tcn (distillation from an observer)")
-        if read_artifact(args.teacher)["kind"] != "observer":
-            raise SpillHlsError(f"--teacher must be an observer model, {args.teacher} is not")
+        if read_artifact(args.teacher)["kind"] not in ("observer", "observer-gru"):
+            raise SpillHlsError(f"--teacher must be an observer or observer-gru model, {args.teacher} is not")
     if args.init is not None:
         if args.method not in ("gru", "tcn", "observer-gru", "observer") or args.teacher is not None:
             raise SpillHlsError("--init is for observer, or for gru, tcn or observer-gru through the loop")

@@ -54,14 +54,28 @@ class ObserverResidual(TorchController):
         self._prev = torch.zeros(batch, device=device, dtype=dtype)
 
     def step_error(self, e: torch.Tensor) -> torch.Tensor:
-        base = self.observer.propose(e + 1.0).to(e.dtype)
-        x = torch.stack([e, base / ACTION_SCALE, self._prev / ACTION_SCALE], -1)
-        self._h = self.cell(self.embed(x), self._h)
-        a = base + self.head(self._h).squeeze(-1)
-        applied = limit_action(a, self.clip)
-        self.observer.commit(applied)
-        self._prev = applied
+        a = self.propose(e + 1.0, keep_graph=True)
+        self.commit(a)
         return a
+
+    def propose(self, s: torch.Tensor, keep_graph: bool = False) -> torch.Tensor:
+        """The action for the newest sample s_k, the observer's plus the network's correction.
+
+        Call `commit` with the action actually applied before the next sample (as for the
+        observer): so the residual controller can teach a student that acts in its place.
+        """
+        e = s - 1.0
+        base = self.observer.propose(s).to(s.dtype)
+        x = torch.stack([e, base / ACTION_SCALE, self._prev / ACTION_SCALE], -1)
+        self._pending = self.cell(self.embed(x), self._h)
+        a = base + self.head(self._pending).squeeze(-1)
+        return a if keep_graph else a.detach()
+
+    def commit(self, applied: torch.Tensor) -> None:
+        """Advance the observer and the network with the action applied to the plant."""
+        applied = limit_action(applied, self.clip)
+        self.observer.commit(applied)
+        self._h, self._prev = self._pending, applied
 
     def hyperparameters(self) -> dict[str, Any]:
         obs = self.observer.hyperparameters()

@@ -1,4 +1,5 @@
-"""Distilling the harmonic observer into a GRU or a TCN: DAgger with the observer as teacher.
+"""Distilling the harmonic observer into a GRU or a TCN: DAgger with the observer (or the
+observer with its residual GRU) as teacher.
 
 Each round rolls the current policy out in the closed loop on training spills (a mix of teacher
 and student: beta of the teacher's action, decaying to 0, so later rounds are the student's own
@@ -6,9 +7,10 @@ trajectories) while the teacher shadows it: it reads the same samples and replay
 actually applied, so its label is what the observer would do from *this* history. The student
 is then fitted to all labels gathered so far with its whole 430-tick sequence at once
 (teacher-forced: the inputs are the recorded errors and applied actions), which runs the GRU as
-one fused torch.nn.GRU call (the TCN as one causal convolution per layer) instead of 430 steps
-and a spill model. The fit is measured where it matters: by the intensity error the student's
-action error causes, through the model's impulse response (`response_loss`). The previous-action
+one call of the C++ sequence GRU (training.gru_kernel; the TCN as one causal convolution per
+layer) instead of 430 steps and a spill model. The fit is measured where it matters: by the
+intensity error the student's action error causes, through the model's impulse response
+(`response_loss`). The previous-action
 input gets noise during fitting, so the student cannot just copy it (the failure of plain
 behaviour cloning in the review). The result can be fine-tuned through the loop on 1 - SDF
 (`train gru --init`).
@@ -28,6 +30,7 @@ from tqdm import tqdm
 
 from spill_hls.controllers import GRUController, HarmonicObserver, TCNController, limit_action
 from spill_hls.controllers.base import TorchController
+from spill_hls.controllers.residual import ObserverResidual
 from spill_hls.sim import SpillBatch, SpillConfig, SpillModel
 from spill_hls.sim.sets import training_seeds, validation_seeds
 from spill_hls.training.common import TrainResult, seed_everything, tune_threads
@@ -36,6 +39,10 @@ from spill_hls.training.gru_kernel import gru_sequence
 from spill_hls.training.observer_tune import Randomization, changed_fields
 from spill_hls.training.response import action_response
 from spill_hls.training.spills import draw, subset
+
+#: What can teach: the observer, and the observer with its residual network (both propose an
+#: action for a sample and then commit the one applied, so they can shadow a student).
+TEACHERS = (HarmonicObserver, ObserverResidual)
 
 #: The kinds of student a teacher can be distilled into.
 STUDENTS = ("gru", "tcn")
@@ -136,7 +143,7 @@ def response_loss(
 
 @torch.no_grad()
 def shadow_rollout(
-    student: TorchController, teacher: HarmonicObserver, spills: SpillBatch, beta: float
+    student: TorchController, teacher: HarmonicObserver | ObserverResidual, spills: SpillBatch, beta: float
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Run beta * teacher + (1 - beta) * student in the loop; the teacher labels every tick.
 
@@ -219,8 +226,8 @@ def distill(
     tune_threads()
     device = torch.device(device)
     gen = seed_everything(cfg.seed)
-    teacher = load_model_with_payload(cfg.teacher)[0]
-    if not isinstance(teacher, HarmonicObserver):
+    teacher = load_model_with_payload(cfg.teacher)[0].eval()
+    if not isinstance(teacher, TEACHERS):
         raise ValueError(f"the teacher must be an observer model, {cfg.teacher} is a {teacher.kind}")
     student = make_student(cfg).to(device)
     if isinstance(student, GRUController):
@@ -242,7 +249,8 @@ def distill(
     if not cfg.randomize.empty:
         if cfg.train_spills < len(machines):
             raise ValueError(f"{cfg.train_spills} training spills cannot go to {len(machines)} machines")
-        teacher.strict = False  # the randomised machines differ from its model on purpose
+        observer = teacher if isinstance(teacher, HarmonicObserver) else teacher.observer
+        observer.strict = False  # the randomised machines differ from its model on purpose
     groups = [
         draw(part.tolist(), m, device=device)
         for part, m in zip(np.array_split(np.asarray(seeds), len(machines)), machines, strict=True)
