@@ -10,9 +10,8 @@ is then fitted to all labels gathered so far with its whole 430-tick sequence at
 one call of the C++ sequence GRU (training.gru_kernel; the TCN as one causal convolution per
 layer) instead of 430 steps and a spill model. The fit is measured where it matters: by the
 intensity error the student's action error causes, through the model's impulse response
-(`response_loss`). The previous-action
-input gets noise during fitting, so the student cannot just copy it (the failure of plain
-behaviour cloning in the review). The result can be fine-tuned through the loop on 1 - SDF
+(`response_loss`). The previous-action input gets noise during fitting, so the student cannot
+just copy it (the failure of plain behaviour cloning in the review). The result can be fine-tuned through the loop on 1 - SDF
 (`train gru --init`).
 """
 
