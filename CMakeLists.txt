@@ -27,7 +27,7 @@ target_compile_options(_core PRIVATE -O2 -ffp-contract=off)
 # The training kernels need not round as the csim does (they fit weights, tests compare them with
 # torch to float rounding): contraction and full vectorisation there.
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/cpp/bindings/training.cpp
-  PROPERTIES COMPILE_OPTIONS "-O3;-ffp-contract=fast")
+  PROPERTIES COMPILE_OPTIONS "-O3;-ffp-contract=fast;-Wno-psabi")
 # The version is written once (python/spill_hls/__init__.py); scikit-build-core hands it over.
 if(NOT DEFINED SKBUILD_PROJECT_VERSION)
   message(FATAL_ERROR "build the module through pip (scikit-build-core), which passes the version")
