@@ -22,6 +22,14 @@
 
 namespace spill_hls::training {
 
+/// Each kernel is built for x86-64-v3 (AVX2 + FMA) and for the baseline, picked when the module
+/// loads; SPILL_HLS_NO_CLONES builds only for the compiler's target (to check the baseline path).
+#if defined(SPILL_HLS_NO_CLONES)
+#define SPILL_HLS_KERNEL __attribute__((flatten))
+#else
+#define SPILL_HLS_KERNEL __attribute__((target_clones("arch=x86-64-v3", "default"), flatten))
+#endif
+
 /// kLanes floats (GCC/Clang vector extension: AVX on an AVX2 machine, two SSE halves on the
 /// x86-64 baseline), kPack of them per block of kBlock sequences.
 constexpr int kLanes = 8;
@@ -191,9 +199,8 @@ inline void scatter_tick(const v8u* src, int64_t b0, int64_t seqs, int64_t t, in
 constexpr int64_t kChunk = 16;
 
 /// The forward over blocks [blk0, blk1) (one thread's share).
-__attribute__((target_clones("arch=x86-64-v3", "default"), flatten)) inline void gru_forward_blocks(
-    const GruShape& s, const float* x, const GruWeights& w, float* hs, float* cache, int64_t blk0,
-    int64_t blk1) {
+SPILL_HLS_KERNEL inline void gru_forward_blocks(const GruShape& s, const float* x, const GruWeights& w,
+                                                float* hs, float* cache, int64_t blk0, int64_t blk1) {
     const int64_t H = s.H, G = 3 * H, HP = H * kPack;  // HP: vectors of H values per sequence
     LaneBuffer h(H), xt(s.I), g(G), gh(G), b_ih(G), b_hh(G);
     for (int64_t j = 0; j < G * kPack; ++j)
@@ -228,9 +235,9 @@ struct BlockGrads {
 };
 
 /// The backward over blocks [blk0, blk1): dx for their sequences, their weight gradients into acc.
-__attribute__((target_clones("arch=x86-64-v3", "default"), flatten)) inline void gru_backward_blocks(
-    const GruShape& s, const float* dhs, const float* x, const float* cache, const GruWeights& w, float* dx,
-    BlockGrads& acc, int64_t blk0, int64_t blk1) {
+SPILL_HLS_KERNEL inline void gru_backward_blocks(const GruShape& s, const float* dhs, const float* x,
+                                                 const float* cache, const GruWeights& w, float* dx,
+                                                 BlockGrads& acc, int64_t blk0, int64_t blk1) {
     const int64_t H = s.H, G = 3 * H, I = s.I, HP = H * kPack;
     LaneBuffer dh(H), carry(H), d(H), dxt(I), zero(std::max(H, I)), dgi(G);
     LaneBuffer dgh(kChunk * G), prev(kChunk * H), xt(kChunk * I), gi(kChunk * G);  // a chunk of ticks
