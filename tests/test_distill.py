@@ -209,3 +209,18 @@ def test_train_tcn_takes_dilations_up_to_a_spill(capsys, tmp_path) -> None:
     for teacher in ([], ["--teacher", "builtin:observer"]):  # a TCN's channels, both recipes
         line = one_error_line(capsys, "train", "tcn", "--hidden", "300", *teacher, "-o", str(out))
         assert "tcn with --hidden 300: channels in [1, 256]" in line
+
+
+def test_fine_tune_keeps_its_start_when_no_step_validates_better(tmp_path) -> None:
+    """A fine-tune (--init) validates its start first: a run that only makes the network worse
+    (here a learning rate that wrecks it) returns the start's weights, not the least bad step's."""
+    from spill_hls.training.supervised import SLConfig, train_supervised
+
+    torch.manual_seed(0)
+    start = save_model(tmp_path / "s.pt", GRUController(hidden=4))
+    cfg = SLConfig(hidden=4, train_spills=4, steps=2, batch=4, lr=10.0, val_spills=4, val_every=1, loss="sdf")
+    res = train_supervised(replace(cfg, init=str(start)), progress=False)
+    assert res.history[0] == {"step": 0, "val_sdf": res.provenance["validation_sdf"]}
+    assert res.provenance["best_step"] == 0
+    for name, value in load_model(start).state_dict().items():
+        assert torch.equal(res.controller.state_dict()[name], value), name

@@ -11,8 +11,8 @@ one call of the C++ sequence GRU (training.gru_kernel; the TCN as one causal con
 layer) instead of 430 steps and a spill model. The fit is measured where it matters: by the
 intensity error the student's action error causes, through the model's impulse response
 (`response_loss`). The previous-action input gets noise during fitting, so the student cannot
-just copy it (the failure of plain behaviour cloning in the review). The result can be fine-tuned through the loop on 1 - SDF
-(`train gru --init`).
+just copy it (the failure of plain behaviour cloning in the review). The result can be
+fine-tuned through the loop on 1 - SDF (`train gru --init`).
 """
 
 from __future__ import annotations

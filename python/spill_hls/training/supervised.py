@@ -173,6 +173,9 @@ def train_supervised(
         total=total, desc=f"{cfg.kind}{cfg.hidden} n={cfg.train_spills}", disable=not progress, leave=False
     )
     step = skipped = 0
+    if cfg.init is not None:  # a fine-tune keeps its start unless a step validates better
+        best_sdf, best_state = validate(), copy.deepcopy(ctrl.state_dict())
+        history.append({"step": 0, "val_sdf": best_sdf})
     for step in range(1, total + 1):
         g = (step - 1) % len(groups)  # one machine's spills per step, in turn
         train, order, size = groups[g], orders[g], groups[g].size
