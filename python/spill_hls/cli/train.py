@@ -68,7 +68,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="observer: passes of the coordinate search over its constants (2; 0 keeps the "
         "start's, for instance --init's); "
-        "gru/tcn --teacher: DAgger rounds (8)",
+        "gru/tcn --teacher: DAgger rounds (12)",
     )
     p.add_argument(
         "--val-spills",

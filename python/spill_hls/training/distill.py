@@ -54,7 +54,8 @@ class DistillConfig:
     kind: str = "gru"  #: the student: gru or tcn
     hidden: int = 64  #: GRU hidden size (TCN: channels)
     train_spills: int = 1000
-    rounds: int = 8  #: DAgger rounds (rollout + fit)
+    #: DAgger rounds (rollout + fit); 12 gained a GRU-16 0.012 over 8, and past 10 nothing
+    rounds: int = 12
     spills_per_round: int = 250  #: rollout spills per round, cycling through the training set
     beta: float = 0.5  #: teacher share of the applied action in round 1, then x0.5
     epochs: int = 20  #: passes over the gathered data per round
