@@ -1,4 +1,4 @@
-"""`spill-hls train METHOD`: train or tune a controller (PID, GRU, TCN, observer) through the spill model."""
+"""`spill-hls train METHOD`: train or tune a controller (PID, GRU, TCN, LRU, observer) through the model."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import shlex
 from spill_hls.errors import SpillHlsError
 from spill_hls.outputs import check_output_file
 
-METHODS = ("pid-grid", "pid-gd", "gru", "tcn", "observer", "observer-gru")
+METHODS = ("pid-grid", "pid-gd", "gru", "tcn", "lru", "observer", "observer-gru")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -20,7 +20,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description=__doc__,
     )
     p.add_argument("method", choices=METHODS)
-    p.add_argument("--hidden", type=int, default=16, help="GRU hidden size / TCN channels (16)")
+    p.add_argument(
+        "--hidden", type=int, default=16, help="GRU hidden size / TCN channels / LRU readout width (16)"
+    )
     p.add_argument("--train-spills", type=int, default=100, help="training set size (100)")
     p.add_argument("--clip", type=float, default=None, help="action clip in A (default none)")
     p.add_argument(
@@ -111,7 +113,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--teacher",
         default=None,
         metavar="MODEL",
-        help="gru/tcn: distil from this observer, or observer with its residual GRU (observer-gru), "
+        help="gru/tcn/lru: distil from this observer, or observer with its residual GRU (observer-gru), "
         "(DAgger, --rounds rounds) instead of backpropagation through the loop",
     )
     p.add_argument(
@@ -140,7 +142,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def command_line(args: argparse.Namespace) -> str:
     """The canonical command that reproduces this training (recorded in the provenance)."""
     parts = ["spill-hls", "train", args.method]
-    if args.method in ("gru", "tcn", "observer-gru"):
+    if args.method in ("gru", "tcn", "lru", "observer-gru"):
         parts += ["--hidden", str(args.hidden)]
     if args.method == "observer-gru":
         parts += ["--base", str(args.base)]
@@ -225,6 +227,8 @@ def _check_tcn(args: argparse.Namespace) -> None:
 
 
 def _check(args: argparse.Namespace) -> None:
+    if args.method == "lru" and args.teacher is None:
+        raise SpillHlsError("lru is trained by distillation: pass --teacher OBSERVER")
     if args.dilations is not None and args.method != "tcn":
         raise SpillHlsError("--dilations is for tcn")
     if args.method == "tcn":
@@ -376,8 +380,8 @@ def _check_models(args: argparse.Namespace) -> None:
     if args.method == "observer-gru" and read_artifact(args.base)["kind"] != "observer":
         raise SpillHlsError(f"--base must be an observer model, {args.base} is not")
     if args.teacher is not None:
-        if args.method not in ("gru", "tcn"):
-            raise SpillHlsError("--teacher is for gru or tcn (distillation from an observer)")
+        if args.method not in ("gru", "tcn", "lru"):
+            raise SpillHlsError("--teacher is for gru, tcn or lru (distillation from an observer)")
         if read_artifact(args.teacher)["kind"] not in ("observer", "observer-gru"):
             raise SpillHlsError(f"--teacher must be an observer or observer-gru model, {args.teacher} is not")
     if args.init is not None:

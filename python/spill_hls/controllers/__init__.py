@@ -1,7 +1,8 @@
-"""Controllers: the interface the loop drives and the trainable PID, GRU and TCN modules."""
+"""Controllers: the interface the loop drives and the trainable PID, GRU, TCN, LRU and observer modules."""
 
 from spill_hls.controllers.base import RAIL_AMPS, Controller, TorchController, limit_action
 from spill_hls.controllers.gru import GRUController
+from spill_hls.controllers.lru import LRUController
 from spill_hls.controllers.observer import HarmonicObserver, ObserverParams
 from spill_hls.controllers.pid import PIDController
 from spill_hls.controllers.residual import ObserverResidual
@@ -14,6 +15,7 @@ KINDS: dict[str, type[TorchController]] = {
     "tcn": TCNController,
     "observer": HarmonicObserver,
     "observer-gru": ObserverResidual,
+    "lru": LRUController,
 }
 
 __all__ = [
@@ -22,6 +24,7 @@ __all__ = [
     "Controller",
     "GRUController",
     "HarmonicObserver",
+    "LRUController",
     "ObserverParams",
     "ObserverResidual",
     "PIDController",

@@ -47,6 +47,11 @@ class GRUController(TorchController):
         """The error as the network sees it: clamped to `error_clip` if set."""
         return e if self.error_clip is None else torch.clamp(e, *self.error_clip)
 
+    def take_applied(self, applied: torch.Tensor) -> None:
+        """The action actually applied this tick (another controller's, under DAgger) is the next
+        tick's previous-action input."""
+        self._prev_action = applied.unsqueeze(-1)
+
     def step_error(self, e: torch.Tensor) -> torch.Tensor:
         e = self.clamp_error(e)
         x = torch.cat([self.embed_error(e.unsqueeze(-1)), self.embed_action(self._prev_action)], -1)

@@ -1,4 +1,4 @@
-"""Distilling the harmonic observer into a GRU or a TCN: DAgger with the observer (or the
+"""Distilling the harmonic observer into a GRU, a TCN or an LRU: DAgger with the observer (or the
 observer with its residual GRU) as teacher.
 
 Each round rolls the current policy out in the closed loop on training spills (a mix of teacher
@@ -27,7 +27,7 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
-from spill_hls.controllers import GRUController, HarmonicObserver, TCNController, limit_action
+from spill_hls.controllers import GRUController, HarmonicObserver, LRUController, TCNController, limit_action
 from spill_hls.controllers.base import TorchController
 from spill_hls.controllers.residual import ObserverResidual
 from spill_hls.sim import SpillBatch, SpillConfig, SpillModel
@@ -44,15 +44,15 @@ from spill_hls.training.spills import draw, subset
 TEACHERS = (HarmonicObserver, ObserverResidual)
 
 #: The kinds of student a teacher can be distilled into.
-STUDENTS = ("gru", "tcn")
+STUDENTS = ("gru", "tcn", "lru")
 
 
 @dataclass(frozen=True)
 class DistillConfig:
     """How a GRU is distilled from an observer (recorded in the model's provenance)."""
 
-    kind: str = "gru"  #: the student: gru or tcn
-    hidden: int = 64  #: GRU hidden size (TCN: channels)
+    kind: str = "gru"  #: the student: gru, tcn or lru
+    hidden: int = 64  #: GRU hidden size (TCN: channels; LRU: readout width)
     train_spills: int = 1000
     #: DAgger rounds (rollout + fit); 12 gained a GRU-16 0.012 over 8, and past 10 nothing
     rounds: int = 12
@@ -103,9 +103,11 @@ LOSSES = ("response", "increments")
 
 
 def make_student(cfg: DistillConfig) -> TorchController:
-    """The untrained student of `cfg`: a GRU-H or a TCN with H channels."""
+    """The untrained student of `cfg`: a GRU-H, a TCN with H channels or an LRU with an H-wide readout."""
     if cfg.kind == "tcn":
         return TCNController(channels=cfg.hidden, dilations=cfg.dilations, clip=cfg.clip)
+    if cfg.kind == "lru":
+        return LRUController(width=cfg.hidden, clip=cfg.clip)
     return GRUController(hidden=cfg.hidden, clip=cfg.clip, error_clip=cfg.error_clip)
 
 
@@ -163,8 +165,8 @@ def shadow_rollout(
         own = student.step(s)
         applied = limit_action(beta * label + (1.0 - beta) * own, student.clip)
         teacher.commit(applied)
-        if isinstance(student, GRUController):
-            student._prev_action = applied.unsqueeze(-1)  # its input is what was applied
+        if isinstance(student, (GRUController, LRUController)):
+            student.take_applied(applied)  # its input is what was applied
         errors.append(s - 1.0)
         labels.append(label)
     return torch.stack(errors, 1), torch.stack(prev, 1), torch.stack(labels, 1)
@@ -176,6 +178,8 @@ def sequence_actions(student: TorchController, errors: torch.Tensor, prev: torch
         return tcn_sequence_actions(student, errors)
     if isinstance(student, GRUController):
         return gru_sequence_actions(student, errors, prev)
+    if isinstance(student, LRUController):
+        return student.sequence_actions(errors, prev)
     raise TypeError(f"no sequence form for a {student.kind} student")
 
 
@@ -220,7 +224,7 @@ def distill(
     device: str | torch.device = "cpu",
     progress: bool = True,
 ) -> TrainResult:
-    """DAgger from the observer `cfg.teacher` into a GRU-H or TCN; the best validated student."""
+    """DAgger from the observer `cfg.teacher` into a GRU-H, TCN or LRU; the best validated student."""
     from spill_hls.artifact import load_model_with_payload
 
     tune_threads()
