@@ -3,6 +3,7 @@ refuses what it cannot do."""
 
 from __future__ import annotations
 
+import copy
 import subprocess
 import sys
 
@@ -25,6 +26,24 @@ def test_sequence_form_equals_the_step_form() -> None:
         lru.take_applied(prev[:, k])
         steps.append(lru.step_error(errors[:, k]))
     torch.testing.assert_close(torch.stack(steps, 1), whole, atol=1e-5, rtol=1e-5)
+
+
+def test_float64_inputs_act_as_float32_ones() -> None:
+    """Spills drawn in float64 (or a float64 copy of the model) give the float32 actions to rounding."""
+    torch.manual_seed(1)
+    lru = LRUController(width=8, free=4)
+    errors, prev = 0.2 * torch.randn(2, 40), 2.0 * torch.randn(2, 40)
+    single = lru.sequence_actions(errors, prev)
+    wide = lru.sequence_actions(errors.double(), prev.double())
+    assert wide.dtype == torch.float64
+    torch.testing.assert_close(wide.float(), single)
+    double = copy.deepcopy(lru).double()
+    double.reset_state(2, torch.device("cpu"), torch.float64)
+    steps = []
+    for k in range(40):
+        double.take_applied(prev[:, k].double())
+        steps.append(double.step_error(errors[:, k].double()))
+    torch.testing.assert_close(torch.stack(steps, 1).float(), single, atol=1e-5, rtol=1e-5)
 
 
 def test_modes_start_at_the_mains_lines_and_stay_stable() -> None:

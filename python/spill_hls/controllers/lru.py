@@ -88,10 +88,11 @@ class LRUController(TorchController):
         return (self.read(f) + self.linear(f)).squeeze(-1)
 
     def _inputs(self, e: torch.Tensor, prev: torch.Tensor) -> torch.Tensor:
-        return torch.stack([e, ACTION_SCALE * prev], -1)
+        """(error, scaled previous action) in the parameters' dtype (spills may be float64)."""
+        return torch.stack([e, ACTION_SCALE * prev], -1).to(self.b_re.dtype)
 
     def reset_state(self, batch: int, device: torch.device, dtype: torch.dtype) -> None:
-        self._z = torch.zeros(batch, self.modes, device=device, dtype=torch.complex64)
+        self._z = torch.zeros(batch, self.modes, device=device, dtype=self.b_re.dtype.to_complex())
         self._prev_action = torch.zeros(batch, device=device, dtype=dtype)
 
     def take_applied(self, applied: torch.Tensor) -> None:
@@ -114,10 +115,10 @@ class LRUController(TorchController):
         lam, _ = self.poles()
         v = self._drive(u)  # (B, T, modes)
         steps = errors.shape[1]
-        powers = torch.exp(torch.arange(steps, dtype=torch.float32)[:, None] * torch.log(lam)[None, :])
+        powers = torch.exp(torch.arange(steps, dtype=self.b_re.dtype)[:, None] * torch.log(lam)[None, :])
         n = 2 * steps
         z = torch.fft.ifft(torch.fft.fft(v, n=n, dim=1) * torch.fft.fft(powers, n=n, dim=0), dim=1)[:, :steps]
-        return self._readout(z.to(torch.complex64), u)
+        return self._readout(z.to(v.dtype), u).to(errors.dtype)
 
     def summary(self) -> str:
         lines = len(self.lines)
