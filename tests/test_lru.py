@@ -56,7 +56,8 @@ def test_modes_start_at_the_mains_lines_and_stay_stable() -> None:
 
 
 def test_saves_loads_and_acts_the_same(tmp_path) -> None:
-    lru = LRUController(width=6, free=3, clip=20.0)
+    lru = LRUController(width=6, free=3, clip=20.0, lines=(60.0, 180.0), slow_taus=(1e-2,))
+    assert lru.modes == 2 + 1 + 3
     path = save_model(tmp_path / "lru.pt", lru, {"method": "test"})
     back = load_model(path)
     assert isinstance(back, LRUController) and back.hyperparameters() == lru.hyperparameters()
@@ -69,7 +70,17 @@ def test_saves_loads_and_acts_the_same(tmp_path) -> None:
     torch.testing.assert_close(outs[0], outs[1])
 
 
-@pytest.mark.parametrize("bad", [{"width": 0}, {"free": -1}, {"lines": (6000.0,)}, {"line_tau": 0.0}])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"width": 0},
+        {"free": -1},
+        {"lines": (6000.0,)},
+        {"line_tau": 0.0},
+        {"slow_taus": (1e-5,)},
+        {"lines": (), "slow_taus": (), "free": 0},
+    ],
+)
 def test_bad_hyperparameters_are_refused(bad) -> None:
     with pytest.raises(ValueError):
         LRUController(**bad)
@@ -92,3 +103,23 @@ def test_cli_lru_needs_a_teacher(tmp_path) -> None:
     )
     assert r.returncode == 2 and "pass --teacher" in r.stderr
     assert not (tmp_path / "m.pt").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("gru", "--free", "2"), "are for lru trained from scratch"),
+        (("lru", "--teacher", "builtin:observer", "--lines", "60,x"), "must be numbers"),
+        (
+            ("lru", "--teacher", "builtin:observer", "--lines", "none", "--slow-taus", "none", "--free", "0"),
+            "one mode",
+        ),
+    ],
+)
+def test_cli_refuses_bad_lru_architectures(tmp_path, args, message) -> None:
+    r = subprocess.run(
+        [sys.executable, "-m", "spill_hls", "train", *args, "-o", str(tmp_path / "m.pt")],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and message in r.stderr

@@ -5,9 +5,13 @@ from __future__ import annotations
 import argparse
 import math
 import shlex
+from typing import TYPE_CHECKING
 
 from spill_hls.errors import SpillHlsError
 from spill_hls.outputs import check_output_file
+
+if TYPE_CHECKING:
+    from spill_hls.controllers.base import TorchController
 
 METHODS = ("pid-grid", "pid-gd", "gru", "tcn", "lru", "observer", "observer-gru")
 
@@ -38,6 +42,21 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         metavar="D1,D2,...",
         help="tcn: the layers' dilations (default 1,2,4,8,14: the paper's 59-sample window; "
         "1,2,4,8,16,32,64,128 sees 511 samples, a whole spill)",
+    )
+    p.add_argument(
+        "--lines",
+        default=None,
+        metavar="F1,F2,...",
+        help="lru: the mains lines (Hz) its resonant modes start at (default: the spill model's 11 "
+        "harmonics)",
+    )
+    p.add_argument("--free", type=int, default=None, help="lru: modes started spread up to 2 kHz (16)")
+    p.add_argument(
+        "--slow-taus",
+        default=None,
+        metavar="T1,T2,...",
+        help="lru: time constants (s) of its slow real modes (default 1e-3,3e-3,1e-2,3e-2,1e-1; "
+        "'none': none); a GRU started from an LRU has 2 units per mode",
     )
     p.add_argument(
         "--epochs",
@@ -120,8 +139,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--init",
         default=None,
         metavar="MODEL",
-        help="gru/tcn/observer-gru: start from this model's weights (fine-tuning); observer: from "
-        "its constants and, unless --hypotheses is given, its hypotheses",
+        help="gru/tcn/observer-gru: start from this model's weights (fine-tuning); with --teacher "
+        "(gru/tcn/lru): distil starting from it (lr 3e-4 by default), and for gru it may be an lru "
+        "model, whose modes the GRU starts as (--hidden twice its modes); observer: from its "
+        "constants and, unless --hypotheses is given, its hypotheses",
     )
     p.add_argument(
         "--truncate",
@@ -157,6 +178,9 @@ def command_line(args: argparse.Namespace) -> str:
         ("--clip", args.clip),
         ("--error-clip", args.error_clip),
         ("--dilations", args.dilations),
+        ("--lines", args.lines),
+        ("--free", args.free),
+        ("--slow-taus", args.slow_taus),
         ("--epochs", args.epochs),
         ("--steps", args.steps),
         ("--lr", args.lr),
@@ -216,6 +240,34 @@ def parse_dilations(text: str | None) -> tuple[int, ...] | None:
         raise SpillHlsError(f"--dilations must be integers D1,D2,..., got {text[:40]!r}") from None
 
 
+def lru_architecture(args: argparse.Namespace) -> dict | None:
+    """--lines, --free, --slow-taus as LRUController keywords (None: none given, the defaults)."""
+    if args.lines is None and args.free is None and args.slow_taus is None:
+        return None
+    if args.method != "lru" or args.init is not None:
+        raise SpillHlsError("--lines, --free and --slow-taus are for lru trained from scratch (no --init)")
+    kw: dict = {}
+    for flag, name, text in (("--lines", "lines", args.lines), ("--slow-taus", "slow_taus", args.slow_taus)):
+        if text is None:
+            continue
+        if text.strip().lower() == "none":
+            kw[name] = ()
+            continue
+        try:
+            kw[name] = tuple(float(v) for v in text.split(","))
+        except ValueError:
+            raise SpillHlsError(f"{flag} must be numbers V1,V2,... or none, got {text[:40]!r}") from None
+    if args.free is not None:
+        kw["free"] = args.free
+    from spill_hls.controllers import LRUController
+
+    try:
+        LRUController(width=args.hidden, **kw)
+    except ValueError as exc:
+        raise SpillHlsError(f"lru: {exc}") from None
+    return kw
+
+
 def _check_tcn(args: argparse.Namespace) -> None:
     """Build the TCN once before any training: --hidden (its channels) and --dilations."""
     from spill_hls.controllers import TCNController
@@ -231,6 +283,7 @@ def _check(args: argparse.Namespace) -> None:
         raise SpillHlsError("lru is trained by distillation: pass --teacher OBSERVER")
     if args.dilations is not None and args.method != "tcn":
         raise SpillHlsError("--dilations is for tcn")
+    lru_architecture(args)
     if args.method == "tcn":
         _check_tcn(args)
     if args.error_clip is not None:
@@ -384,9 +437,11 @@ def _check_models(args: argparse.Namespace) -> None:
             raise SpillHlsError("--teacher is for gru, tcn or lru (distillation from an observer)")
         if read_artifact(args.teacher)["kind"] not in ("observer", "observer-gru"):
             raise SpillHlsError(f"--teacher must be an observer or observer-gru model, {args.teacher} is not")
-    if args.init is not None:
-        if args.method not in ("gru", "tcn", "observer-gru", "observer") or args.teacher is not None:
-            raise SpillHlsError("--init is for observer, or for gru, tcn or observer-gru through the loop")
+    if args.init is not None and args.teacher is not None:
+        _check_distill_start(args)
+    elif args.init is not None:
+        if args.method not in ("gru", "tcn", "observer-gru", "observer"):
+            raise SpillHlsError("--init is for observer, gru, tcn, observer-gru, or lru with --teacher")
         init = read_artifact(args.init)
         if init["kind"] != args.method:
             raise SpillHlsError(f"--init must be a {args.method} model, {args.init} is not")
@@ -404,6 +459,52 @@ def _check_models(args: argparse.Namespace) -> None:
         size = init["hyperparameters"].get("channels" if args.method == "tcn" else "hidden")
         if size != args.hidden:
             raise SpillHlsError(f"--init {args.init} has size {size}, not --hidden {args.hidden}")
+
+
+def _check_distill_start(args: argparse.Namespace) -> None:
+    """--init with --teacher: an earlier student of the same kind and size, or (gru) an LRU whose
+    modes the GRU starts as (2 units per mode)."""
+    from spill_hls.artifact import load_model_with_payload
+    from spill_hls.controllers import LRUController
+    from spill_hls.training.distill import student_size
+
+    start = load_model_with_payload(args.init)[0]
+    if args.method == "gru" and isinstance(start, LRUController):
+        if args.hidden != 2 * start.modes:
+            raise SpillHlsError(
+                f"--init {args.init} has {start.modes} modes: the GRU that starts as it has "
+                f"--hidden {2 * start.modes}, not {args.hidden}"
+            )
+        return
+    if start.kind != args.method:
+        also = " or an lru model" if args.method == "gru" else ""
+        raise SpillHlsError(f"--init with --teacher must be a {args.method} model{also}, {args.init} is not")
+    if student_size(start) != args.hidden:
+        raise SpillHlsError(f"--init {args.init} has size {student_size(start)}, not --hidden {args.hidden}")
+
+
+def distill_start(args: argparse.Namespace) -> TorchController | None:
+    """The student a distillation starts from: --init's (a GRU built from it if it is an LRU), or
+    a fresh LRU of the --lines/--free/--slow-taus architecture; None: a fresh default student."""
+    from spill_hls.artifact import load_model
+    from spill_hls.controllers import LRUController
+
+    modes = lru_architecture(args)
+    if modes is not None:  # a fresh LRU of the asked architecture
+        return LRUController(width=args.hidden, clip=args.clip, **modes)
+    if args.init is None:
+        return None
+    start = load_model(args.init)
+    if args.method == "gru" and isinstance(start, LRUController):
+        from spill_hls.training.lru_to_gru import gru_from_lru
+
+        gru, fit = gru_from_lru(start)
+        print(
+            f"GRU-{gru.hidden} from the LRU's {start.modes} modes: head residual "
+            f"{fit['head_rms_residual']:.3f} A rms of {fit['action_rms']:.3f} A"
+        )
+        return gru
+    return start
 
 
 def run(args: argparse.Namespace) -> int:
@@ -430,8 +531,9 @@ def run(args: argparse.Namespace) -> int:
         )
         result = train_pid_gd(pcfg, device=device, progress=progress)
     elif args.teacher is not None:
-        from spill_hls.training.distill import DistillConfig, distill
+        from spill_hls.training.distill import START_LR, DistillConfig, distill
 
+        student_start = distill_start(args)
         dcfg = DistillConfig(
             kind=args.method,
             hidden=args.hidden,
@@ -439,7 +541,7 @@ def run(args: argparse.Namespace) -> int:
             rounds=_rounds(args),
             epochs=args.epochs or DistillConfig.epochs,
             batch=args.batch or DistillConfig.batch,
-            lr=args.lr or DistillConfig.lr,
+            lr=args.lr or (DistillConfig.lr if args.init is None else START_LR),
             teacher=args.teacher,
             clip=args.clip,
             error_clip=parse_error_clip(args.error_clip),
@@ -447,7 +549,7 @@ def run(args: argparse.Namespace) -> int:
             randomize=parse_randomize(args.randomize, args.machines, args.train_spills),
             seed=args.seed,
         )
-        result = distill(dcfg, device=device, progress=progress)
+        result = distill(dcfg, device=device, progress=progress, start=student_start)
     elif args.method == "observer":
         from spill_hls.training.observer_tune import ObserverTuneConfig, train_observer
 

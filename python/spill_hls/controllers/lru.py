@@ -8,9 +8,10 @@ such oscillations poorly; a linear mode z <- lambda z + b.u with lambda = exp(-r
 exactly a resonator (theta at a line), an integrator (theta = 0, r small) or a filter, so the
 structure the observer needs is there from the start (a linear recurrent unit, Orvieto et al.
 2023, initialised at the spill model's mains lines). Its modes start at the lines of
-`SpillConfig().harmonics`, five slow real modes and `free` modes spread up to 2 kHz; all decay
-rates, frequencies and input weights are trained. Each tick costs one complex multiply-add per
-mode and the MLP; over a recorded sequence it is one FFT convolution (`sequence_actions`).
+`SpillConfig().harmonics`, slow real modes (`slow_taus`, five by default) and `free` modes
+spread up to 2 kHz; all decay rates, frequencies and input weights are trained. Each tick costs
+one complex multiply-add per mode and the MLP; over a recorded sequence it is one FFT convolution
+(`sequence_actions`).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from torch import nn
 
 from spill_hls.controllers.base import TorchController, limit_action
 
-#: Time constants (s) of the slow real modes.
+#: Time constants (s) of the slow real modes (the default `slow_taus`).
 SLOW_TAUS = (1e-3, 3e-3, 1e-2, 3e-2, 1e-1)
 #: Amperes per unit of the previous-action input (actions are a few A, errors a few tenths).
 ACTION_SCALE = 0.3
@@ -40,6 +41,7 @@ class LRUController(TorchController):
         line_tau: float = 0.05,
         dt: float = 1e-4,
         clip: float | None = None,
+        slow_taus: tuple[float, ...] | list[float] = SLOW_TAUS,
     ) -> None:
         super().__init__(clip)
         if lines is None:
@@ -52,18 +54,23 @@ class LRUController(TorchController):
             raise ValueError(f"free must be an integer in [0, 1024], got {free!r}")
         if not (0 < dt < 1 and 0 < line_tau < 100) or not all(0 < f < 0.5 / dt for f in lines):
             raise ValueError("lines must lie in (0, Nyquist), dt in (0, 1) s and line_tau in (0, 100) s")
+        if not all(dt < t < 100 for t in slow_taus):
+            raise ValueError(f"slow_taus must lie in (dt, 100) s, got {list(slow_taus)}")
         self.width, self.free, self.line_tau, self.dt = width, free, float(line_tau), float(dt)
         self.lines = tuple(float(f) for f in lines)
+        self.slow_taus = tuple(float(t) for t in slow_taus)
+        if not (self.lines or self.slow_taus or free):
+            raise ValueError("an LRU needs at least one mode (a line, a slow mode or a free one)")
         gen = torch.Generator().manual_seed(0)  # the free modes' start is part of the architecture
         free_theta = torch.rand(free, generator=gen) * 2 * math.pi * 2000.0 * dt
         theta = torch.cat(
             [
                 torch.tensor([2 * math.pi * f * dt for f in self.lines]),
-                torch.zeros(len(SLOW_TAUS)),
+                torch.zeros(len(self.slow_taus)),
                 free_theta,
             ]
         )
-        tau = torch.tensor([line_tau] * len(self.lines) + list(SLOW_TAUS) + [5e-3] * free)
+        tau = torch.tensor([line_tau] * len(self.lines) + list(self.slow_taus) + [5e-3] * free)
         self.modes = n = theta.numel()
         self.log_rate = nn.Parameter(torch.log(dt / tau))  # decay per tick r = dt / tau
         self.theta = nn.Parameter(theta)
@@ -123,7 +130,7 @@ class LRUController(TorchController):
     def summary(self) -> str:
         lines = len(self.lines)
         return (
-            f"LRU(modes={self.modes}: {lines} lines, {len(SLOW_TAUS)} slow, {self.free} free; "
+            f"LRU(modes={self.modes}: {lines} lines, {len(self.slow_taus)} slow, {self.free} free; "
             f"width={self.width}): {self.parameter_count():,} parameters"
         )
 
@@ -134,4 +141,5 @@ class LRUController(TorchController):
             "lines": list(self.lines),
             "line_tau": self.line_tau,
             "dt": self.dt,
+            "slow_taus": list(self.slow_taus),
         }

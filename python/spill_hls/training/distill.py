@@ -98,6 +98,11 @@ class DistillConfig:
             raise ValueError("DistillConfig.action_init_scale must be > 0")
 
 
+#: The learning rate a distillation from a start defaults to: a tenth of a fresh student's. A GRU
+#: started from an LRU climbs from it at 3e-4 (0.67 -> 0.86 validation SDF in 8 rounds); at 1e-3
+#: one (with an unregularised head) fell to 0.04 and never recovered (bench/results/observer.md).
+START_LR = 3e-4
+
 #: The fit losses a student can be distilled with.
 LOSSES = ("response", "increments")
 
@@ -109,6 +114,12 @@ def make_student(cfg: DistillConfig) -> TorchController:
     if cfg.kind == "lru":
         return LRUController(width=cfg.hidden, clip=cfg.clip)
     return GRUController(hidden=cfg.hidden, clip=cfg.clip, error_clip=cfg.error_clip)
+
+
+def student_size(student: TorchController) -> int | None:
+    """What DistillConfig.hidden means for this student: GRU units, TCN channels, LRU readout width."""
+    name = {"gru": "hidden", "tcn": "channels", "lru": "width"}.get(student.kind)
+    return None if name is None else getattr(student, name)
 
 
 def fit_loss(actions: torch.Tensor, labels: torch.Tensor, smooth: float) -> torch.Tensor:
@@ -223,8 +234,13 @@ def distill(
     *,
     device: str | torch.device = "cpu",
     progress: bool = True,
+    start: TorchController | None = None,
 ) -> TrainResult:
-    """DAgger from the observer `cfg.teacher` into a GRU-H, TCN or LRU; the best validated student."""
+    """DAgger from the observer `cfg.teacher` into a GRU-H, TCN or LRU; the best validated student.
+
+    `start`: a student of cfg's kind and size to begin from (a copy is trained) instead of a fresh
+    one: an earlier distillation, or a GRU built from an LRU (`training.lru_to_gru`).
+    """
     from spill_hls.artifact import load_model_with_payload
 
     tune_threads()
@@ -233,8 +249,16 @@ def distill(
     teacher = load_model_with_payload(cfg.teacher)[0].eval()
     if not isinstance(teacher, TEACHERS):
         raise ValueError(f"the teacher must be an observer model, {cfg.teacher} is a {teacher.kind}")
-    student = make_student(cfg).to(device)
-    if isinstance(student, GRUController):
+    if start is not None:
+        size = student_size(start)
+        if start.kind != cfg.kind or size != cfg.hidden:
+            raise ValueError(
+                f"the start is a {start.kind} of size {size}, not a {cfg.kind} of size {cfg.hidden}"
+            )
+        student = copy.deepcopy(start).to(device)
+    else:
+        student = make_student(cfg).to(device)
+    if isinstance(student, GRUController) and start is None:
         with torch.no_grad():  # the action (std ~3 A, up to 16) would saturate the gates at init
             student.embed_action.weight.mul_(cfg.action_init_scale)
     kernel = None
@@ -264,7 +288,7 @@ def distill(
     data: list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]] = []
     history: list[dict[str, float]] = []
     best_sdf, best_state = -math.inf, None
-    start, cursor = time.perf_counter(), 0
+    began, cursor = time.perf_counter(), 0
     bar = tqdm(total=cfg.rounds, desc=f"distil {cfg.kind}{cfg.hidden}", disable=not progress, leave=False)
     for rnd in range(cfg.rounds):
         beta = cfg.beta * 0.5**rnd if rnd < cfg.rounds - 1 else 0.0
@@ -301,13 +325,14 @@ def distill(
     bar.close()
     if best_state is not None:
         student.load_state_dict(best_state)
-    wall = time.perf_counter() - start
+    wall = time.perf_counter() - began
     prov = {
         "method": f"{cfg.kind}-distill",
         "training": asdict(cfg),
         "train_spills": cfg.train_spills,
         "training_seeds": [seeds[0], seeds[-1] + 1],
         "teacher": cfg.teacher,
+        "start": None if start is None else start.summary(),
         "machines": [] if cfg.randomize.empty else [changed_fields(m, nominal) for m in machines],
         "loss": (
             "mean square of the intensity error the action error causes (the model's impulse response"
