@@ -156,3 +156,24 @@ def test_pid_takes_its_reuse_factor(capsys, tmp_path, how):
     assert "reuse 4" in out
     assert "static const int reuse_factor = 4;" in (tmp_path / "p/firmware/parameters.h").read_text()
     assert load_ir(tmp_path / "p").layers[0].reuse_factor == 4
+
+
+def test_a_model_converts_with_the_config_beside_it(capsys, tmp_path):
+    """NAME.hls.yaml beside NAME.pt is the model's default config (CLI and Python API); --config
+    replaces it; a broken one is one error line naming it."""
+    from spill_hls.artifact import resolve_model_path
+    from spill_hls.convert.api import convert
+
+    model = tmp_path / "m.pt"
+    shutil.copy(resolve_model_path("builtin:gru16"), model)
+    (tmp_path / "m.hls.yaml").write_text('Model:\n  Precision: "ap_fixed<20,7,AP_RND,AP_SAT>"\n')
+    code, out, _ = run_cli(capsys, "convert", model, "-o", tmp_path / "p")
+    assert code == 0 and "config m.hls.yaml (shipped with the model" in out
+    assert "h[16] ap_fixed<20,7" in out
+    other = tmp_path / "o.yaml"
+    other.write_text('Model:\n  Precision: "ap_fixed<18,6,AP_RND,AP_SAT>"\n')
+    code, out, _ = run_cli(capsys, "convert", model, "--config", other, "-o", tmp_path / "q")
+    assert code == 0 and "shipped with the model" not in out and "h[16] ap_fixed<18,6" in out
+    assert str(convert(model, tmp_path / "r").tensor("h").precision).startswith("ap_fixed<20,7")
+    (tmp_path / "m.hls.yaml").write_text("Model: [")
+    assert "m.hls.yaml" in one_error_line(capsys, "convert", model, "-o", tmp_path / "s")

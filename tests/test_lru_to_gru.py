@@ -3,11 +3,9 @@ starts from it, and the CLI takes an LRU as a GRU's --init."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
 import torch
+from _cli import one_error_line, run_cli
 
 from spill_hls.artifact import read_artifact, save_model
 from spill_hls.controllers import LRUController
@@ -72,28 +70,27 @@ def test_distillation_starts_from_the_given_student() -> None:
         distill(DistillConfig(hidden=16, train_spills=3, rounds=1), progress=False, start=gru)
 
 
-def test_cli_takes_an_lru_as_a_gru_init(tmp_path) -> None:
+def test_cli_takes_an_lru_as_a_gru_init(capsys, tmp_path) -> None:
     lru = save_model(tmp_path / "lru.pt", small_lru(), {"method": "test"})
-
-    def train(hidden: int, out: str) -> subprocess.CompletedProcess:
-        return subprocess.run(
-            [
-                *(sys.executable, "-m", "spill_hls", "train", "gru", "--hidden", str(hidden)),
-                *("--teacher", "builtin:observer", "--init", str(lru), "--train-spills", "3"),
-                *("--rounds", "1", "--epochs", "1", "--quiet", "-o", str(tmp_path / out)),
-            ],
-            capture_output=True,
-            text=True,
-            timeout=300,
-        )
-
     modes = LRUController(width=4, free=2).modes
-    r = train(2 * modes, "g.pt")
-    assert r.returncode == 0, r.stderr
-    assert f"GRU-{2 * modes} from the LRU's {modes} modes" in r.stdout
+    args = ("--teacher", "builtin:observer", "--init", lru, "--train-spills", "3", "--rounds", "1")
+    code, out, err = run_cli(
+        capsys,
+        "train",
+        "gru",
+        "--hidden",
+        2 * modes,
+        *args,
+        "--epochs",
+        "1",
+        "--quiet",
+        "-o",
+        tmp_path / "g.pt",
+    )
+    assert code == 0, err
+    assert f"GRU-{2 * modes} from the LRU's {modes} modes" in out
     prov = read_artifact(tmp_path / "g.pt")["provenance"]
     assert prov["start"].startswith(f"GRU(hidden={2 * modes})") and prov["training"]["lr"] == 3e-4
     assert f"--init {lru}" in prov["command"]
-    r = train(16, "h.pt")
-    assert r.returncode == 2 and r.stderr.count("\n") == 1
-    assert f"has {modes} modes: the GRU that starts as it has --hidden {2 * modes}" in r.stderr
+    line = one_error_line(capsys, "train", "gru", "--hidden", "16", *args, "-o", tmp_path / "h.pt")
+    assert f"has {modes} modes: the GRU that starts as it has --hidden {2 * modes}" in line

@@ -13,7 +13,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "model", nargs="?", default=None, help="model file or builtin:NAME (default builtin:gru16)"
     )
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="project folder to write")
-    p.add_argument("--config", metavar="YAML", help="hls4ml-shaped precision/reuse configuration")
+    p.add_argument(
+        "--config",
+        metavar="YAML",
+        help="hls4ml-shaped precision/reuse configuration (default: the NAME.hls.yaml beside the "
+        "model if it ships one, else the defaults)",
+    )
     p.add_argument(
         "--precision",
         metavar="TYPE",
@@ -63,13 +68,15 @@ def _reuse_arg(v: str) -> int | str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from spill_hls.convert.api import DEFAULT_MODEL, convert
+    from spill_hls.convert.api import DEFAULT_MODEL, convert, model_hls_config
     from spill_hls.convert.precision import apply_overrides, load_config
     from spill_hls.ir import GRU
     from spill_hls.ir.precision import Precision
 
+    args.model = args.model or DEFAULT_MODEL
+    side = None if args.config is not None else model_hls_config(args.model)
     cfg = apply_overrides(
-        load_config(args.config),
+        load_config(args.config or side),
         args.precision,
         args.reuse_factor,
         args.table_size,
@@ -79,7 +86,6 @@ def run(args: argparse.Namespace) -> int:
         args.latency_target_us,
         args.backend,
     )
-    args.model = args.model or DEFAULT_MODEL
     ir = convert(args.model, args.output, cfg, force=args.force)
     for w in ir.warnings:
         sys.stderr.write(f"warning: {w}\n")
@@ -115,6 +121,8 @@ def run(args: argparse.Namespace) -> int:
             )
             + " (--reuse-factor N or --latency-target-us to change)"
         )
+    if side is not None:
+        print(f"  config {side.name} (shipped with the model; --config to use another)")
     out = Precision.parse(ir.output.precision)
     print(
         f"  output {out}, clipped to +-{ir.output.bound_raw * out.lsb:g} A; "

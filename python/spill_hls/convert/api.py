@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from spill_hls.artifact import resolve_model_path
 from spill_hls.convert.frontend import build_ir, load_for_convert
-from spill_hls.convert.precision import HLSConfig
+from spill_hls.convert.precision import HLSConfig, load_config
 from spill_hls.convert.rules import DEFAULT_PARTS
 from spill_hls.errors import SpillHlsError
 from spill_hls.estimate.parts import checked_part_name, lookup_part
@@ -18,9 +19,25 @@ from spill_hls.ir.core import BACKENDS
 DEFAULT_MODEL = "builtin:gru16"
 
 
+#: Beside a model file, the HLS config it converts with by default (NAME.hls.yaml next to NAME.pt):
+#: for a network whose precision the converter's defaults do not cover (builtin:gru64's modes).
+SIDECAR_SUFFIX = ".hls.yaml"
+
+
+def model_hls_config(model: str | Path) -> Path | None:
+    """The config shipped beside `model` (a model.pt or builtin:NAME), or None if it has none."""
+    side = resolve_model_path(model).with_suffix(SIDECAR_SUFFIX)
+    return side if side.is_file() else None
+
+
 def convert(model: str | Path, out: str | Path, config: HLSConfig | None = None, force: bool = False) -> IR:
-    """Convert `model` (a model.pt or builtin:NAME) into the project folder `out`; returns its IR."""
-    config = config or HLSConfig()
+    """Convert `model` (a model.pt or builtin:NAME) into the project folder `out`; returns its IR.
+
+    Without `config`, the model's own (`model_hls_config`) if it ships one, else the defaults.
+    """
+    if config is None:
+        side = model_hls_config(model)
+        config = load_config(side) if side is not None else HLSConfig()
     if config.backend not in BACKENDS:  # the CLI checks it too; this is the Python API's line
         raise SpillHlsError(f"unknown backend {config.backend!r} (known: {', '.join(BACKENDS)})")
     check_destination(Path(out), force)  # before any work: the model is read, the project rendered after
