@@ -25,8 +25,12 @@ SIDECAR_SUFFIX = ".hls.yaml"
 
 
 def model_hls_config(model: str | Path) -> Path | None:
-    """The config shipped beside `model` (a model.pt or builtin:NAME), or None if it has none."""
-    side = resolve_model_path(model).with_suffix(SIDECAR_SUFFIX)
+    """The config shipped beside `model` (a model.pt or builtin:NAME), or None if it has none (or
+    is not found: `convert` says that after checking the destination, as it always has)."""
+    try:
+        side = resolve_model_path(model).with_suffix(SIDECAR_SUFFIX)
+    except SpillHlsError:
+        return None
     return side if side.is_file() else None
 
 
