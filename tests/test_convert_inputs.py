@@ -177,3 +177,15 @@ def test_a_model_converts_with_the_config_beside_it(capsys, tmp_path):
     assert str(convert(model, tmp_path / "r").tensor("h").precision).startswith("ap_fixed<20,7")
     (tmp_path / "m.hls.yaml").write_text("Model: [")
     assert "m.hls.yaml" in one_error_line(capsys, "convert", model, "-o", tmp_path / "s")
+
+
+def test_builtin_gru64_ships_its_config(capsys, tmp_path):
+    """builtin:gru64's resonant modes need 24 bits: its gru64.hls.yaml ships with it (in the wheel
+    too) and is what `convert` takes."""
+    from spill_hls.convert.api import model_hls_config
+
+    side = model_hls_config("builtin:gru64")
+    assert side is not None and side.name == "gru64.hls.yaml"
+    code, out, _ = run_cli(capsys, "convert", "builtin:gru64", "-o", tmp_path / "p")
+    assert code == 0 and "config gru64.hls.yaml" in out and "h[64] ap_fixed<24,8,AP_RND,AP_SAT>" in out
+    assert "tanh    16384 entries over [-2, 2)" in out

@@ -10,6 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import torch
+from _cli import run_cli
 
 from spill_hls.artifact import load_model_with_payload, save_model
 from spill_hls.controllers import HarmonicObserver, ObserverParams, ObserverResidual, PIDController
@@ -141,13 +142,13 @@ def test_coordinate_search_keeps_what_improves() -> None:
     assert value == pytest.approx(0.0) and len(history) > 1
 
 
-def test_cli_train_evaluate_simulate_observer(tmp_path) -> None:
+def test_cli_train_evaluate_simulate_observer(capsys, tmp_path) -> None:
     out = tmp_path / "obs.pt"
 
     def cli(*args: str) -> subprocess.CompletedProcess[str]:
-        return subprocess.run(
-            [sys.executable, "-m", "spill_hls", *args], capture_output=True, text=True, timeout=300
-        )
+        """`spill-hls ARGS` in this process (the CLI's contract is the same; no interpreter start)."""
+        code, stdout, stderr = run_cli(capsys, *args)
+        return subprocess.CompletedProcess(list(args), code, stdout, stderr)
 
     r = cli(
         "train",
