@@ -33,7 +33,7 @@ def test_the_gru_cell_is_the_lru_recurrence_for_small_states() -> None:
             for c in (lru, gru):
                 c.step_error(errors[:, k])
                 c.take_applied(applied[:, k])
-            z.append(torch.cat([lru._z.real, lru._z.imag], -1))
+            z.append(lru.mode_states())
             h.append(gru._h.clone())
     z, h = torch.stack(z, 1), torch.stack(h, 1)
     scale = (h * z).sum((0, 1)) / z.square().sum((0, 1))  # one factor per state, fitted

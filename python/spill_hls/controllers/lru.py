@@ -102,6 +102,10 @@ class LRUController(TorchController):
         self._z = torch.zeros(batch, self.modes, device=device, dtype=self.b_re.dtype.to_complex())
         self._prev_action = torch.zeros(batch, device=device, dtype=dtype)
 
+    def mode_states(self) -> torch.Tensor:
+        """The modes' state after the last step, (batch, 2 * modes): real parts, then imaginary."""
+        return torch.cat([self._z.real, self._z.imag], -1)
+
     def take_applied(self, applied: torch.Tensor) -> None:
         """The action actually applied this tick (another controller's, under DAgger) is the next
         tick's previous-action input."""

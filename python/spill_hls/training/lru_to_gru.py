@@ -46,7 +46,7 @@ def lru_states(
     for _ in range(model.config.cycles):
         a = lru.step(model.step(state, applied))
         applied = limit_action(a, lru.clip)
-        states.append(torch.cat([lru._z.real, lru._z.imag], -1))
+        states.append(lru.mode_states())
         actions.append(a)
     width = 2 * lru.modes
     return torch.stack(states, 1).reshape(-1, width).double(), torch.stack(actions, 1).reshape(-1).double()
