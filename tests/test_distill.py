@@ -101,57 +101,24 @@ def test_distill_over_randomised_machines(tmp_path, capsys) -> None:
     assert "--randomize is for train observer, gru, tcn or observer-gru" in line
 
 
-def test_cli_distil_then_fine_tune(tmp_path) -> None:
-    import subprocess
-    import sys
+def test_cli_distil_then_fine_tune(capsys, tmp_path) -> None:
+    from _cli import one_error_line, run_cli
 
     teacher = save_model(tmp_path / "t.pt", HarmonicObserver(params=ObserverParams(bank=1)))
 
-    def cli(*args: str) -> subprocess.CompletedProcess[str]:
-        return subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "spill_hls",
-                "train",
-                "gru",
-                "--hidden",
-                "4",
-                "--train-spills",
-                "3",
-                "--quiet",
-                *args,
-            ],
-            capture_output=True,
-            text=True,
-            timeout=300,
-        )
+    def cli(*args: str) -> tuple[int, str, str]:
+        """`spill-hls train gru --hidden 4 --train-spills 3 --quiet ARGS`, in this process."""
+        return run_cli(capsys, "train", "gru", "--hidden", "4", "--train-spills", "3", "--quiet", *args)
 
     student = tmp_path / "s.pt"
-    r = cli("--teacher", str(teacher), "--rounds", "1", "-o", str(student))
-    assert r.returncode == 0, r.stderr
-    r = cli("--init", str(student), "--steps", "1", "--batch", "3", "-o", str(tmp_path / "f.pt"))
-    assert r.returncode == 0, r.stderr
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "spill_hls",
-            "train",
-            "gru",
-            "--hidden",
-            "8",
-            "--init",
-            str(student),
-            "-o",
-            str(tmp_path / "g.pt"),
-        ],
-        capture_output=True,
-        text=True,
-    )
-    assert r.returncode == 2 and "has size 4" in r.stderr
-    r = cli("--teacher", "builtin:pid", "-o", str(tmp_path / "h.pt"))
-    assert r.returncode == 2 and r.stderr.count("\n") == 1
+    code, _, err = cli("--teacher", str(teacher), "--rounds", "1", "-o", str(student))
+    assert code == 0, err
+    code, _, err = cli("--init", str(student), "--steps", "1", "--batch", "3", "-o", str(tmp_path / "f.pt"))
+    assert code == 0, err
+    line = one_error_line(capsys, "train", "gru", "--hidden", "8", "--init", student, "-o", tmp_path / "g.pt")
+    assert "has size 4" in line
+    line = one_error_line(capsys, "train", "gru", "--teacher", "builtin:pid", "-o", tmp_path / "h.pt")
+    assert "--teacher must be an observer" in line
 
 
 def test_truncated_loop_keeps_the_forward_and_cuts_the_gradient() -> None:
