@@ -94,3 +94,7 @@ def test_cli_takes_an_lru_as_a_gru_init(capsys, tmp_path) -> None:
     assert f"--init {lru}" in prov["command"]
     line = one_error_line(capsys, "train", "gru", "--hidden", "16", *args, "-o", tmp_path / "h.pt")
     assert f"has {modes} modes: the GRU that starts as it has --hidden {2 * modes}" in line
+    line = one_error_line(
+        capsys, "train", "gru", "--hidden", 2 * modes, *args, "--clip", "5", "-o", tmp_path / "c.pt"
+    )
+    assert "--clip: a distillation from --init keeps its start's" in line

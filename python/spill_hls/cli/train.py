@@ -468,6 +468,11 @@ def _check_distill_start(args: argparse.Namespace) -> None:
     from spill_hls.controllers import LRUController
     from spill_hls.training.distill import student_size
 
+    given = [f for f, v in (("--clip", args.clip), ("--error-clip", args.error_clip)) if v is not None]
+    if args.dilations is not None:
+        given.append("--dilations")
+    if given:  # the start's architecture and limits are its own
+        raise SpillHlsError(f"{', '.join(given)}: a distillation from --init keeps its start's")
     start = load_model_with_payload(args.init)[0]
     if args.method == "gru" and isinstance(start, LRUController):
         if args.hidden != 2 * start.modes:
