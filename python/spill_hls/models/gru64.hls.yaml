@@ -1,6 +1,6 @@
 # The HLS config `spill-hls convert builtin:gru64` uses by default (convert --config replaces it).
 # builtin:gru64 started as an LRU's modes: its recurrent weights hold resonators close to the unit
-# circle, which the default 16-bit datapath (10 fraction bits) detunes; it lost 0.27 SDF there.
+# circle, which the default 16-bit datapath (10 fraction bits) detunes; it loses 0.39 SDF there.
 # 24 bits throughout, a tanh table of 16384 entries over [-2, 2) and a sigmoid table over
 # [-16, 16) (its gates' biases are +-10) lose 0.0009 on the 1000 evaluation spills
 # (bench/results/observer.md); with 8192 tanh entries 0.0034.
