@@ -21,9 +21,10 @@ from collections.abc import Sequence
 
 import torch
 
-from spill_hls.controllers import GRUController, LRUController, limit_action
+from spill_hls.controllers import GRUController, LRUController
 from spill_hls.controllers.lru import ACTION_SCALE
-from spill_hls.sim import SpillConfig, SpillModel
+from spill_hls.loop import run_loop
+from spill_hls.sim import SpillBatch, SpillConfig
 from spill_hls.sim.sets import training_seeds
 from spill_hls.training.spills import draw
 
@@ -31,25 +32,34 @@ from spill_hls.training.spills import draw
 GATE_BIAS = 10.0
 
 
+class _StateRecorder:
+    """The LRU as the one closed loop (`spill_hls.loop.run_loop`) drives it, keeping its mode
+    states after every step."""
+
+    def __init__(self, lru: LRUController) -> None:
+        self.lru = lru
+        self.states: list[torch.Tensor] = []
+
+    def reset(self, spills: SpillBatch) -> None:
+        self.lru.reset(spills)
+        self.states = []
+
+    def step(self, s: torch.Tensor) -> torch.Tensor:
+        action = self.lru.step(s)
+        self.states.append(self.lru.mode_states())
+        return action
+
+
 @torch.no_grad()
 def lru_states(
     lru: LRUController, seeds: Sequence[int], config: SpillConfig | None = None
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The LRU in the closed loop on `seeds`: its mode states (N, 2 * modes: real parts, then
-    imaginary) and its actions (N,), every tick of every spill, float64."""
-    spills = draw(list(seeds), config)
-    model = SpillModel.for_spills(spills)
-    state = model.initial_state(spills)
-    lru.eval().reset(spills)
-    applied = torch.zeros(spills.size, dtype=spills.dtype)
-    states, actions = [], []
-    for _ in range(model.config.cycles):
-        a = lru.step(model.step(state, applied))
-        applied = limit_action(a, lru.clip)
-        states.append(lru.mode_states())
-        actions.append(a)
-    width = 2 * lru.modes
-    return torch.stack(states, 1).reshape(-1, width).double(), torch.stack(actions, 1).reshape(-1).double()
+    imaginary) and its (limited) actions (N,), every tick of every spill, float64."""
+    recorder = _StateRecorder(lru.eval())
+    result = run_loop(recorder, draw(list(seeds), config))
+    states = torch.stack(recorder.states, 1).reshape(-1, 2 * lru.modes)
+    return states.double(), result.action.reshape(-1).double()
 
 
 def gru_from_lru(
