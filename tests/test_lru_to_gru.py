@@ -59,13 +59,17 @@ def test_distillation_starts_from_the_given_student() -> None:
     lru = small_lru()
     gru, _ = gru_from_lru(lru, seeds=training_seeds(3))
     cfg = DistillConfig(
-        hidden=gru.hidden, train_spills=3, rounds=1, epochs=1, spills_per_round=3, val_spills=4
+        hidden=gru.hidden, train_spills=3, rounds=1, epochs=1, spills_per_round=3, val_spills=4, lr=1e-9
     )
     before = {k: v.clone() for k, v in gru.state_dict().items()}
     result = distill(cfg, progress=False, start=gru)
     assert result.provenance["start"] == gru.summary()
-    for k, v in gru.state_dict().items():  # the start itself is not trained, a copy is
+    trained = result.controller.state_dict()
+    for k, v in gru.state_dict().items():  # the start itself is not trained, a copy is ...
+        assert v is not trained[k]
         torch.testing.assert_close(v, before[k])
+        # ... and at lr 1e-9 the copy stays where the start was (a fresh student would not)
+        torch.testing.assert_close(trained[k], before[k], atol=1e-6, rtol=0)
     with pytest.raises(ValueError, match="not a gru of size 16"):
         distill(DistillConfig(hidden=16, train_spills=3, rounds=1), progress=False, start=gru)
 
