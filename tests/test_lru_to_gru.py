@@ -51,7 +51,9 @@ def test_the_head_is_the_least_squares_fit_without_ridge() -> None:
     assert fit["action_rms"] == pytest.approx(float(actions.std()))
     assert fit["head_rms_residual"] < regularised["head_rms_residual"] < fit["action_rms"]
     assert regularised["head_norm"] < fit["head_norm"]
-    assert float(gru.head.weight.norm()) == pytest.approx(fit["head_norm"], rel=1e-5)  # the fit is the head
+    assert float(gru.head.weight.detach().norm()) == pytest.approx(
+        fit["head_norm"], rel=1e-5
+    )  # the fit is the head
     with pytest.raises(ValueError):
         gru_from_lru(lru, seeds=seeds, state_rms=1.5)
 
