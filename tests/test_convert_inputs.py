@@ -189,3 +189,18 @@ def test_builtin_gru64_ships_its_config(capsys, tmp_path):
     code, out, _ = run_cli(capsys, "convert", "builtin:gru64", "-o", tmp_path / "p")
     assert code == 0 and "config gru64.hls.yaml" in out and "h[64] ap_fixed<24,8,AP_RND,AP_SAT>" in out
     assert "tanh    16384 entries over [-2, 2)" in out
+
+
+def test_builtin_tcn16_reads_its_action_and_ships_its_config(capsys, tmp_path):
+    """builtin:tcn16 reads [e, previous action]: both enter its first layer through clip layers in
+    one precision that holds them (the action's integer bits, the error's fraction bits), and its
+    tcn16.hls.yaml widens the last two layers' results (they pass 32 on some spills)."""
+    code, out, _ = run_cli(capsys, "convert", "builtin:tcn16", "-o", tmp_path / "p")
+    assert code == 0 and "config tcn16.hls.yaml" in out
+    assert "error_in_out[1] ap_fixed<18,8,AP_RND,AP_SAT>" in out
+    assert "action_in_out[1] ap_fixed<18,8,AP_RND,AP_SAT>" in out
+    assert "conv7_out[16] ap_fixed<18,8,AP_RND,AP_SAT>" in out
+    ir = load_ir(tmp_path / "p")
+    conv0 = next(ly for ly in ir.layers if ly.name == "conv0")
+    assert conv0.inputs == ["error_in_out", "action_in_out"] and conv0.c_in == 2
+    assert ir.output.feedback == "a_prev"

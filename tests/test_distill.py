@@ -7,7 +7,7 @@ from dataclasses import replace
 import pytest
 import torch
 
-from spill_hls.artifact import load_model, save_model
+from spill_hls.artifact import load_model, load_model_with_payload, save_model
 from spill_hls.controllers import GRUController, HarmonicObserver, ObserverParams, TCNController
 from spill_hls.loop import run_loop
 from spill_hls.sim.sets import training_seeds
@@ -29,15 +29,18 @@ def test_sequence_actions_equal_the_step_by_step_controller() -> None:
     assert torch.equal(prev[:, 1:], loop.action[:, :-1]) and torch.all(prev[:, 0] == 0)
 
 
-def test_tcn_sequence_actions_equal_the_step_by_step_controller() -> None:
+@pytest.mark.parametrize("feedback", [False, True])
+def test_tcn_sequence_actions_equal_the_step_by_step_controller(feedback: bool) -> None:
     torch.manual_seed(0)
-    student = TCNController(channels=5, dilations=(1, 2, 4))
+    student = TCNController(channels=5, dilations=(1, 2, 4), feedback=feedback)
     spills = draw(training_seeds(3))
     errors, prev, _ = shadow_rollout(student, HarmonicObserver(params=ObserverParams(bank=1)), spills, 0.0)
     with torch.no_grad():
         loop = run_loop(student, spills)
         seq = sequence_actions(student, errors, prev)
+        other = sequence_actions(student, errors, prev + 1.0)  # the action input is read, or not
     assert torch.allclose(loop.action, seq, atol=1e-5)
+    assert torch.allclose(loop.action, other, atol=1e-5) != feedback
 
 
 def test_teacher_labels_equal_the_teacher_alone_when_it_acts() -> None:
@@ -71,6 +74,7 @@ def test_distill_runs_and_records(tmp_path) -> None:
     assert res.provenance["method"] == "gru-distill" and 0 < res.provenance["validation_sdf"] <= 1
     tcn = distill(DistillConfig(kind="tcn", hidden=3, rounds=1, **small), progress=False)
     assert tcn.provenance["method"] == "tcn-distill" and tcn.controller.kind == "tcn"
+    assert isinstance(tcn.controller, TCNController) and tcn.controller.feedback  # the default
     with pytest.raises(ValueError, match="teacher"):
         distill(DistillConfig(teacher="builtin:pid", rounds=1, train_spills=2, val_spills=2), progress=False)
     with pytest.raises(ValueError, match="beta"):
@@ -119,6 +123,30 @@ def test_cli_distil_then_fine_tune(capsys, tmp_path) -> None:
     assert "has size 4" in line
     line = one_error_line(capsys, "train", "gru", "--teacher", "builtin:pid", "-o", tmp_path / "h.pt")
     assert "--teacher must be an observer" in line
+
+
+def test_cli_tcn_feedback_is_the_distilled_default(capsys, tmp_path) -> None:
+    """train tcn --teacher: a TCN that reads its previous action unless --no-feedback; the flag is
+    recorded, kept through model.pt, and refused where it means nothing."""
+    from _cli import one_error_line, run_cli
+
+    teacher = save_model(tmp_path / "t.pt", HarmonicObserver(params=ObserverParams(bank=1)))
+    base = ("train", "tcn", "--hidden", "3", "--dilations", "1,2", "--train-spills", "3", "--quiet")
+    base += ("--teacher", str(teacher), "--rounds", "1")
+    for flag, want in (((), True), (("--no-feedback",), False)):
+        out = tmp_path / f"tcn{want}.pt"
+        code, _, err = run_cli(capsys, *base, *flag, "-o", str(out))
+        assert code == 0, err
+        tcn, payload = load_model_with_payload(out)
+        assert isinstance(tcn, TCNController) and tcn.feedback is want
+        assert tcn.convs[0].in_channels == (2 if want else 1)
+        assert ("--no-feedback" in payload["provenance"]["command"]) is not want
+    line = one_error_line(capsys, "train", "tcn", "--feedback", "-o", tmp_path / "x.pt")
+    assert "--feedback/--no-feedback is for tcn distilled from scratch" in line
+    line = one_error_line(
+        capsys, "train", "gru", "--no-feedback", "--teacher", teacher, "-o", tmp_path / "x.pt"
+    )
+    assert "--feedback/--no-feedback is for tcn" in line
 
 
 def test_truncated_loop_keeps_the_forward_and_cuts_the_gradient() -> None:

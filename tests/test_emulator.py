@@ -61,8 +61,24 @@ def _tcn() -> TCNController:
     return c
 
 
+def _tcn_feedback() -> TCNController:
+    """A TCN whose first layer also reads its previous action: recurrent through the action."""
+    torch.manual_seed(3)
+    c = TCNController(4, 3, (1, 2, 4), clip=20.0, feedback=True)
+    with torch.no_grad():
+        for i, conv in enumerate(c.convs):
+            conv.weight.normal_()
+            conv.weight.mul_((40.0 if i == 0 else 1.0) / conv.weight.abs().sum((1, 2)).max())
+            conv.bias.uniform_(0.0, 0.5)
+        c.convs[0].weight[:, 1].mul_(0.05)  # a loop gain below 1 through the action
+        c.head.weight.normal_()
+        c.head.bias.zero_()
+    return c
+
+
 MODELS = {
     "gru": (lambda: _gru(8, 0), None),
+    "tcn_feedback": (_tcn_feedback, None),
     "gru_narrow": (lambda: _gru(6, 1), NARROW),
     "tcn": (_tcn, None),
     "pid": (lambda: PIDController(4.0, 0.8, 2.0, clip=3.0, integral_limit=2.0), None),

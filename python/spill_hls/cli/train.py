@@ -13,6 +13,9 @@ from spill_hls.outputs import check_output_file
 if TYPE_CHECKING:
     from spill_hls.controllers.base import TorchController
 
+#: The most DAgger rounds (or observer search passes) one command runs: the gathered data grows
+#: by a round's rollouts each round, so the fitting time grows with the square of the rounds.
+MAX_ROUNDS = 40
 METHODS = ("pid-grid", "pid-gd", "gru", "tcn", "lru", "observer", "observer-gru")
 
 
@@ -40,8 +43,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--dilations",
         default=None,
         metavar="D1,D2,...",
-        help="tcn: the layers' dilations (default 1,2,4,8,14: the paper's 59-sample window; "
-        "1,2,4,8,16,32,64,128 sees 511 samples, a whole spill)",
+        help="tcn: the layers' dilations (default 1,2,4,8,14: the paper's 59-sample window; with "
+        "--teacher 1,2,4,8,16,32,64,128, which sees 511 samples, a whole spill)",
+    )
+    p.add_argument(
+        "--feedback",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="tcn --teacher: the first layer also reads the previous applied action (default on; "
+        "--no-feedback: the error alone, as the paper's TCN)",
     )
     p.add_argument(
         "--lines",
@@ -187,6 +197,8 @@ def command_line(args: argparse.Namespace) -> str:
     ):
         if value is not None:
             parts += [flag, f"{value:g}" if isinstance(value, float) else str(value)]
+    if args.feedback is not None:
+        parts.append("--feedback" if args.feedback else "--no-feedback")
     if args.method in ("gru", "tcn", "observer-gru") and args.teacher is None:
         parts += ["--loss", args.loss, "--schedule", args.schedule]
         if args.truncate is not None:
@@ -283,6 +295,10 @@ def _check(args: argparse.Namespace) -> None:
         raise SpillHlsError("lru is trained by distillation: pass --teacher OBSERVER")
     if args.dilations is not None and args.method != "tcn":
         raise SpillHlsError("--dilations is for tcn")
+    if args.feedback is not None and (args.method != "tcn" or args.teacher is None or args.init is not None):
+        raise SpillHlsError(
+            "--feedback/--no-feedback is for tcn distilled from scratch (--teacher, no --init)"
+        )
     lru_architecture(args)
     if args.method == "tcn":
         _check_tcn(args)
@@ -303,8 +319,8 @@ def _check(args: argparse.Namespace) -> None:
     if not 1 <= args.val_spills <= 100_000:
         raise SpillHlsError(f"--val-spills must be in [1, 100000], got {args.val_spills}")
     low = 0 if args.method == "observer" else 1  # observer: 0 keeps the start's constants
-    if args.rounds is not None and not low <= args.rounds <= 20:
-        raise SpillHlsError(f"--rounds must be in [{low}, 20], got {args.rounds}")
+    if args.rounds is not None and not low <= args.rounds <= MAX_ROUNDS:
+        raise SpillHlsError(f"--rounds must be in [{low}, {MAX_ROUNDS}], got {args.rounds}")
     if args.lr is not None and not 0 < args.lr < math.inf:
         raise SpillHlsError(f"--lr must be finite and > 0, got {args.lr:g}")
     if args.truncate is not None:
@@ -551,6 +567,7 @@ def run(args: argparse.Namespace) -> int:
             clip=args.clip,
             error_clip=parse_error_clip(args.error_clip),
             dilations=parse_dilations(args.dilations),
+            feedback=DistillConfig.feedback if args.feedback is None else args.feedback,
             randomize=parse_randomize(args.randomize, args.machines, args.train_spills),
             seed=args.seed,
         )

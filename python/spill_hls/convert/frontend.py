@@ -118,14 +118,14 @@ class _Builder:
             bias=bias,
         )
 
-    def clip(self, name: str, x: str, lo: float, hi: float) -> Clip:
-        """Clamp tensor `x` to [lo, hi] element-wise; the result (class `activation` if set, else the
-        input's precision) holds the bounds."""
+    def clip(self, name: str, x: str, lo: float, hi: float, result: Precision | None = None) -> Clip:
+        """Clamp tensor `x` to [lo, hi] element-wise; the result (class `activation` if set, else
+        `result`, else the input's precision) holds the bounds."""
         if not lo <= hi:
             raise SpillHlsError(f"{name}: clip bounds [{lo:g}, {hi:g}] have lo > hi")
         x_p = self.tensors_by_name([x])
         chosen = self.cfg.explicit(name, "activation")
-        p = x_p if chosen is None else Precision.parse(chosen)
+        p = (result or x_p) if chosen is None else Precision.parse(chosen)
         n = next(t.size for t in self.tensors if t.name == x)
         return Clip(
             name=name,
@@ -212,8 +212,13 @@ def _tcn(c: TCNController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
     if c.receptive_field > MAX_RECEPTIVE_FIELD:
         raise SpillHlsError(f"TCN receptive field {c.receptive_field} exceeds {MAX_RECEPTIVE_FIELD} samples")
     layers: list[Any] = []
-    x = "e"
+    x: str | list[str] = "e"
     cfg = b.cfg
+    a_prev = None
+    if c.feedback:  # the first layer reads [e, previous action]: both cast to one precision
+        a_prev = b.tensor("a_prev", 1, b.out, "state")
+        layers = _feedback_inputs(b, a_prev)
+        x = [ly.output for ly in layers]
     for i, conv in enumerate(c.convs):
         assert isinstance(conv, torch.nn.Conv1d)  # (ModuleList items are typed Module)
         name = f"conv{i}"
@@ -221,7 +226,8 @@ def _tcn(c: TCNController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
             raise SpillHlsError(f"{name}: only stride 1, no padding, groups 1, with bias is supported")
         d, k = int(conv.dilation[0]), int(conv.kernel_size[0])
         c_in, c_out = conv.in_channels, conv.out_channels
-        x_p = b.tensors_by_name([x])
+        inputs = x if isinstance(x, list) else [x]
+        x_p = b.tensors_by_name(inputs)
         buf = b.tensor(f"{name}_buf", c_in * buffer_length(k, d), x_p, "state")
         w_p, b_p = cfg.precision_for(name, "weight"), cfg.precision_for(name, "bias")
         accum = resolve_accum(cfg, name, [([(w_p, x_p, c_in * k)], b_p)], b.warnings)
@@ -229,7 +235,7 @@ def _tcn(c: TCNController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
         layers.append(
             Conv1DStream(
                 name=name,
-                inputs=[x],
+                inputs=inputs,
                 output=out,
                 buffer=buf,
                 c_in=c_in,
@@ -244,8 +250,24 @@ def _tcn(c: TCNController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
             )
         )
         x = out
+    assert isinstance(x, str)
     head = b.dense("head", c.head, [x], "linear", True)
-    return [*layers, head], [], head.output, None
+    return [*layers, head], [], head.output, a_prev
+
+
+def _feedback_inputs(b: _Builder, a_prev: str) -> list[Clip]:
+    """A feedback TCN's two input channels, the error and the previous action, as `clip` layers
+    (`error_in`, `action_in`) into one precision: the input's fraction bits and the wider of the
+    input's and the output's integer bits (unless the config sets their `activation`), so that
+    neither loses a bit and the line buffer holds both; the bounds are that precision's range."""
+    e_p, a_p = b.input, b.out
+    integer, frac = max(e_p.integer, a_p.integer), max(e_p.frac, a_p.frac)
+    common = Precision.of(True, integer + frac, integer, e_p.quant, e_p.overflow, family=e_p.family)
+    lo, hi = common.min_value, common.max_value
+    return [
+        b.clip("error_in", "e", lo, hi, common),
+        b.clip("action_in", a_prev, lo, hi, common),
+    ]
 
 
 def _pid(c: PIDController, b: _Builder) -> tuple[list[Any], list[Any], str, str | None]:

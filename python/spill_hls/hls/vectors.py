@@ -185,7 +185,8 @@ def make_vectors(controller: TorchController, ir: IR, spills: int = SPILLS) -> V
         intensity, seeds = open_loop_intensity(spills, spill_config_of(controller))
     expected = float_actions(controller, intensity)
     tol, kind = float("inf"), "worst-case"
-    if isinstance(controller, TCNController):
+    if isinstance(controller, TCNController) and not controller.feedback:
+        # (a feedback TCN is recurrent through its action, like a GRU: no worst-case bound)
         tol = _tcn_bound(controller, ir, intensity)
     elif isinstance(controller, PIDController):
         tol = _pid_bound(controller, ir, intensity, expected)

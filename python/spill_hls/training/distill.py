@@ -10,8 +10,10 @@ is then fitted to all labels gathered so far with its whole 430-tick sequence at
 one call of the C++ sequence GRU (training.gru_kernel; the TCN as one causal convolution per
 layer) instead of 430 steps and a spill model. The fit is measured where it matters: by the
 intensity error the student's action error causes, through the model's impulse response
-(`response_loss`). The previous-action input gets noise during fitting, so the student cannot
-just copy it (the failure of plain behaviour cloning in the review). The result can be
+(`response_loss`). Every student reads the previous applied action beside the error (the TCN
+unless `feedback` is off): the ripple is what the intensity shows minus what the student's own
+correction did. That input gets noise during fitting, so the student cannot just copy it (the
+failure of plain behaviour cloning in the review). The result can be
 fine-tuned through the loop on 1 - SDF (`train gru --init`).
 """
 
@@ -66,12 +68,18 @@ class DistillConfig:
     mse_weight: float = 0.05  #: "response": weight of the plain squared action error beside it
     response_lags: int = 32  #: "response": length of the model's impulse response, ticks
     smooth: float = 30.0  #: "increments": weight of the tick-to-tick action increments
-    action_init_scale: float = 0.25  #: GRU: the previous-action embedding's initial weights x this
+    #: GRU: the previous-action embedding's initial weights x this (a feedback TCN: its first
+    #: layer's weights on the action)
+    action_init_scale: float = 0.25
     lr_decay: float = 0.8  #: learning rate factor from one round to the next
     teacher: str = "builtin:observer"
     clip: float | None = None
     error_clip: tuple[float, float] | None = None  #: GRU: clamp of the error input (lo, hi)
-    dilations: tuple[int, ...] | None = None  #: TCN: its layers' dilations (None: the paper's)
+    #: TCN: its layers' dilations (None: WHOLE_SPILL_DILATIONS)
+    dilations: tuple[int, ...] | None = None
+    #: TCN: its first layer also reads the previous applied action (0.874 validation where the
+    #: error-only TCN stops at 0.77, bench/results/observer.md)
+    feedback: bool = True
     #: roll out on a distribution of machines (domain randomisation); the spills are split among them
     randomize: Randomization = field(default_factory=Randomization)
     seed: int = 0
@@ -103,6 +111,11 @@ class DistillConfig:
 #: one (with an unregularised head) fell to 0.04 and never recovered (bench/results/observer.md).
 START_LR = 3e-4
 
+#: A distilled TCN's dilations unless given: a 511-sample receptive field, a whole spill. With the
+#: action input the paper's 59-sample window distils to 0.762 where this reaches 0.874 in 8 rounds
+#: (bench/results/observer.md): the ripple's lines are resolved over more than one mains period.
+WHOLE_SPILL_DILATIONS = (1, 2, 4, 8, 16, 32, 64, 128)
+
 #: The fit losses a student can be distilled with.
 LOSSES = ("response", "increments")
 
@@ -110,7 +123,8 @@ LOSSES = ("response", "increments")
 def make_student(cfg: DistillConfig) -> TorchController:
     """The untrained student of `cfg`: a GRU-H, a TCN with H channels or an LRU with an H-wide readout."""
     if cfg.kind == "tcn":
-        return TCNController(channels=cfg.hidden, dilations=cfg.dilations, clip=cfg.clip)
+        dilations = WHOLE_SPILL_DILATIONS if cfg.dilations is None else cfg.dilations
+        return TCNController(channels=cfg.hidden, dilations=dilations, clip=cfg.clip, feedback=cfg.feedback)
     if cfg.kind == "lru":
         return LRUController(width=cfg.hidden, clip=cfg.clip)
     return GRUController(hidden=cfg.hidden, clip=cfg.clip, error_clip=cfg.error_clip)
@@ -176,7 +190,7 @@ def shadow_rollout(
         own = student.step(s)
         applied = limit_action(beta * label + (1.0 - beta) * own, student.clip)
         teacher.commit(applied)
-        if isinstance(student, (GRUController, LRUController)):
+        if isinstance(student, (GRUController, LRUController, TCNController)):
             student.take_applied(applied)  # its input is what was applied
         errors.append(s - 1.0)
         labels.append(label)
@@ -186,7 +200,7 @@ def shadow_rollout(
 def sequence_actions(student: TorchController, errors: torch.Tensor, prev: torch.Tensor) -> torch.Tensor:
     """The student's actions over whole recorded sequences (B, T), before the output limiter."""
     if isinstance(student, TCNController):
-        return tcn_sequence_actions(student, errors)
+        return tcn_sequence_actions(student, errors, prev)
     if isinstance(student, GRUController):
         return gru_sequence_actions(student, errors, prev)
     if isinstance(student, LRUController):
@@ -194,10 +208,18 @@ def sequence_actions(student: TorchController, errors: torch.Tensor, prev: torch
     raise TypeError(f"no sequence form for a {student.kind} student")
 
 
-def tcn_sequence_actions(student: TCNController, errors: torch.Tensor) -> torch.Tensor:
+def tcn_sequence_actions(
+    student: TCNController, errors: torch.Tensor, prev: torch.Tensor | None = None
+) -> torch.Tensor:
     """The TCN over whole sequences: each layer a causal (left zero-padded) dilated convolution,
-    which is what its line buffers compute one sample at a time."""
-    x = errors.unsqueeze(1)  # (B, 1, T)
+    which is what its line buffers compute one sample at a time (a feedback TCN also reads the
+    previous applied actions `prev`)."""
+    if student.feedback:
+        if prev is None:
+            raise ValueError("a feedback TCN needs the previous actions")
+        x = torch.stack([errors, prev], 1)  # (B, 2, T)
+    else:
+        x = errors.unsqueeze(1)  # (B, 1, T)
     last = len(student.convs) - 1
     for i, (conv, d) in enumerate(zip(student.convs, student.dilations, strict=True)):
         x = conv(nn.functional.pad(x, ((student.kernel_size - 1) * d, 0)))
@@ -258,9 +280,12 @@ def distill(
         student = copy.deepcopy(start).to(device)
     else:
         student = make_student(cfg).to(device)
-    if isinstance(student, GRUController) and start is None:
+    if start is None:
         with torch.no_grad():  # the action (std ~3 A, up to 16) would saturate the gates at init
-            student.embed_action.weight.mul_(cfg.action_init_scale)
+            if isinstance(student, GRUController):
+                student.embed_action.weight.mul_(cfg.action_init_scale)
+            elif isinstance(student, TCNController) and student.feedback:
+                student.conv_layers()[0].weight[:, 1].mul_(cfg.action_init_scale)
     kernel = None
     if cfg.loss == "response":
         kernel = action_response(teacher, spill_config, lags=cfg.response_lags, device=device)

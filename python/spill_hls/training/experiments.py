@@ -111,7 +111,10 @@ class Budget:
     obs_rounds: int = 1  #: observer: passes of the coordinate search
     obs_factors: tuple[float, ...] = (0.6, 0.8, 1.25, 1.6)
     obs_val_spills: int = 200
-    dist_rounds: int = 8  #: distilled GRU/TCN: DAgger rounds from builtin:observer (DistillConfig)
+    dist_rounds: int = 8  #: distilled GRU/TCN: DAgger rounds from dist_teacher (DistillConfig)
+    #: the distilled cells' teacher: the observer with its residual GRU, the strongest causal
+    #: controller (distilled GRUs gain 0.009 over builtin:observer as teacher, observer.md)
+    dist_teacher: str = "builtin:observer-gru16"
     dist_epochs: int = 20
     dist_val_spills: int = 200
     eval_spills: int = 1000
@@ -219,7 +222,10 @@ def cell_key(cell: Cell, budget: Budget) -> str:
     if cell.method in DISTILLED:  # the recipe's defaults and the teacher's bytes decide it too
         recipe = distill_config(cell, budget)
         teacher = resolve_model_path(recipe.teacher).read_bytes()
-        what["recipe"] = {**asdict(recipe), "teacher_sha256": hashlib.sha256(teacher).hexdigest()}
+        fields_of = asdict(recipe)
+        if recipe.kind != "tcn":  # a TCN-only choice: a GRU cell's key stays what it was
+            del fields_of["feedback"]
+        what["recipe"] = {**fields_of, "teacher_sha256": hashlib.sha256(teacher).hexdigest()}
     blob = json.dumps(what, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:12]
 
@@ -237,6 +243,7 @@ def distill_config(cell: Cell, budget: Budget) -> DistillConfig:
         rounds=budget.dist_rounds,
         epochs=budget.dist_epochs,
         val_spills=budget.dist_val_spills,
+        teacher=budget.dist_teacher,
         clip=cell.clip,
         seed=cell.seed,
     )
@@ -525,8 +532,9 @@ def _recipe(budget: Budget) -> str:
         f"{budget.obs_rounds} round(s) of coordinate search (x{factors}) "
         f"on the cell's training spills, from the shipped constants (themselves tuned on the "
         f"1000 training spills). Distilled GRU/TCN (table 1): {budget.dist_rounds} DAgger rounds "
-        f"x {budget.dist_epochs} epochs from builtin:observer (tuned on the 1000 training spills) "
-        f"on the cell's training spills, fitted on the intensity error the action error causes. "
+        f"x {budget.dist_epochs} epochs from {budget.dist_teacher} (trained on the 1000 training "
+        f"spills) on the cell's training spills, fitted on the intensity error the action error "
+        f"causes; the TCN reads its previous action beside the error and sees 511 samples. "
         f"{seeds[0].upper() + seeds[1:]}."
     )
 

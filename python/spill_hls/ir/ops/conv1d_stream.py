@@ -41,6 +41,11 @@ class Conv1DStream(Op):
     op: Literal["conv1d_stream"] = "conv1d_stream"
 
     @property
+    def n_in(self) -> int:
+        """Input values per tick (the channels): what a layer's gathered inputs must add up to."""
+        return self.c_in
+
+    @property
     def buffer_length(self) -> int:
         return buffer_length(self.kernel_size, self.dilation)
 
