@@ -44,3 +44,45 @@ def test_autotune_cli_writes_and_refuses_overwrite(
     capsys.readouterr()
     assert main(["autotune", str(model), "--spills", "4", "-o", str(out)]) == 2
     assert "exists" in capsys.readouterr().err
+
+
+def test_autotune_starts_from_the_models_own_config(tmp_path: Path) -> None:
+    """A model that ships NAME.hls.yaml (what `convert` takes) is tuned from it: its integer bits,
+    table ranges and per-layer settings are kept, only fraction bits and table sizes shrink;
+    --config names another start."""
+    import torch
+
+    from spill_hls.controllers import GRUController
+
+    torch.manual_seed(0)
+    model = save_model(tmp_path / "g.pt", GRUController(3, clip=5.0))
+    side = {
+        "Model": {
+            "Precision": {"default": "ap_fixed<22,8,AP_RND,AP_SAT>"},
+            "Tables": {"tanh": {"Size": 2048, "Range": 2}},
+        },
+        "LayerName": {"head": {"ReuseFactor": 2}},
+    }
+    (tmp_path / "g.hls.yaml").write_text(yaml.safe_dump(side))
+    r = autotune(str(model), tolerance=1.0, spills=2, step=6)
+    assert r.trials[0].change == "start (g.hls.yaml)"
+    start = config_from_dict(r.trials[0].design.config())
+    assert str(start.precision_for(None, "weight")) == "ap_fixed<22,8,AP_RND,AP_SAT>"
+    best = yaml.safe_load(r.yaml())
+    assert best["LayerName"] == {"head": {"ReuseFactor": 2}}
+    assert best["Model"]["Tables"]["tanh"]["Range"] == 2 and best["Model"]["Tables"]["tanh"]["Size"] < 2048
+    weight = config_from_dict(best).precision_for(None, "weight")
+    assert weight.integer == 8 and weight.frac < 14  # fraction bits dropped from the start's 14
+    other = autotune(
+        str(model),
+        tolerance=1.0,
+        spills=2,
+        step=6,
+        config=_write(tmp_path / "none.yaml", 'Model: {Precision: "ap_fixed<16,6,AP_RND,AP_SAT>"}'),
+    )
+    assert other.trials[0].change == "start (none.yaml)"
+
+
+def _write(path: Path, text: str) -> Path:
+    path.write_text(text + "\n")
+    return path

@@ -23,6 +23,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--step", type=int, default=2, help="fraction bits dropped per trial (default 2)")
     p.add_argument("--threads", type=int, default=1, help="emulator threads (default 1)")
     p.add_argument(
+        "--config",
+        metavar="YAML",
+        default=None,
+        help="the HLS config to start from (default: the model's own NAME.hls.yaml if it ships "
+        "one, else the converter's defaults)",
+    )
+    p.add_argument(
         "-o",
         "--output",
         metavar="YAML",
@@ -48,7 +55,13 @@ def run(args: argparse.Namespace) -> int:
         out = check_output_file(args.output, args.force, (".yaml", ".yml"), parents=True)
         table_path = check_output_file(out.with_suffix(".md"), args.force, parents=True)
     result = autotune(
-        args.model, args.tolerance, args.spills, args.step, threads=max(1, args.threads), progress=True
+        args.model,
+        args.tolerance,
+        args.spills,
+        args.step,
+        threads=max(1, args.threads),
+        progress=True,
+        config=args.config,
     )
     table = result.table()
     if out:

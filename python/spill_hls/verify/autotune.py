@@ -1,10 +1,12 @@
 """Precision autotune: the cheapest design, by the resource estimate, whose emulated closed-loop SDF
 loss (float minus fixed, mean over spills) stays within a tolerance.
 
-Greedy coordinate descent from the converter's defaults (convert/rules.py): for each tensor class
-the model's ops take, in turn, drop fraction bits while the loss holds, then halve the activation
-tables while it holds (down to rules.min_table_size). Integer bits and modes stay at the
-defaults'; accumulators stay exact (derived from their operands, so they shrink with them). Each
+Greedy coordinate descent from a start: the model's own HLS config (NAME.hls.yaml beside it,
+what `convert` takes) if it ships one, else a config given, else the converter's defaults
+(convert/rules.py). For each tensor class the model's ops take, in turn, drop fraction bits while
+the loss holds, then halve the activation tables while it holds (down to rules.min_table_size).
+Integer bits, modes, table ranges and the start's per-layer settings stay the start's;
+accumulators stay exact (derived from their operands, so they shrink with them). Each
 trial is one IR and one emulated closed loop, seconds rather than a compile. Tuning runs on
 validation spills, never on the evaluation set.
 """
@@ -13,6 +15,7 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -22,9 +25,11 @@ import yaml
 from spill_hls.artifact import load_model
 from spill_hls.controllers import TorchController
 from spill_hls.controllers.base import spill_config_of
+from spill_hls.convert.api import model_hls_config
 from spill_hls.convert.frontend import build_ir
-from spill_hls.convert.precision import HLSConfig, config_from_dict
+from spill_hls.convert.precision import HLSConfig, config_from_dict, load_config
 from spill_hls.convert.rules import DEFAULT_PRECISION, class_precision, min_table_size
+from spill_hls.convert.yaml_input import read_yaml
 from spill_hls.estimate.estimate import estimate
 from spill_hls.ir import IR, OPS, Precision
 from spill_hls.loop import run_loop
@@ -33,9 +38,12 @@ from spill_hls.sim.sets import validation_seeds
 from spill_hls.verify.emulator import EmulatedController
 
 
-def start(cls: str) -> Precision:
-    """A class's starting precision: the converter's own (rules.class_precision of its default)."""
-    return class_precision(cls, DEFAULT_PRECISION)
+def start(cls: str, base: HLSConfig | None = None) -> Precision:
+    """A class's starting precision: the start config's (model level), else the converter's own
+    (rules.class_precision of its default)."""
+    if base is None:
+        return class_precision(cls, DEFAULT_PRECISION)
+    return base.precision_for(None, cls)
 
 
 def classes(ir: IR) -> list[str]:
@@ -49,17 +57,30 @@ def classes(ir: IR) -> list[str]:
 class Design:
     frac: dict[str, int]
     tables: dict[str, int]
+    #: the start config as written (hls4ml-shaped; empty: the converter's defaults): what the
+    #: search does not change (per-layer settings, table ranges, part, clock) comes from it
+    base: dict[str, Any] = field(default_factory=dict)
 
     def config(self) -> dict[str, Any]:
-        """The converter's hls4ml-shaped config of this design (integer bits and modes: the start's)."""
+        """The converter's hls4ml-shaped config of this design (integer bits, modes and all else:
+        the start's)."""
+        base = config_from_dict(self.base) if self.base else None
         prec = {}
         for c, f in self.frac.items():
-            s = start(c)
+            s = start(c, base)
             prec[c] = str(Precision.of(s.signed, s.integer + f, s.integer, s.quant, s.overflow))
-        model: dict[str, Any] = {"Precision": prec}
+        out = copy.deepcopy(self.base)
+        model: dict[str, Any] = out.setdefault("Model", {})
+        given = model.get("Precision")
+        if isinstance(given, dict):  # classes the search leaves (a default, say) stay
+            prec = {**given, **prec}
+        elif isinstance(given, str):
+            prec = {"default": given, **prec}
+        model["Precision"] = prec
         if self.tables:
-            model["Tables"] = {fn: {"Size": n} for fn, n in self.tables.items()}
-        return {"Model": model}
+            tables = model.get("Tables") or {}
+            model["Tables"] = {fn: {**tables.get(fn, {}), "Size": n} for fn, n in self.tables.items()}
+        return out
 
 
 @dataclass
@@ -123,6 +144,17 @@ class _Evaluator:
         return Trial(change, copy.deepcopy(d), cost, res, float(loss.mean()), float(np.max(loss)), ok)
 
 
+def start_config(model: str, config: str | Path | None = None) -> tuple[dict[str, Any], str]:
+    """The config a search starts from, as written, and its name: `config`, else the model's own
+    NAME.hls.yaml, else ({}, "converter defaults")."""
+    path = Path(config) if config is not None else model_hls_config(model)
+    if path is None:
+        return {}, "converter defaults"
+    load_config(path)  # validated: a bad file is one line, before any search
+    raw = read_yaml(path)
+    return (raw if isinstance(raw, dict) else {}), path.name
+
+
 def autotune(
     model: str,
     tolerance: float = 0.002,
@@ -131,11 +163,19 @@ def autotune(
     min_frac: int = 2,
     threads: int = 1,
     progress: bool = False,
+    config: str | Path | None = None,
 ) -> TuneResult:
-    """Search per-class fraction bits and table sizes of `model` (a model.pt or builtin:NAME)."""
+    """Search per-class fraction bits and table sizes of `model` (a model.pt or builtin:NAME),
+    from `start_config(model, config)`."""
     controller = load_model(model).eval()
-    base = build_ir(controller, HLSConfig(), "autotune", {})  # the converter's defaults
-    design = Design({c: start(c).frac for c in classes(base)}, {t.function: t.size for t in base.tables})
+    raw, name = start_config(model, config)
+    base_cfg = config_from_dict(raw) if raw else HLSConfig()
+    base = build_ir(controller, base_cfg, "autotune", {})
+    design = Design(
+        {c: start(c, base_cfg if raw else None).frac for c in classes(base)},
+        {t.function: t.size for t in base.tables},
+        raw,
+    )
     table_min = {t.function: min_table_size(t.range) for t in base.tables}
     ev = _Evaluator(controller, "autotune", spills, threads)
     result = TuneResult(design, tolerance=tolerance, spills=spills)
@@ -149,7 +189,7 @@ def autotune(
                 flush=True,
             )
 
-    first = ev("start (converter defaults)", design, float("inf"), None)
+    first = ev(f"start ({name})", design, float("inf"), None)
     first.accepted = True
     log(first)
     best_cost = first.cost
