@@ -141,6 +141,8 @@ def test_cli_tcn_feedback_is_the_distilled_default(capsys, tmp_path) -> None:
         assert isinstance(tcn, TCNController) and tcn.feedback is want
         assert tcn.convs[0].in_channels == (2 if want else 1)
         assert ("--no-feedback" in payload["provenance"]["command"]) is not want
+    line = one_error_line(capsys, *base, "--rounds", "41", "-o", tmp_path / "x.pt")
+    assert "--rounds must be in [1, 40]" in line
     line = one_error_line(capsys, "train", "tcn", "--feedback", "-o", tmp_path / "x.pt")
     assert "--feedback/--no-feedback is for tcn distilled from scratch" in line
     line = one_error_line(

@@ -58,6 +58,28 @@ def test_observer_is_causal() -> None:
     assert not torch.equal(actions[0][:, 31:], actions[1][:, 31:])
 
 
+def test_action_gain_scales_the_predicted_correction() -> None:
+    """action_gain multiplies the correction of the predicted ripple (the nowcast is apart): on
+    the same samples and applied actions, a gain of 0.5 proposes half the action; out of (0, 2]
+    it is refused."""
+    gen = torch.Generator().manual_seed(1)
+    s = 1.0 + 0.3 * torch.randn(3, 40, generator=gen, dtype=torch.float64)
+    spills = SpillBatch.draw(training_seeds(3), CFG, dtype=torch.float64)
+    full, half = (HarmonicObserver(CFG, ObserverParams(nowcast=0.0, action_gain=g)) for g in (1.0, 0.5))
+    for obs in (full, half):
+        obs.reset(spills)
+    for k in range(40):
+        a_full, a_half = full.propose(s[:, k]), half.propose(s[:, k])
+        assert torch.allclose(a_half, 0.5 * a_full, rtol=1e-12, atol=1e-12)
+        applied = torch.full((3,), 0.1 * k, dtype=torch.float64)
+        full.commit(applied)
+        half.commit(applied)
+    assert float(a_full.abs().max()) > 0.1  # it acts
+    for bad in (0.0, 2.5, math.nan):
+        with pytest.raises(ValueError, match="action_gain"):
+            ObserverParams(action_gain=bad)
+
+
 def test_observer_replays_the_plants_actuator_exactly() -> None:
     """The screened current the observer replays is the plant's, bit for bit (float64)."""
     spills = SpillBatch.draw(training_seeds(4), replace(CFG, clip=5.0), dtype=torch.float64)

@@ -381,7 +381,7 @@ float tick(const C& c, S& s, bool reset, float sample, float applied) {
         a = a + w[kk] * -(current + c.tau * slope);
     }
     s.k = float(k + 1);
-    return a - c.nowcast * s.residual;
+    return c.action_gain * a - c.nowcast * s.residual;
 }
 
 //! The state of one spill, for a config with static sizes (the generated project's kernel).

@@ -20,7 +20,8 @@ struct ObserverConsts {
     int cycles = 0, substeps = 0, latency = 0, nc = 0, nt = 0, nh = 0, nb = 0, n = 0;
     float w_if = 0, current_max = 0, plant_clip = 0, r_nom = 0, r_nom2 = 0, meas_noise = 0, gate = 0,
           release_var = 0, noise_scale = 0, noise_floor2 = 0, c0 = 0, span = 0, e_lo = 0, e_hi = 0,
-          bias_gain = 0, nowcast = 0, tau = 0, dt_sub = 0, forget = 0, e0_mean = 0, half_cycle = 0;
+          bias_gain = 0, nowcast = 0, tau = 0, dt_sub = 0, forget = 0, e0_mean = 0, half_cycle = 0,
+          action_gain = 0;
     std::vector<float> w_cmd, ramp, tf, th, nu, omega, prior_var, q;
 };
 
@@ -88,11 +89,11 @@ struct Observer {
         const char* names[] = {"w_if",   "current_max", "plant_clip",  "r_nom",        "r_nom2", "meas_noise",
                                "gate",   "release_var", "noise_scale", "noise_floor2", "c0",     "span",
                                "e_lo",   "e_hi",        "bias_gain",   "nowcast",      "tau",    "dt_sub",
-                               "forget", "e0_mean",     "half_cycle"};
+                               "forget", "e0_mean",     "half_cycle",  "action_gain"};
         float* dst[] = {&c.w_if,   &c.current_max, &c.plant_clip,  &c.r_nom,        &c.r_nom2, &c.meas_noise,
                         &c.gate,   &c.release_var, &c.noise_scale, &c.noise_floor2, &c.c0,     &c.span,
                         &c.e_lo,   &c.e_hi,        &c.bias_gain,   &c.nowcast,      &c.tau,    &c.dt_sub,
-                        &c.forget, &c.e0_mean,     &c.half_cycle};
+                        &c.forget, &c.e0_mean,     &c.half_cycle,  &c.action_gain};
         for (size_t i = 0; i < sizeof(names) / sizeof(names[0]); ++i) *dst[i] = scalar(f, names[i]);
         if (!(c.e_lo > 0 && c.e_lo <= c.e_hi && c.c0 > 0))
             f.fail("e_lo", "needs 0 < e_lo <= e_hi and c0 > 0");

@@ -13,9 +13,11 @@ from spill_hls.outputs import check_output_file
 if TYPE_CHECKING:
     from spill_hls.controllers.base import TorchController
 
-#: The most DAgger rounds (or observer search passes) one command runs: the gathered data grows
-#: by a round's rollouts each round, so the fitting time grows with the square of the rounds.
+#: The most DAgger rounds one command runs: the gathered data grows by a round's rollouts each
+#: round, so the fitting time grows with the square of the rounds.
 MAX_ROUNDS = 40
+#: The most passes of the observer's coordinate search (ObserverTuneConfig's limit).
+MAX_SEARCH_ROUNDS = 20
 METHODS = ("pid-grid", "pid-gd", "gru", "tcn", "lru", "observer", "observer-gru")
 
 
@@ -45,6 +47,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         metavar="D1,D2,...",
         help="tcn: the layers' dilations (default 1,2,4,8,14: the paper's 59-sample window; with "
         "--teacher 1,2,4,8,16,32,64,128, which sees 511 samples, a whole spill)",
+    )
+    p.add_argument(
+        "--action-noise",
+        type=float,
+        default=None,
+        metavar="A",
+        help="--teacher: std (A) of the noise on the previous-action input while fitting (0.3)",
     )
     p.add_argument(
         "--feedback",
@@ -194,6 +203,7 @@ def command_line(args: argparse.Namespace) -> str:
         ("--epochs", args.epochs),
         ("--steps", args.steps),
         ("--lr", args.lr),
+        ("--action-noise", args.action_noise),
     ):
         if value is not None:
             parts += [flag, f"{value:g}" if isinstance(value, float) else str(value)]
@@ -295,6 +305,11 @@ def _check(args: argparse.Namespace) -> None:
         raise SpillHlsError("lru is trained by distillation: pass --teacher OBSERVER")
     if args.dilations is not None and args.method != "tcn":
         raise SpillHlsError("--dilations is for tcn")
+    if args.action_noise is not None:
+        if args.teacher is None:
+            raise SpillHlsError("--action-noise is for a distillation (--teacher)")
+        if not 0 <= args.action_noise < math.inf:
+            raise SpillHlsError(f"--action-noise must be finite and >= 0, got {args.action_noise:g}")
     if args.feedback is not None and (args.method != "tcn" or args.teacher is None or args.init is not None):
         raise SpillHlsError(
             "--feedback/--no-feedback is for tcn distilled from scratch (--teacher, no --init)"
@@ -319,8 +334,9 @@ def _check(args: argparse.Namespace) -> None:
     if not 1 <= args.val_spills <= 100_000:
         raise SpillHlsError(f"--val-spills must be in [1, 100000], got {args.val_spills}")
     low = 0 if args.method == "observer" else 1  # observer: 0 keeps the start's constants
-    if args.rounds is not None and not low <= args.rounds <= MAX_ROUNDS:
-        raise SpillHlsError(f"--rounds must be in [{low}, {MAX_ROUNDS}], got {args.rounds}")
+    high = MAX_SEARCH_ROUNDS if args.method == "observer" else MAX_ROUNDS
+    if args.rounds is not None and not low <= args.rounds <= high:
+        raise SpillHlsError(f"--rounds must be in [{low}, {high}], got {args.rounds}")
     if args.lr is not None and not 0 < args.lr < math.inf:
         raise SpillHlsError(f"--lr must be finite and > 0, got {args.lr:g}")
     if args.truncate is not None:
@@ -568,6 +584,7 @@ def run(args: argparse.Namespace) -> int:
             error_clip=parse_error_clip(args.error_clip),
             dilations=parse_dilations(args.dilations),
             feedback=DistillConfig.feedback if args.feedback is None else args.feedback,
+            action_noise=DistillConfig.action_noise if args.action_noise is None else args.action_noise,
             randomize=parse_randomize(args.randomize, args.machines, args.train_spills),
             seed=args.seed,
         )

@@ -55,6 +55,10 @@ class ObserverParams:
     forget: float = 1.0  #: per-tick forgetting of the hypotheses' log-likelihoods
     bias_gain: float = 0.5  #: share of the estimated bias the action cancels
     nowcast: float = 0.336  #: share of the newest (lag-0) residual current the action cancels
+    #: share of the predicted ripple's correction the action applies: below 1 shrinks it toward
+    #: zero, which costs less where the estimate is wrong (an overcorrection opens gaps, whose
+    #: censored measurements then teach the filter less); 1 is the oracle's law
+    action_gain: float = 1.0
 
     def __post_init__(self) -> None:
         def need(ok: bool, what: str) -> None:
@@ -77,6 +81,7 @@ class ObserverParams:
         )
         need(0.0 < self.e0_mean < 1.0 and self.e0_std > 0, "e0_mean must be in (0, 1), e0_std > 0")
         need(0.0 < self.forget <= 1.0, f"forget must be in (0, 1], got {self.forget}")
+        need(0.0 < self.action_gain <= 2.0, f"action_gain must be in (0, 2], got {self.action_gain}")
 
     def replace(self, **changes: Any) -> ObserverParams:
         return ObserverParams(**{**asdict(self), **changes})
@@ -725,7 +730,7 @@ class HarmonicObserver(TorchController):
         slope = torch.einsum("bkn,kn->bk", coef, dphi)
         act = -(current + tau * slope)
         w = self._weights()
-        return (w * act).sum(1) - p.nowcast * self._residual
+        return p.action_gain * (w * act).sum(1) - p.nowcast * self._residual
 
 
 def lift_strict(controller: TorchController) -> TorchController:

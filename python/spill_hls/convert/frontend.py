@@ -402,6 +402,7 @@ def _observer_op(c: HarmonicObserver, b: _Builder) -> Observer:
         forget=float32(p.forget),
         e0_mean=float32(p.e0_mean),
         half_cycle=float32((m - 1) / 2.0),
+        action_gain=float32(p.action_gain),
         w_cmd=arr(wf[1:, m]),
         ramp=arr(programmed_ramp(cfg)),
         tf=arr(f),

@@ -33,6 +33,7 @@ from spill_hls.training.spills import draw
 
 #: What the search scales, in this order; the frequency bank's size stays as configured.
 SEARCHED = (
+    "action_gain",
     "release_std",
     "gate",
     "noise_scale",
@@ -174,6 +175,12 @@ def initial_e_prior(seeds: list[int], config: SpillConfig) -> tuple[float, float
     return float(e0.mean()), max(float(e0.std()), 1e-4) if e0.numel() > 1 else 0.01
 
 
+#: Constants searched with their own factors: the action's gain is a shrinkage near 1 (0.97
+#: gains 0.004 on 1000 training spills, bench/results/observer.md), which the coarse factors
+#: (x0.6 ... x1.6) would step over.
+FINE_FACTORS = {"action_gain": (0.96, 0.98, 1.02)}
+
+
 def coordinate_search(
     score: Callable[[ObserverParams], float],
     start: ObserverParams,
@@ -183,14 +190,15 @@ def coordinate_search(
     rounds: int = 1,
     log: Callable[[str], None] | None = None,
 ) -> tuple[ObserverParams, float, list[dict[str, float]]]:
-    """Scale one constant at a time by each factor, keep what raises the score; repeat."""
+    """Scale one constant at a time by each factor (FINE_FACTORS for those it names), keep what
+    raises the score; repeat."""
     best, best_score = start, score(start)
     history = [{"trial": 0, "score": best_score}]
     for _ in range(rounds):
         improved = False
         for name in names:
             base = getattr(best, name)
-            for factor in factors:
+            for factor in FINE_FACTORS.get(name, factors):
                 try:
                     cand = best.replace(**{name: base * factor})
                 except ValueError:  # outside the constant's range: not a candidate

@@ -59,6 +59,7 @@ class Observer(Op):
         "forget",
         "e0_mean",
         "half_cycle",
+        "action_gain",
     )
     ARRAYS: ClassVar[tuple[str, ...]] = ("w_cmd", "ramp", "tf", "th", "nu", "omega", "prior_var", "q")
 
@@ -95,6 +96,7 @@ class Observer(Op):
     forget: float  # per-tick forgetting of the log-likelihoods
     e0_mean: float  # prior mean of E_0
     half_cycle: float  # (substeps - 1) / 2: the middle of a cycle, in sub-steps
+    action_gain: float = 1.0  # share of the predicted correction applied (older ir.json: 1)
     w_cmd: list[float]  # (substeps,)
     ramp: list[float]  # (cycles * substeps,) programmed current, A
     tf: list[float]  # (nt, nt) the transit filter's cycle map, nt = compartments + 2
