@@ -133,7 +133,7 @@ def test_cli_tcn_feedback_is_the_distilled_default(capsys, tmp_path) -> None:
     teacher = save_model(tmp_path / "t.pt", HarmonicObserver(params=ObserverParams(bank=1)))
     base = ("train", "tcn", "--hidden", "3", "--dilations", "1,2", "--train-spills", "3", "--quiet")
     base += ("--teacher", str(teacher), "--rounds", "1")
-    for flag, want in (((), True), (("--no-feedback",), False)):
+    for flag, want in (((), True), (("--no-feedback", "--action-noise", "0.15"), False)):
         out = tmp_path / f"tcn{want}.pt"
         code, _, err = run_cli(capsys, *base, *flag, "-o", str(out))
         assert code == 0, err
@@ -141,8 +141,13 @@ def test_cli_tcn_feedback_is_the_distilled_default(capsys, tmp_path) -> None:
         assert isinstance(tcn, TCNController) and tcn.feedback is want
         assert tcn.convs[0].in_channels == (2 if want else 1)
         assert ("--no-feedback" in payload["provenance"]["command"]) is not want
+        assert payload["provenance"]["training"]["action_noise"] == (0.3 if want else 0.15)
     line = one_error_line(capsys, *base, "--rounds", "41", "-o", tmp_path / "x.pt")
     assert "--rounds must be in [1, 40]" in line
+    line = one_error_line(capsys, "train", "gru", "--action-noise", "0.1", "-o", tmp_path / "x.pt")
+    assert "--action-noise is for a distillation" in line
+    line = one_error_line(capsys, *base, "--action-noise", "-1", "-o", tmp_path / "x.pt")
+    assert "--action-noise must be finite and >= 0" in line
     line = one_error_line(capsys, "train", "tcn", "--feedback", "-o", tmp_path / "x.pt")
     assert "--feedback/--no-feedback is for tcn distilled from scratch" in line
     line = one_error_line(
