@@ -226,3 +226,23 @@ def test_fine_tune_keeps_its_start_when_no_step_validates_better(tmp_path) -> No
     assert res.provenance["best_step"] == 0
     for name, value in load_model(start).state_dict().items():
         assert torch.equal(res.controller.state_dict()[name], value), name
+
+
+def test_a_start_that_ran_with_autograd_is_copied(tmp_path) -> None:
+    """A start whose state still holds an autograd graph (it last stepped outside no_grad)
+    cannot be deep-copied as it is; distill detaches its state first."""
+    teacher = save_model(tmp_path / "t.pt", HarmonicObserver(params=ObserverParams(bank=1)))
+    start = TCNController(channels=3, dilations=(1, 2), feedback=True)
+    start.reset_state(2, torch.device("cpu"), torch.float32)
+    start.step_error(torch.zeros(2))  # with gradients: its line buffers are non-leaf tensors
+    cfg = DistillConfig(
+        kind="tcn",
+        hidden=3,
+        dilations=(1, 2),
+        train_spills=2,
+        rounds=1,
+        epochs=1,
+        val_spills=2,
+        teacher=str(teacher),
+    )
+    assert distill(cfg, progress=False, start=start).controller.feedback

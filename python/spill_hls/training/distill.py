@@ -277,6 +277,7 @@ def distill(
             raise ValueError(
                 f"the start is a {start.kind} of size {size}, not a {cfg.kind} of size {cfg.hidden}"
             )
+        start.detach_state()  # a start that last ran with autograd holds non-leaf state: no deepcopy
         student = copy.deepcopy(start).to(device)
     else:
         student = make_student(cfg).to(device)
