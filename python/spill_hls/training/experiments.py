@@ -184,18 +184,23 @@ class Cell:
 
 @functools.lru_cache(maxsize=1)
 def physics_fingerprint() -> str:
-    """Digest of one open-loop training spill and one evaluation spill (rounded to 1e-4).
+    """Digest of one open-loop training spill and one evaluation spill, simulated in float64 and
+    rounded to 1e-6.
 
     Catches a change of the spill model's code (disturbance draw, physics) that keeps its
-    configuration, so cached cells computed on another model are not reused.
+    configuration, so cached cells computed on another model are not reused. In float64: the
+    float32 trace drifts 3e-5 from it over 430 cycles, so another CPU's float32 rounding can move
+    a sample across a 1e-4 step and the cache would not carry across machines (likely why the
+    cells of 2026-12-15 do not match their keys on the machine of 2026-12-22); in float64 the
+    nearest rounding boundary lies 5e-10 away, a million ulps.
     """
     from spill_hls.controllers.baselines import OpenLoop
     from spill_hls.loop import run_loop
     from spill_hls.training.spills import draw
 
     with torch.no_grad():
-        trace = run_loop(OpenLoop(), draw([0, evaluation_seeds(1)[0]])).intensity
-    rounded = torch.round(trace.double() * 1e4).to(torch.int64).numpy().tobytes()
+        trace = run_loop(OpenLoop(), draw([0, evaluation_seeds(1)[0]], dtype=torch.float64)).intensity
+    rounded = torch.round(trace * 1e6).to(torch.int64).numpy().tobytes()
     return hashlib.sha256(rounded).hexdigest()[:12]
 
 
