@@ -61,6 +61,9 @@ def _tcn() -> TCNController:
     return c
 
 
+WIDE = {"Model": {"Precision": "ap_fixed<32,10,AP_RND,AP_SAT>"}}
+
+
 def _tcn_feedback() -> TCNController:
     """A TCN whose first layer also reads its previous action: recurrent through the action."""
     torch.manual_seed(3)
@@ -78,7 +81,7 @@ def _tcn_feedback() -> TCNController:
 
 MODELS = {
     "gru": (lambda: _gru(8, 0), None),
-    "tcn_feedback": (_tcn_feedback, None),
+    "tcn_feedback": (_tcn_feedback, WIDE),  # wide: no saturation, so it can follow the float model
     "gru_narrow": (lambda: _gru(6, 1), NARROW),
     "tcn": (_tcn, None),
     "pid": (lambda: PIDController(4.0, 0.8, 2.0, clip=3.0, integral_limit=2.0), None),
@@ -130,6 +133,23 @@ def test_misrounded_emulator_fails_the_check(projects: dict, loops: dict, name: 
     m = acc.first[0]
     assert raw[m.spill, m.step] == m.emulator != m.csim == csim[m.spill, m.step]
     assert "NOT bit-exact" in acc.summary() and f"spill {m.spill}, step {m.step}" in acc.summary()
+
+
+def test_the_feedback_tcn_follows_its_float_model_through_its_action(projects: dict, loops: dict) -> None:
+    """The converted feedback TCN computes what the float one does on the same intensities, and
+    its action channel is live: the float model with that channel's weights zeroed does not (a
+    conversion that dropped or misplaced the action input would pass bit-exactness, not this)."""
+    from spill_hls.hls.vectors import float_actions
+    from spill_hls.ir.precision import Precision
+
+    inputs, raw, _, _ = loops["tcn_feedback"]
+    fixed = raw * Precision.parse(load_ir(projects["tcn_feedback"]).output.precision).lsb
+    model = _tcn_feedback()
+    err = np.max(np.abs(fixed - float_actions(model, inputs)))
+    with torch.no_grad():
+        model.convs[0].weight[:, 1].zero_()
+    blind = np.max(np.abs(fixed - float_actions(model, inputs)))
+    assert err < 1e-4 and blind > 0.1, (err, blind)
 
 
 def test_overflows_are_counted_where_they_happen(projects: dict, loops: dict) -> None:
