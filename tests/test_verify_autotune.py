@@ -83,6 +83,16 @@ def test_autotune_starts_from_the_models_own_config(tmp_path: Path) -> None:
     assert other.trials[0].change == "start (none.yaml)"
 
 
+def test_autotune_keeps_an_ac_fixed_start_in_its_family(model: Path, tmp_path: Path) -> None:
+    """A start config written in ac_fixed (an Intel project's) is tuned in ac_fixed: mixing the
+    families is refused by the converter."""
+    side = _write(tmp_path / "ac.yaml", 'Model: {Precision: {default: "ac_fixed<20,8,true,AC_RND,AC_SAT>"}}')
+    r = autotune(str(model), tolerance=1.0, spills=2, step=6, config=side)
+    precisions = yaml.safe_load(r.yaml())["Model"]["Precision"]
+    assert all(v.startswith("ac_fixed<") for v in precisions.values()), precisions
+    assert precisions["weight"] != "ac_fixed<20,8,true,AC_RND,AC_SAT>"  # the search moved it
+
+
 def _write(path: Path, text: str) -> Path:
     path.write_text(text + "\n")
     return path

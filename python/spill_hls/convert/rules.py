@@ -36,13 +36,14 @@ OUTPUT_MIN_INTEGER = 8
 
 
 def class_precision(cls: str, default: str | Precision) -> Precision:
-    """The precision of a class (other than accum) that the config leaves unset."""
+    """The precision of a class (other than accum) that the config leaves unset, in the default's
+    family (an ac_fixed default gives ac_fixed tables and output)."""
     d = Precision.parse(default)
     if cls == "table":
-        return Precision.of(True, d.width, TABLE_INTEGER, d.quant, d.overflow)
+        return Precision.of(True, d.width, TABLE_INTEGER, d.quant, d.overflow, family=d.family)
     if cls == "output":
         integer = max(d.integer, OUTPUT_MIN_INTEGER)
-        return Precision.of(True, d.frac + integer, integer, d.quant, d.overflow)
+        return Precision.of(True, d.frac + integer, integer, d.quant, d.overflow, family=d.family)
     return d
 
 

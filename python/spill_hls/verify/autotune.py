@@ -68,7 +68,9 @@ class Design:
         prec = {}
         for c, f in self.frac.items():
             s = start(c, base)
-            prec[c] = str(Precision.of(s.signed, s.integer + f, s.integer, s.quant, s.overflow))
+            prec[c] = str(
+                Precision.of(s.signed, s.integer + f, s.integer, s.quant, s.overflow, family=s.family)
+            )
         out = copy.deepcopy(self.base)
         model: dict[str, Any] = out.setdefault("Model", {})
         given = model.get("Precision")
