@@ -145,6 +145,20 @@ def test_residual_starts_near_the_observer_and_trains() -> None:
     assert res.cell.weight_hh.grad is not None and res.head.weight.grad.abs().sum() > 0
 
 
+def test_coordinate_search_steps_the_action_gain_finely() -> None:
+    """The action's gain is searched with its own factors near 1 (FINE_FACTORS): from 1 the search
+    reaches 0.96, where the coarse factors given would only offer 0.5 and 2."""
+
+    def score(p: ObserverParams) -> float:
+        return -((p.action_gain - 0.96) ** 2)
+
+    best, _, history = coordinate_search(
+        score, ObserverParams(), names=("action_gain",), factors=(0.5, 2.0), rounds=1
+    )
+    assert best.action_gain == pytest.approx(0.96)
+    assert sorted(h["action_gain"] for h in history[1:]) == pytest.approx([0.96, 0.98, 1.02])
+
+
 def test_e_prior_is_the_training_spills_initial_beam() -> None:
     mean, std = initial_e_prior(training_seeds(50), CFG)
     assert math.exp(-CFG.c0) <= mean < 0.07 and 0.0 < std < 0.03

@@ -212,13 +212,13 @@ def _tcn(c: TCNController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
     if c.receptive_field > MAX_RECEPTIVE_FIELD:
         raise SpillHlsError(f"TCN receptive field {c.receptive_field} exceeds {MAX_RECEPTIVE_FIELD} samples")
     layers: list[Any] = []
-    x: str | list[str] = "e"
+    inputs = ["e"]
     cfg = b.cfg
     a_prev = None
     if c.feedback:  # the first layer reads [e, previous action]: both cast to one precision
         a_prev = b.tensor("a_prev", 1, b.out, "state")
         layers = _feedback_inputs(b, a_prev)
-        x = [ly.output for ly in layers]
+        inputs = [ly.output for ly in layers]
     for i, conv in enumerate(c.convs):
         assert isinstance(conv, torch.nn.Conv1d)  # (ModuleList items are typed Module)
         name = f"conv{i}"
@@ -226,7 +226,6 @@ def _tcn(c: TCNController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
             raise SpillHlsError(f"{name}: only stride 1, no padding, groups 1, with bias is supported")
         d, k = int(conv.dilation[0]), int(conv.kernel_size[0])
         c_in, c_out = conv.in_channels, conv.out_channels
-        inputs = x if isinstance(x, list) else [x]
         x_p = b.tensors_by_name(inputs)
         buf = b.tensor(f"{name}_buf", c_in * buffer_length(k, d), x_p, "state")
         w_p, b_p = cfg.precision_for(name, "weight"), cfg.precision_for(name, "bias")
@@ -249,9 +248,8 @@ def _tcn(c: TCNController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
                 bias=b.const(conv.bias, [c_out], b_p, f"{name}.bias"),
             )
         )
-        x = out
-    assert isinstance(x, str)
-    head = b.dense("head", c.head, [x], "linear", True)
+        inputs = [out]
+    head = b.dense("head", c.head, inputs, "linear", True)
     return [*layers, head], [], head.output, a_prev
 
 

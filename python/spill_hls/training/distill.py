@@ -208,18 +208,11 @@ def sequence_actions(student: TorchController, errors: torch.Tensor, prev: torch
     raise TypeError(f"no sequence form for a {student.kind} student")
 
 
-def tcn_sequence_actions(
-    student: TCNController, errors: torch.Tensor, prev: torch.Tensor | None = None
-) -> torch.Tensor:
+def tcn_sequence_actions(student: TCNController, errors: torch.Tensor, prev: torch.Tensor) -> torch.Tensor:
     """The TCN over whole sequences: each layer a causal (left zero-padded) dilated convolution,
     which is what its line buffers compute one sample at a time (a feedback TCN also reads the
     previous applied actions `prev`)."""
-    if student.feedback:
-        if prev is None:
-            raise ValueError("a feedback TCN needs the previous actions")
-        x = torch.stack([errors, prev], 1)  # (B, 2, T)
-    else:
-        x = errors.unsqueeze(1)  # (B, 1, T)
+    x = torch.stack([errors, prev], 1) if student.feedback else errors.unsqueeze(1)  # (B, C_in, T)
     last = len(student.convs) - 1
     for i, (conv, d) in enumerate(zip(student.convs, student.dilations, strict=True)):
         x = conv(nn.functional.pad(x, ((student.kernel_size - 1) * d, 0)))

@@ -227,10 +227,7 @@ def cell_key(cell: Cell, budget: Budget) -> str:
     if cell.method in DISTILLED:  # the recipe's defaults and the teacher's bytes decide it too
         recipe = distill_config(cell, budget)
         teacher = resolve_model_path(recipe.teacher).read_bytes()
-        fields_of = asdict(recipe)
-        if recipe.kind != "tcn":  # a TCN-only choice: a GRU cell's key stays what it was
-            del fields_of["feedback"]
-        what["recipe"] = {**fields_of, "teacher_sha256": hashlib.sha256(teacher).hexdigest()}
+        what["recipe"] = {**asdict(recipe), "teacher_sha256": hashlib.sha256(teacher).hexdigest()}
     blob = json.dumps(what, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:12]
 
