@@ -71,6 +71,10 @@ class TorchController(nn.Module):
     def step_error(self, e: torch.Tensor) -> torch.Tensor:
         raise NotImplementedError
 
+    def take_applied(self, applied: torch.Tensor) -> None:
+        """The action actually applied this tick, when it was not this controller's own (another
+        controller's under DAgger): ignored by controllers whose only input is the error."""
+
     def hyperparameters(self) -> dict[str, Any]:
         raise NotImplementedError
 

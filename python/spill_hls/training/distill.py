@@ -190,8 +190,7 @@ def shadow_rollout(
         own = student.step(s)
         applied = limit_action(beta * label + (1.0 - beta) * own, student.clip)
         teacher.commit(applied)
-        if isinstance(student, (GRUController, LRUController, TCNController)):
-            student.take_applied(applied)  # its input is what was applied
+        student.take_applied(applied)  # its previous-action input is what was applied
         errors.append(s - 1.0)
         labels.append(label)
     return torch.stack(errors, 1), torch.stack(prev, 1), torch.stack(labels, 1)
