@@ -6,13 +6,15 @@ import platform
 import shutil
 import subprocess
 import sys
+from collections import Counter
 from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
 from spill_hls.cli import main
-from spill_hls.training.experiments import Budget, Cell, CellLock, cell_key
+from spill_hls.training.experiments import DISTILLED, Budget, Cell, CellLock, cell_key
+from spill_hls.training.ray_sweep import missing_cells
 
 
 def test_cell_key_changes_with_configuration():
@@ -121,6 +123,29 @@ def test_seeds_train_the_seeded_cells_again_and_the_table_gives_their_range(quic
     assert "(seeds " in rows["GRU+SL"] and "(seeds " not in rows["PID+GS"]
     assert "2 training seeds per" in (out / "table1.md").read_text()
     assert main(["experiment", "table1", "--quick", "--seeds", "0", "-o", str(out)]) == 2
+
+
+def test_tables_2_3_and_figure2_have_their_rows_and_share_table1s_cells(quick_table1, tmp_path):
+    """Every learned recipe is a row of tables 2 and 3 (the distilled ones beside the through-loop
+    ones) and figure 2 shows the observer; written from the cache alone (--max-cells 0), table 3
+    reuses table 1's GRU cells of its width and says "not run" for the rest."""
+    methods = {
+        name: Counter(c.method for c in missing_cells(name, tmp_path / "none", Budget.quick(), True))
+        for name in ("table2", "table3", "figure2")
+    }
+    assert methods["table2"] == {m: 3 for m in ("pid-grid", "pid-gd", "observer", "gru", "tcn", *DISTILLED)}
+    assert methods["table3"] == {"gru": 4, "gru-distill": 4, "pid-grid": 2, "observer": 2}
+    assert set(methods["figure2"]) == {"pid-grid", "pid-gd", "observer", "gru", "tcn"}
+    out = tmp_path / "exp"
+    shutil.copytree(quick_table1, out)
+    assert main(["experiment", "table3", "--quick", "--max-cells", "0", "--quiet", "-o", str(out)]) == 0
+    rows = {
+        line.split("|")[1].strip(): line
+        for line in (out / "table3.md").read_text().splitlines()[:12]
+        if line.startswith("| ")
+    }
+    assert "not run" not in rows["0.65K (H=8)"] and "not run" not in rows["0.65K (H=8), distilled"]
+    assert rows["0.18K (H=4)"].count("not run") == 2 and rows["0.18K (H=4), distilled"].count("not run") == 2
 
 
 def test_experiment_bad_arguments(tmp_path, capsys):

@@ -533,7 +533,7 @@ def _recipe(budget: Budget) -> str:
         f"{budget.sl_steps} steps of {budget.sl_batch} spills at most. Observer: "
         f"{budget.obs_rounds} round(s) of coordinate search (x{factors}) "
         f"on the cell's training spills, from the shipped constants (themselves tuned on the "
-        f"1000 training spills). Distilled GRU/TCN (table 1): {budget.dist_rounds} DAgger rounds "
+        f"1000 training spills). Distilled GRU/TCN: {budget.dist_rounds} DAgger rounds "
         f"x {budget.dist_epochs} epochs from {budget.dist_teacher} (trained on the 1000 training "
         f"spills) on the cell's training spills, fitted on the intensity error the action error "
         f"causes; the TCN reads its previous action beside the error and sees 511 samples. "
@@ -572,11 +572,9 @@ def table2(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     channels = 4 if quick else 16
     rows: list[tuple[str, list[Any]]] = []
     cells: list[dict[str, Any] | None] = []
-    for method in ("pid-grid", "pid-gd", "observer", "gru", "tcn"):
-        recs = [
-            _seeded(cache, Cell(method, n, hidden=hidden if method == "gru" else channels, clip=c))
-            for c in clips
-        ]
+    for method in ("pid-grid", "pid-gd", "observer", "gru", "tcn", "gru-distill", "tcn-distill"):
+        size = hidden if method.startswith("gru") else channels
+        recs = [_seeded(cache, Cell(method, n, hidden=size, clip=c)) for c in clips]
         cells += [r for seeds in recs for r in seeds]
         rows.append((METHOD_LABEL[method], recs))
     rows.append(("Oracle (limit)", [_reference([0], cache, c)[0] for c in clips]))
@@ -597,15 +595,16 @@ def table3(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     hiddens = [4, 8] if quick else [16, 32, 64, 128]
     rows: list[tuple[str, list[Any]]] = []
     cells: list[dict[str, Any] | None] = []
-    for h in hiddens:
-        recs = [_seeded(cache, Cell("gru", n, hidden=h)) for n in sizes]
-        cells += [r for seeds in recs for r in seeds]
-        rows.append((f"{(9 * h * h + 9 * h + 1) / 1000:.2f}K (H={h})", recs))
+    for method, recipe in (("gru", ""), ("gru-distill", ", distilled")):
+        for h in hiddens:
+            recs = [_seeded(cache, Cell(method, n, hidden=h)) for n in sizes]
+            cells += [r for seeds in recs for r in seeds]
+            rows.append((f"{(9 * h * h + 9 * h + 1) / 1000:.2f}K (H={h}){recipe}", recs))
     rows.append(("PID+GS", [cache.get(Cell("pid-grid", n)) or "not run" for n in sizes]))
     rows.append(("Observer", [cache.get(Cell("observer", n)) or "not run" for n in sizes]))
     rows.append(("Oracle (limit)", _reference(sizes, cache)))
     md = _table(
-        "Table 3: GRU+SL size",
+        "Table 3: GRU size",
         "Params",
         [f"{n} spills" for n in sizes],
         rows,
@@ -621,7 +620,7 @@ def figure2(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     n, hidden, channels = (4 if quick else 500), (8 if quick else 64), (4 if quick else 16)
     cells = [
         cache.get(Cell(m, n, hidden=hidden if m == "gru" else channels))
-        for m in ("pid-grid", "pid-gd", "gru", "tcn")
+        for m in ("pid-grid", "pid-gd", "observer", "gru", "tcn")
     ]
     seeds = evaluation_seeds(cache.budget.eval_spills)
     before = per_spill_sdf(OpenLoop(), seeds)
