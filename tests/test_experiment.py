@@ -127,15 +127,16 @@ def test_seeds_train_the_seeded_cells_again_and_the_table_gives_their_range(quic
 
 def test_tables_2_3_and_figure2_have_their_rows_and_share_table1s_cells(quick_table1, tmp_path):
     """Every learned recipe is a row of tables 2 and 3 (the distilled ones beside the through-loop
-    ones) and figure 2 shows the observer; written from the cache alone (--max-cells 0), table 3
-    reuses table 1's GRU cells of its width and says "not run" for the rest."""
+    ones) and figure 2 shows the observer and the distilled networks; written from the cache alone
+    (--max-cells 0), table 3 reuses table 1's GRU cells of its width and says "not run" for the
+    rest."""
     methods = {
         name: Counter(c.method for c in missing_cells(name, tmp_path / "none", Budget.quick(), True))
         for name in ("table2", "table3", "figure2")
     }
     assert methods["table2"] == {m: 3 for m in ("pid-grid", "pid-gd", "observer", "gru", "tcn", *DISTILLED)}
     assert methods["table3"] == {"gru": 4, "gru-distill": 4, "pid-grid": 2, "observer": 2}
-    assert set(methods["figure2"]) == {"pid-grid", "pid-gd", "observer", "gru", "tcn"}
+    assert set(methods["figure2"]) == {"pid-grid", "pid-gd", "observer", "gru", "tcn", *DISTILLED}
     out = tmp_path / "exp"
     shutil.copytree(quick_table1, out)
     assert main(["experiment", "table3", "--quick", "--max-cells", "0", "--quiet", "-o", str(out)]) == 0

@@ -618,10 +618,8 @@ def figure2(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     from spill_hls.training.plots import sdf_scatter
 
     n, hidden, channels = (4 if quick else 500), (8 if quick else 64), (4 if quick else 16)
-    cells = [
-        cache.get(Cell(m, n, hidden=hidden if m == "gru" else channels))
-        for m in ("pid-grid", "pid-gd", "observer", "gru", "tcn")
-    ]
+    methods = ("pid-grid", "pid-gd", "observer", "gru", "tcn", "gru-distill", "tcn-distill")
+    cells = [cache.get(Cell(m, n, hidden=hidden if m.startswith("gru") else channels)) for m in methods]
     seeds = evaluation_seeds(cache.budget.eval_spills)
     before = per_spill_sdf(OpenLoop(), seeds)
     after = {
