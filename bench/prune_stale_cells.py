@@ -13,17 +13,23 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from spill_hls.training.experiments import Budget, Cell, cell_key
 
 
-def stale_cells(folder: Path) -> list[Path]:
-    """The cell records in folder/cells whose file name is not the current key of their cell."""
-    budget, stale = Budget(), []
-    for path in sorted((folder / "cells").glob("*.json")):
-        cell = Cell(**json.loads(path.read_text())["cell"])
-        if path.name != f"{cell.name}-{cell_key(cell, budget)}.json":
+def stale_cells(records: list[Path]) -> list[Path]:
+    """The cell records whose file name is the current key of their cell under neither the full
+    budget nor the --quick one (a --quick folder's cells are current, not stale)."""
+    budgets, stale = (Budget(), Budget.quick()), []
+    for path in records:
+        try:
+            cell = Cell(**json.loads(path.read_text())["cell"])
+        except (OSError, ValueError, KeyError, TypeError) as err:
+            print(f"error: {path} is not a cell record ({err})", file=sys.stderr)
+            sys.exit(2)
+        if all(path.name != f"{cell.name}-{cell_key(cell, b)}.json" for b in budgets):
             stale.append(path)
     return stale
 
@@ -33,14 +39,17 @@ def main() -> None:
     ap.add_argument("folder", type=Path, help="experiment output folder (holds cells/)")
     ap.add_argument("--delete", action="store_true", help="remove the stale cells' .json and .pt")
     args = ap.parse_args()
-    stale = stale_cells(args.folder)
+    if not (args.folder / "cells").is_dir():
+        print(f"error: {args.folder} has no cells/ folder", file=sys.stderr)
+        sys.exit(2)
+    records = sorted((args.folder / "cells").glob("*.json"))
+    stale = stale_cells(records)
     for path in stale:
         print(path.name)
         if args.delete:
             path.unlink()
             path.with_suffix(".pt").unlink(missing_ok=True)
-    total = len(list((args.folder / "cells").glob("*.json"))) + (len(stale) if args.delete else 0)
-    print(f"{len(stale)} of {total} cells stale{', deleted' if args.delete else ''}")
+    print(f"{len(stale)} of {len(records)} cells stale{', deleted' if args.delete else ''}")
 
 
 if __name__ == "__main__":
