@@ -87,7 +87,9 @@ def test_a_locked_cell_is_left_to_the_run_that_holds_it(quick_table1, tmp_path, 
     assert main(["experiment", "table1", "--quick", "--quiet", "-o", str(out)]) == 0
     data = json.loads((out / "table1.json").read_text())
     assert sum(c is None for c in data["cells"]) == 1 and lock.exists()
-    assert f"{busy.name}: left to the run that holds" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert f"{busy.name}: left to the run that holds" in err
+    assert "waiting for 1 cell(s) other runs are training" in err  # said even under --quiet
 
 
 def test_table1_quick_then_resume(tmp_path, capsys):

@@ -541,6 +541,11 @@ def _recipe(budget: Budget) -> str:
     )
 
 
+def _width(method: str, hidden: int, channels: int) -> int:
+    """A cell's network width: the GRU's hidden size, or the TCN's channels (the others ignore it)."""
+    return hidden if method.startswith("gru") else channels
+
+
 def _sizes(quick: bool) -> list[int]:
     return [2, 3] if quick else [10, 100, 1000]
 
@@ -550,8 +555,7 @@ def table1(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     rows: list[tuple[str, list[Any]]] = []
     cells: list[dict[str, Any] | None] = []
     for method in ("pid-grid", "pid-gd", "observer", "gru", "tcn", "gru-distill", "tcn-distill"):
-        size = hidden if method.startswith("gru") else channels
-        recs = [_seeded(cache, Cell(method, n, hidden=size)) for n in sizes]
+        recs = [_seeded(cache, Cell(method, n, hidden=_width(method, hidden, channels))) for n in sizes]
         cells += [r for seeds in recs for r in seeds]
         rows.append((METHOD_LABEL[method], recs))
     rows.append(("Oracle (limit)", _reference(sizes, cache)))
@@ -573,7 +577,7 @@ def table2(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     rows: list[tuple[str, list[Any]]] = []
     cells: list[dict[str, Any] | None] = []
     for method in ("pid-grid", "pid-gd", "observer", "gru", "tcn", "gru-distill", "tcn-distill"):
-        size = hidden if method.startswith("gru") else channels
+        size = _width(method, hidden, channels)
         recs = [_seeded(cache, Cell(method, n, hidden=size, clip=c)) for c in clips]
         cells += [r for seeds in recs for r in seeds]
         rows.append((METHOD_LABEL[method], recs))
@@ -619,7 +623,7 @@ def figure2(out: Path, cache: CellCache, quick: bool) -> list[Path]:
 
     n, hidden, channels = (4 if quick else 500), (8 if quick else 64), (4 if quick else 16)
     methods = ("pid-grid", "pid-gd", "observer", "gru", "tcn", "gru-distill", "tcn-distill")
-    cells = [cache.get(Cell(m, n, hidden=hidden if m.startswith("gru") else channels)) for m in methods]
+    cells = [cache.get(Cell(m, n, hidden=_width(m, hidden, channels))) for m in methods]
     seeds = evaluation_seeds(cache.budget.eval_spills)
     before = per_spill_sdf(OpenLoop(), seeds)
     after = {
@@ -736,17 +740,18 @@ def run_experiment(
         cache.max_new = 0  # what Ray did not compute stays "not run"
     written = EXPERIMENTS[name](root, cache, quick)
     if cache.foreign:  # cells other runs were training: wait for them, then write the whole table
-        wait_for_locks(cache.foreign, progress)
+        wait_for_locks(cache.foreign)
         cache.foreign.clear()
         written = EXPERIMENTS[name](root, cache, quick)
     return written
 
 
-def wait_for_locks(locks: set[Path], progress: bool, poll_s: float = 0.5) -> None:
+def wait_for_locks(locks: set[Path], poll_s: float = 0.5) -> None:
     """Until no lock is held by a live process on this host (a dead holder's lock is taken over by
-    get(); another host's cannot be judged, and its cells stay "not run" in this run's table)."""
-    if progress:
-        print(f"waiting for {len(locks)} cell(s) other runs are training", file=sys.stderr)
+    get(); another host's cannot be judged, and its cells stay "not run" in this run's table).
+
+    Says so in one line even under --quiet, so that a quiet run that waits does not look hung."""
+    print(f"waiting for {len(locks)} cell(s) other runs are training", file=sys.stderr)
     while any(_held_here(p) for p in locks):
         time.sleep(poll_s)
 
