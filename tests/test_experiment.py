@@ -8,7 +8,6 @@ import subprocess
 import sys
 from collections import Counter
 from dataclasses import replace
-from pathlib import Path
 
 import pytest
 
@@ -68,14 +67,6 @@ def test_cell_lock_is_exclusive_and_taken_over_from_a_dead_process(tmp_path):
     assert not CellLock(path).acquire()
 
 
-@pytest.fixture(scope="module")
-def quick_table1(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """One complete `experiment table1 --quick` (its cells cached), trained once for the module."""
-    out = tmp_path_factory.mktemp("quick") / "exp"
-    assert main(["experiment", "table1", "--quick", "--quiet", "-o", str(out)]) == 0
-    return out
-
-
 def test_a_locked_cell_is_left_to_the_run_that_holds_it(quick_table1, tmp_path, capsys):
     out = tmp_path / "exp"
     shutil.copytree(quick_table1, out)  # every other cell cached: only the locked one is at stake
@@ -92,11 +83,12 @@ def test_a_locked_cell_is_left_to_the_run_that_holds_it(quick_table1, tmp_path, 
     assert "waiting for 1 cell(s) other runs are training" in err  # said even under --quiet
 
 
-def test_table1_quick_then_resume(tmp_path, capsys):
-    out = tmp_path / "exp"
-    assert main(["experiment", "table1", "--quick", "--max-cells", "3", "--quiet", "-o", str(out)]) == 0
+def test_table1_resumes_from_its_cache_and_max_cells_bounds_what_it_trains(copy_without):
+    out = copy_without("pid-grid-*", "pid-gd-n2-*")  # three cheap cells to train, 11 cached
+    assert len(list((out / "cells").glob("*.json"))) == 11
+    assert main(["experiment", "table1", "--quick", "--max-cells", "1", "--quiet", "-o", str(out)]) == 0
     partial = json.loads((out / "table1.json").read_text())
-    assert sum(c is not None for c in partial["cells"]) == 3
+    assert sum(c is not None for c in partial["cells"]) == 12  # one new cell, no more
     assert "not run" in (out / "table1.md").read_text()
     first = {p.name: p.stat().st_mtime_ns for p in (out / "cells").glob("*.json")}
     assert main(["experiment", "table1", "--quick", "--quiet", "-o", str(out)]) == 0
@@ -110,10 +102,9 @@ def test_table1_quick_then_resume(tmp_path, capsys):
     assert len(list((out / "cells").glob("*.json"))) == 14  # 7 methods x 2 sizes
 
 
-def test_seeds_train_the_seeded_cells_again_and_the_table_gives_their_range(quick_table1, tmp_path):
+def test_seeds_train_the_seeded_cells_again_and_the_table_gives_their_range(copy_without):
     """--seeds 2: a second GRU/TCN/PID+GD cell per column (the grid and the observer once)."""
-    out = tmp_path / "exp"
-    shutil.copytree(quick_table1, out)
+    out = copy_without()
     one = {p.name for p in (out / "cells").glob("*.json")}
     assert main(["experiment", "table1", "--quick", "--seeds", "2", "--quiet", "-o", str(out)]) == 0
     two = {p.name for p in (out / "cells").glob("*.json")}

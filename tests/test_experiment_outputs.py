@@ -31,9 +31,13 @@ def test_user_notes_at_a_table_path_refused_without_force(capsys, tmp_path):
     assert sum(c is not None for c in json.loads((out / "table1.json").read_text())["cells"]) == 1
 
 
-def test_parallel_runs_both_write_the_complete_table(tmp_path):
-    """D12: two runs on one folder both exited 0 with "5 of 8 cells done" (now 14 cells)."""
-    out = tmp_path / "same"
+def test_parallel_runs_both_write_the_complete_table(copy_without):
+    """D12: two runs on one folder both exited 0 with "5 of 8 cells done" (now 14 cells).
+
+    Both start from the quick table with its four GRU/TCN+SL cells missing, so they contend for
+    those: each must wait for the cells the other holds before it writes the table."""
+    out = copy_without("gru-h*", "tcn-h*")
+    assert len(list((out / "cells").glob("*.json"))) == 10
     cmd = [
         sys.executable,
         "-c",
