@@ -4,11 +4,10 @@ refuses what it cannot do."""
 from __future__ import annotations
 
 import copy
-import subprocess
-import sys
 
 import pytest
 import torch
+from _cli import run_cli
 
 from spill_hls.artifact import load_model, save_model
 from spill_hls.controllers import KINDS, LRUController
@@ -95,13 +94,9 @@ def test_distils_from_the_observer() -> None:
     assert res.provenance["method"] == "lru-distill" and len(res.history) == 2
 
 
-def test_cli_lru_needs_a_teacher(tmp_path) -> None:
-    r = subprocess.run(
-        [sys.executable, "-m", "spill_hls", "train", "lru", "-o", str(tmp_path / "m.pt")],
-        capture_output=True,
-        text=True,
-    )
-    assert r.returncode == 2 and "pass --teacher" in r.stderr
+def test_cli_lru_needs_a_teacher(tmp_path, capsys) -> None:
+    code, _, err = run_cli(capsys, "train", "lru", "-o", tmp_path / "m.pt")
+    assert code == 2 and "pass --teacher" in err
     assert not (tmp_path / "m.pt").exists()
 
 
@@ -116,10 +111,6 @@ def test_cli_lru_needs_a_teacher(tmp_path) -> None:
         ),
     ],
 )
-def test_cli_refuses_bad_lru_architectures(tmp_path, args, message) -> None:
-    r = subprocess.run(
-        [sys.executable, "-m", "spill_hls", "train", *args, "-o", str(tmp_path / "m.pt")],
-        capture_output=True,
-        text=True,
-    )
-    assert r.returncode == 2 and r.stderr.count("\n") == 1 and message in r.stderr
+def test_cli_refuses_bad_lru_architectures(tmp_path, capsys, args, message) -> None:
+    code, _, err = run_cli(capsys, "train", *args, "-o", tmp_path / "m.pt")
+    assert code == 2 and err.count("\n") == 1 and message in err

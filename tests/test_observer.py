@@ -397,7 +397,7 @@ def test_randomization_draws_valid_machines_and_the_search_scores_all_of_them() 
     assert result.controller.hypotheses.latency == (0, 1) and 0.0 < prov["validation_sdf"] <= 1.0
 
 
-def test_cli_refuses_bad_hypotheses_and_randomisations_in_one_line(tmp_path) -> None:
+def test_cli_refuses_bad_hypotheses_and_randomisations_in_one_line(tmp_path, capsys) -> None:
     out = str(tmp_path / "x.pt")
     for args, why in (
         (("observer", "--hypotheses", "latency=0.5"), "whole cycles"),
@@ -412,13 +412,8 @@ def test_cli_refuses_bad_hypotheses_and_randomisations_in_one_line(tmp_path) -> 
         ),
         (("pid-grid", "--hypotheses", "latency=0,1"), "for train observer"),
     ):
-        r = subprocess.run(
-            [sys.executable, "-m", "spill_hls", "train", *args, "-o", out],
-            capture_output=True,
-            text=True,
-            timeout=300,
-        )
-        assert r.returncode == 2 and r.stderr.count("\n") == 1 and why in r.stderr, (args, r.stderr)
+        code, _, err = run_cli(capsys, "train", *args, "-o", out)  # in-process: no torch import each
+        assert code == 2 and err.count("\n") == 1 and why in err, (args, err)
 
 
 def test_shipped_self_calibrating_observer_with_residual_is_the_shipped_observers() -> None:
