@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shutil
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -25,7 +26,7 @@ def copy_without(quick_table1: Path, tmp_path: Path):
     """copy_without(*globs): a copy of quick_table1 whose cells matching the globs are deleted."""
 
     def copy(*globs: str) -> Path:
-        out = tmp_path / "exp"
+        out = Path(tempfile.mkdtemp(dir=tmp_path)) / "exp"  # a fresh folder on every call
         shutil.copytree(quick_table1, out)
         for pattern in globs:
             for path in (out / "cells").glob(pattern):

@@ -3,7 +3,6 @@
 import json
 import os
 import platform
-import shutil
 import subprocess
 import sys
 from collections import Counter
@@ -67,12 +66,10 @@ def test_cell_lock_is_exclusive_and_taken_over_from_a_dead_process(tmp_path):
     assert not CellLock(path).acquire()
 
 
-def test_a_locked_cell_is_left_to_the_run_that_holds_it(quick_table1, tmp_path, capsys):
-    out = tmp_path / "exp"
-    shutil.copytree(quick_table1, out)  # every other cell cached: only the locked one is at stake
+def test_a_locked_cell_is_left_to_the_run_that_holds_it(copy_without, capsys):
     busy = Cell("gru", 2, hidden=8)
     stem = f"{busy.name}-{cell_key(busy, Budget.quick())}"
-    (out / "cells" / f"{stem}.json").unlink()
+    out = copy_without(f"{stem}.json")  # every other cell cached: only the locked one is at stake
     lock = out / "cells" / f"{stem}.lock"
     lock.write_text("another-host 1\n")
     assert main(["experiment", "table1", "--quick", "--quiet", "-o", str(out)]) == 0
@@ -118,7 +115,7 @@ def test_seeds_train_the_seeded_cells_again_and_the_table_gives_their_range(copy
     assert main(["experiment", "table1", "--quick", "--seeds", "0", "-o", str(out)]) == 2
 
 
-def test_tables_2_3_and_figure2_have_their_rows_and_share_table1s_cells(quick_table1, tmp_path):
+def test_tables_2_3_and_figure2_have_their_rows_and_share_table1s_cells(copy_without, tmp_path):
     """Every learned recipe is a row of tables 2 and 3 (the distilled ones beside the through-loop
     ones) and figure 2 shows the observer and the distilled networks; written from the cache alone
     (--max-cells 0), table 3 reuses table 1's GRU cells of its width and says "not run" for the
@@ -130,8 +127,7 @@ def test_tables_2_3_and_figure2_have_their_rows_and_share_table1s_cells(quick_ta
     assert methods["table2"] == {m: 3 for m in ("pid-grid", "pid-gd", "observer", "gru", "tcn", *DISTILLED)}
     assert methods["table3"] == {"gru": 4, "gru-distill": 4, "pid-grid": 2, "observer": 2}
     assert set(methods["figure2"]) == {"pid-grid", "pid-gd", "observer", "gru", "tcn", *DISTILLED}
-    out = tmp_path / "exp"
-    shutil.copytree(quick_table1, out)
+    out = copy_without()
     assert main(["experiment", "table3", "--quick", "--max-cells", "0", "--quiet", "-o", str(out)]) == 0
     rows = {
         line.split("|")[1].strip(): line

@@ -50,9 +50,11 @@ def test_parallel_runs_both_write_the_complete_table(copy_without):
         str(out),
     ]
     procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE) for _ in range(2)]
+    errs = []
     for p in procs:
-        _, err = p.communicate(timeout=300)
-        assert p.returncode == 0, err.decode()[-2000:]
+        errs.append(p.communicate(timeout=300)[1].decode())
+        assert p.returncode == 0, errs[-1][-2000:]
+    assert any("waiting for" in e for e in errs), errs  # they did contend: the wait was exercised
     data = json.loads((out / "table1.json").read_text())
     assert all(c is not None for c in data["cells"])
     assert "14 of 14 cells done" in (out / "table1.md").read_text()
