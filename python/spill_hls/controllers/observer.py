@@ -270,12 +270,22 @@ def bank_scale(params: ObserverParams) -> np.ndarray:
     return scale.double().numpy()
 
 
+def lines_prior_std(cfg: SpillConfig) -> np.ndarray:
+    """Prior std (A) of each cos and sin coefficient of every line of the machine (cfg.lines):
+    the ripple law's for the harmonics, each extra line's from its amplitude and the per-spill
+    factor."""
+    lo, hi = cfg.spill_factor_lo, cfg.spill_factor_hi
+    factor2 = (lo * lo + lo * hi + hi * hi) / 3.0  # E[U(lo, hi)^2]
+    extra = np.asarray(cfg.extra_amps, dtype=np.float64) * math.sqrt(factor2 / 2.0)
+    return np.concatenate([ripple_prior_std(cfg), extra])
+
+
 def priors(
     cfg: SpillConfig, params: ObserverParams, line: tuple[float, float] | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Prior variances and per-tick random walks of the regression's [cos, sin, bias, E_0]; with
-    `line` (frequency, scale) that line follows cfg.harmonics at scale x the ripple law's prior."""
-    p, sd = params, ripple_prior_std(cfg)
+    `line` (frequency, scale) that line follows cfg.lines at scale x the ripple law's prior."""
+    p, sd = params, lines_prior_std(cfg)
     if line is not None:
         sd = np.concatenate([sd, line[1] * ripple_prior_std(cfg, (line[0],))])
     prior = np.concatenate([sd, sd, [p.bias_std, p.e0_std]])
@@ -352,8 +362,7 @@ class HarmonicObserver(TorchController):
 
     # --- model.pt ------------------------------------------------------------------------------
     def hyperparameters(self) -> dict[str, Any]:
-        cfg = self.config.to_dict()
-        cfg["harmonics"] = list(cfg["harmonics"])
+        cfg = {k: list(v) if isinstance(v, tuple) else v for k, v in self.config.to_dict().items()}
         out: dict[str, Any] = {"config": cfg, "params": asdict(self.params)}
         if not self.hypotheses.fixed:  # a fixed observer's model.pt is unchanged
             out["hypotheses"] = {
@@ -375,7 +384,9 @@ class HarmonicObserver(TorchController):
         p, h = self.params, self.hypotheses
         text = (
             f"OBSERVER({p.bank} mains hypotheses +-{100 * p.bank_span:g} %, "
-            f"{len(self.config.harmonics)} harmonics, latency {self.config.latency}"
+            f"{len(self.config.harmonics)} harmonics"
+            + (f" + {len(self.config.extra_lines)} extra lines" if self.config.extra_lines else "")
+            + f", latency {self.config.latency}"
         )
         if not h.fixed:
             lat = "/".join(str(self.config.latency + d) for d in h.latency)
@@ -450,7 +461,7 @@ class HarmonicObserver(TorchController):
         self._exit_var = torch.zeros(batch, **opts)
         # harmonic regression bank: state [cos (H), sin (H), bias, E_0] per hypothesis
         # (actuator-major, then mains frequency)
-        lines = cfg.harmonics if self._line is None else (*cfg.harmonics, self._line[0])
+        lines = cfg.lines if self._line is None else (*cfg.lines, self._line[0])
         nh = len(lines)
         freqs = torch.as_tensor(lines, **opts)
         scale = torch.as_tensor(bank_scale(p), **opts)

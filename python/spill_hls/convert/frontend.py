@@ -348,7 +348,7 @@ def _observer_op(c: HarmonicObserver, b: _Builder) -> Observer:
     if cfg.slew is not None:
         raise SpillHlsError("cannot convert an observer built for a slew-limited supply (SpillConfig.slew)")
     f, th = transit_filter(cfg)
-    nc, nh = f.shape[0] - 2, len(cfg.harmonics)
+    nc, nh = f.shape[0] - 2, len(cfg.lines)
     for what, v, top in (
         ("transit compartments", nc, MAX_COMPARTMENTS),
         ("ripple lines", nh, MAX_LINES),
@@ -358,7 +358,7 @@ def _observer_op(c: HarmonicObserver, b: _Builder) -> Observer:
             raise SpillHlsError(f"observer: {v} {what}, the kernel takes at most {top}")
     m = cfg.substeps
     wf, _ = cycle_matrices(cfg)  # column m: I_f at the cycle's end from [I_f0, cmd_1..M]
-    nu = (1.0 + bank_scale(p))[:, None] * np.asarray(cfg.harmonics, dtype=np.float64)[None, :]
+    nu = (1.0 + bank_scale(p))[:, None] * np.asarray(cfg.lines, dtype=np.float64)[None, :]
     prior_var, walk = priors(cfg, p)
 
     def arr(v: Any) -> list[float]:

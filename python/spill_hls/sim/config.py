@@ -35,6 +35,10 @@ DEFAULT_HARMONICS: tuple[float, ...] = (
 )
 
 
+#: At most this many extra ripple lines (SpillConfig.extra_lines).
+MAX_EXTRA_LINES = 8
+
+
 def _check(
     name: str, value: Any, lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False
 ) -> None:
@@ -91,10 +95,15 @@ class SpillConfig:
     ou_sigma: float = 0.05  #: Ornstein-Uhlenbeck current noise, rms A [tuned]
     ou_tau: float = 2e-4  #: its correlation time, s [tuned]
     meas_noise: float = 0.01  #: multiplicative white noise of the monitor, rms [tuned]
+    # --- lines outside the ripple law (an identified machine's; none in the model) ---------
+    extra_lines: tuple[float, ...] = ()  #: frequencies of ripple lines not in `harmonics`, Hz
+    extra_amps: tuple[float, ...] = ()  #: their amplitudes at a per-spill factor of 1, A
 
     def __post_init__(self) -> None:
-        if isinstance(self.harmonics, list):
-            object.__setattr__(self, "harmonics", tuple(self.harmonics))
+        for name in ("harmonics", "extra_lines", "extra_amps"):
+            value = getattr(self, name)
+            if isinstance(value, list):
+                object.__setattr__(self, name, tuple(value))
         _check_int("cycles", self.cycles, 2, 1_000_000)
         _check("dt", self.dt, 0.0, 1.0, lo_open=True)
         _check_int("substeps", self.substeps, 1, 1000)
@@ -134,6 +143,17 @@ class SpillConfig:
         _check("ou_sigma", self.ou_sigma, 0.0, 100.0)
         _check("ou_tau", self.ou_tau, 0.0, 1.0, lo_open=True)
         _check("meas_noise", self.meas_noise, 0.0, 0.5)
+        if not isinstance(self.extra_lines, tuple) or not isinstance(self.extra_amps, tuple):
+            raise ValueError("SpillConfig.extra_lines and extra_amps must be sequences of numbers")
+        if len(self.extra_lines) != len(self.extra_amps) or len(self.extra_lines) > MAX_EXTRA_LINES:
+            raise ValueError(
+                f"SpillConfig.extra_lines and extra_amps must have the same length, at most "
+                f"{MAX_EXTRA_LINES}, got {len(self.extra_lines)} and {len(self.extra_amps)}"
+            )
+        for f in self.extra_lines:
+            _check("extra_lines[...]", f, 0.0, 0.5 / self.dt_sub, lo_open=True)
+        for a in self.extra_amps:
+            _check("extra_amps[...]", a, 0.0, 100.0)
 
     # --- derived quantities -------------------------------------------------------------------
     @property
@@ -175,8 +195,18 @@ class SpillConfig:
         """The same machine with no ripple, no current noise and no measurement noise."""
         return replace(self, ripple_amp=0.0, ou_sigma=0.0, meas_noise=0.0)
 
+    @property
+    def lines(self) -> tuple[float, ...]:
+        """Every ripple line of the machine, Hz: the harmonics, then the extra lines."""
+        return self.harmonics + self.extra_lines
+
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """The fields as a plain mapping; the extra lines only when there are any, so that the
+        keys of everything built for a machine without them (model.pt, experiment cells) stay."""
+        out = asdict(self)
+        if not self.extra_lines:
+            del out["extra_lines"], out["extra_amps"]
+        return out
 
     @classmethod
     def field_names(cls) -> list[str]:

@@ -24,15 +24,11 @@ def _block_shape(n: int) -> tuple[int, int]:
     return int(math.ceil(n / nb)), nb
 
 
-def _ripple_one(rng: np.random.Generator, cfg: SpillConfig, na: int, nb: int) -> np.ndarray:
-    """One spill's ripple current (A) at the sub-step centres, (na * nb,), e^{iwt} = P[a] Q[b]."""
-    f = np.asarray(cfg.harmonics, dtype=np.float64)
-    spread = rng.random(f.size) * cfg.harmonic_spread
-    spill_factor = cfg.spill_factor_lo + (cfg.spill_factor_hi - cfg.spill_factor_lo) * rng.random()
-    phase = rng.random(f.size) * (2.0 * math.pi)
-    mains = cfg.mains_freq + cfg.mains_jitter * rng.standard_normal()
-    amp = cfg.ripple_amp * (f / cfg.ripple_ref_freq) ** cfg.ripple_exponent * spread * spill_factor
-    omega = 2.0 * math.pi * f * (mains / cfg.mains_freq) * cfg.dt_sub  # rad per sub-step
+def _lines_current(
+    amp: np.ndarray, freq: np.ndarray, phase: np.ndarray, ratio: float, cfg: SpillConfig, na: int, nb: int
+) -> np.ndarray:
+    """Sum of amp sin(omega t + phase) at the sub-step centres, (na * nb,): e^{iwt} = P[a] Q[b]."""
+    omega = 2.0 * math.pi * freq * ratio * cfg.dt_sub  # rad per sub-step
     phase = phase + 0.5 * omega  # sub-step centres
     a = np.arange(na, dtype=np.float64) * nb
     b = np.arange(nb, dtype=np.float64)
@@ -42,6 +38,31 @@ def _ripple_one(rng: np.random.Generator, cfg: SpillConfig, na: int, nb: int) ->
     left = np.concatenate([np.sin(pa) * amp[:, None], np.cos(pa) * amp[:, None]], axis=0)
     right = np.concatenate([np.cos(qb), np.sin(qb)], axis=0)
     return (left.T @ right).reshape(-1)
+
+
+def _ripple_one(
+    rng: np.random.Generator, cfg: SpillConfig, na: int, nb: int, extra: np.random.Generator | None = None
+) -> np.ndarray:
+    """One spill's ripple current (A) at the sub-step centres, (na * nb,).
+
+    The extra lines (cfg.extra_lines) take their phases from their own generator `extra`, so a
+    machine with extra lines has the same harmonics, current noise and monitor noise per seed as
+    one without; they share the spill's ripple factor and mains frequency.
+    """
+    f = np.asarray(cfg.harmonics, dtype=np.float64)
+    spread = rng.random(f.size) * cfg.harmonic_spread
+    spill_factor = cfg.spill_factor_lo + (cfg.spill_factor_hi - cfg.spill_factor_lo) * rng.random()
+    phase = rng.random(f.size) * (2.0 * math.pi)
+    mains = cfg.mains_freq + cfg.mains_jitter * rng.standard_normal()
+    amp = cfg.ripple_amp * (f / cfg.ripple_ref_freq) ** cfg.ripple_exponent * spread * spill_factor
+    ripple = _lines_current(amp, f, phase, mains / cfg.mains_freq, cfg, na, nb)
+    if cfg.extra_lines and extra is not None:
+        fx = np.asarray(cfg.extra_lines, dtype=np.float64)
+        ax = np.asarray(cfg.extra_amps, dtype=np.float64) * spill_factor
+        ripple = ripple + _lines_current(
+            ax, fx, extra.random(fx.size) * (2.0 * math.pi), mains / cfg.mains_freq, cfg, na, nb
+        )
+    return ripple
 
 
 class _OUMaps:
@@ -84,7 +105,12 @@ def draw_disturbance(seeds: Sequence[int], cfg: SpillConfig) -> tuple[np.ndarray
     meas = np.empty((b_count, cfg.cycles))
     for i, seed in enumerate(seeds):
         rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(int(seed))))
-        ripple = _ripple_one(rng, cfg, na, nb)
+        extra = (
+            np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), 1])))
+            if cfg.extra_lines
+            else None
+        )
+        ripple = _ripple_one(rng, cfg, na, nb, extra)
         x0 = float(rng.standard_normal())
         white = rng.standard_normal(na * nb, dtype=np.float32).astype(np.float64)
         current[i] = (ripple + ou(x0, white.reshape(na, nb)).reshape(-1))[:n]
