@@ -15,6 +15,7 @@ from spill_hls.errors import SpillHlsError
 # dependencies (torch, the C++ core) inside `run`, so `spill-hls --help` stays fast.
 COMMANDS: tuple[str, ...] = (
     "simulate",
+    "identify",
     "compare_reference",
     "train",
     "evaluate",

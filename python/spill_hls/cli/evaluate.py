@@ -15,6 +15,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("model", help="model file, or builtin:NAME (see `spill-hls models`)")
     p.add_argument("--spills", type=int, default=1000, help="first N evaluation spills (1000)")
+    p.add_argument(
+        "--plant",
+        metavar="SPEC",
+        help="evaluate on this machine (SpillConfig FIELD=VALUE pairs or a machine.json) instead of "
+        "the model's nominal one; the controller keeps assuming the machine it was built for",
+    )
     p.add_argument("--plot", default=None, help="write Figure 2 (SDF before vs after) as PNG")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
@@ -27,16 +33,24 @@ def run(args: argparse.Namespace) -> int:
         raise SpillHlsError(f"--spills must be in [1, 1000] (the evaluation set), got {args.spills}")
     if args.plot is not None:  # before the evaluation, not after it
         check_output_file(args.plot, args.force, (".png",), option="--plot")
+    from spill_hls.sim.plant import parse_plant
+
+    plant = parse_plant(args.plant) if args.plant is not None else None
     from spill_hls.artifact import load_model_with_payload
+    from spill_hls.controllers.observer import lift_strict
     from spill_hls.training.common import resolve_device, tune_threads
     from spill_hls.training.evaluate import evaluate
 
     controller, payload = load_model_with_payload(args.model)
+    if plant is not None:
+        lift_strict(controller)
     tune_threads()
-    result = evaluate(controller, args.spills, device=resolve_device(args.device))
+    result = evaluate(controller, args.spills, plant, device=resolve_device(args.device))
     summary = dict(
         result.summary(), model=str(args.model), kind=payload["kind"], parameters=controller.parameter_count()
     )
+    if args.plant is not None:
+        summary["plant"] = args.plant
     if args.plot is not None:
         from spill_hls.training.plots import sdf_scatter
 

@@ -25,6 +25,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--controller", default="none", help="none (open loop), oracle, or a model file / builtin:NAME"
     )
+    p.add_argument(
+        "--plant",
+        metavar="SPEC",
+        help="the machine the spills run on, if not the model's nominal one: SpillConfig FIELD=VALUE "
+        "pairs ('latency=3 ripple_amp=1.5 harmonics=60,90,120') or a machine.json",
+    )
+    p.add_argument("--record", metavar="LOG.h5", help="write the spills to an HDF5 spill log")
+    p.add_argument("--append", action="store_true", help="add the spills to an existing --record log")
     p.add_argument("--plot", metavar="FILE.png", help="draw Figure 1 for the first spill")
     p.add_argument("--force", action="store_true", help="overwrite the --plot file")
     p.add_argument("--device", default="cpu", help="cpu or cuda")
@@ -53,6 +61,18 @@ def _check(args: argparse.Namespace) -> None:
         raise SpillHlsError("--device cuda: no CUDA device is available here")
     if args.dtype not in ("float32", "float64"):
         raise SpillHlsError(f"--dtype must be float32 or float64, got {args.dtype!r}")
+    from spill_hls.sim.plant import parse_plant
+
+    args.plant_config = parse_plant(args.plant)
+    if args.append and not args.record:
+        raise SpillHlsError("--append needs --record LOG.h5")
+    if args.record:
+        if Path(args.record).suffix.lower() not in (".h5", ".hdf5"):
+            raise SpillHlsError(f"--record must name a .h5 file, got {args.record!r}")
+        if Path(args.record).exists() and not (args.append or args.force):
+            raise SpillHlsError(f"{args.record} exists; pass --append to add spills or --force to replace it")
+        if not Path(args.record).absolute().parent.is_dir():
+            raise SpillHlsError(f"--record: folder {Path(args.record).absolute().parent} does not exist")
     if args.plot:
         path = Path(args.plot)
         if path.suffix.lower() != ".png":
@@ -70,24 +90,34 @@ def run(args: argparse.Namespace) -> int:
     from spill_hls.controllers import Controller
     from spill_hls.controllers.baselines import OpenLoop, Oracle
     from spill_hls.loop import run_loop
-    from spill_hls.sim import SpillBatch, SpillConfig, SpillModel, summarize
+    from spill_hls.sim import SpillBatch, SpillModel, summarize
 
     dtype = getattr(torch, args.dtype)
     t0 = time.perf_counter()
     seeds = range(args.seed, args.seed + args.spills)
-    spills = SpillBatch.draw(seeds, SpillConfig(), device=args.device, dtype=dtype)
+    spills = SpillBatch.draw(seeds, args.plant_config, device=args.device, dtype=dtype)
     model = SpillModel.for_spills(spills)
     controller: Controller
+    assumed = args.plant_config  # what the controller knows of the machine
     if args.controller in CONTROLLERS:
         controller = Oracle() if args.controller == "oracle" else OpenLoop()
     else:
         from spill_hls.artifact import load_model_with_payload
+        from spill_hls.controllers.observer import assumed_machine, lift_strict
 
-        controller = load_model_with_payload(args.controller)[0]
+        # the plant stands in for the real machine: a model-based controller keeps assuming the
+        # machine it was built for, whatever the spills are
+        controller = lift_strict(load_model_with_payload(args.controller)[0])
+        assumed = assumed_machine(controller)
     with torch.no_grad():
         result = run_loop(controller, spills, model)
         raw = run_loop(OpenLoop(), spills, model) if args.plot and args.controller != "none" else result
     mean, std = summarize(result.sdf)
+    if args.record:
+        from spill_hls.spill_log import spills_from_loop, write_spills
+
+        logged = spills_from_loop(result, seeds, args.controller, assumed, args.controller == "none")
+        write_spills(args.record, logged, append=args.append, force=args.force)
     seconds = time.perf_counter() - t0
     if args.plot:
         from spill_hls.figure_spill import plot_spill
@@ -110,6 +140,8 @@ def run(args: argparse.Namespace) -> int:
                     "dtype": args.dtype,
                     "seconds": round(seconds, 3),
                     **({"plot": args.plot} if args.plot else {}),
+                    **({"record": args.record} if args.record else {}),
+                    **({"plant": args.plant} if args.plant else {}),
                 }
             )
         )
@@ -123,4 +155,6 @@ def run(args: argparse.Namespace) -> int:
         )
         if args.plot:
             print(f"wrote {args.plot}")
+        if args.record:
+            print(f"{'appended to' if args.append else 'wrote'} {args.record}")
     return 0

@@ -117,6 +117,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="observer: validation spills that score the tuned constants (200)",
     )
     p.add_argument(
+        "--machine",
+        default=None,
+        metavar="SPEC",
+        help="observer: build it for this machine (a machine.json from `spill-hls identify`, or "
+        "SpillConfig FIELD=VALUE pairs) instead of the model's nominal one; the tuned constants "
+        "carry over (--init's, or builtin:observer's) and no search runs unless --rounds says so",
+    )
+    p.add_argument(
         "--hypotheses",
         default=None,
         metavar="SPEC",
@@ -217,6 +225,8 @@ def command_line(args: argparse.Namespace) -> str:
             parts += ["--randomize", args.randomize, "--machines", str(args.machines)]
     if args.method == "observer":
         parts += ["--rounds", str(_rounds(args)), "--val-spills", str(args.val_spills)]
+        if args.machine is not None:
+            parts += ["--machine", args.machine]
         if args.hypotheses is not None:
             parts += ["--hypotheses", args.hypotheses]
         if args.randomize is not None:
@@ -233,6 +243,8 @@ def _rounds(args: argparse.Namespace) -> int:
     """--rounds, or the method's default: DAgger rounds for a student, search passes for the observer."""
     if args.rounds is not None:
         return int(args.rounds)
+    if getattr(args, "machine", None) is not None:
+        return 0  # a machine rebuilt between spills: the tuned constants carry over
     from spill_hls.training.distill import DistillConfig
     from spill_hls.training.observer_tune import ObserverTuneConfig
 
@@ -348,6 +360,12 @@ def _check(args: argparse.Namespace) -> None:
         raise SpillHlsError(f"--seed must be in [0, 2^63), got {str(args.seed)[:30]}")
     if args.method != "observer" and args.hypotheses is not None:
         raise SpillHlsError("--hypotheses is for train observer")
+    if args.machine is not None:
+        if args.method != "observer":
+            raise SpillHlsError("--machine is for train observer")
+        from spill_hls.sim.plant import parse_plant
+
+        args.machine_config = parse_plant(args.machine)
     if args.randomize is not None and args.method in ("pid-grid", "pid-gd"):
         raise SpillHlsError("--randomize is for train observer, gru, tcn or observer-gru")
     if args.randomize is not None and args.method != "observer":
@@ -593,12 +611,14 @@ def run(args: argparse.Namespace) -> int:
         from spill_hls.training.observer_tune import ObserverTuneConfig, train_observer
 
         start: dict = {}
-        if args.init is not None:  # its constants (E_0 prior included) and, by default, hypotheses
+        machine = getattr(args, "machine_config", None)
+        if args.init is not None or machine is not None:
+            # its constants (E_0 prior included) and, by default, hypotheses
             from spill_hls.artifact import load_model_with_payload
 
-            init = load_model_with_payload(args.init)[0]
+            init = load_model_with_payload(args.init or "builtin:observer")[0]
             start = {"start": init.params, "e0_from_spills": False, "hypotheses": init.hypotheses}
-        if args.hypotheses is not None or args.init is None:
+        if args.hypotheses is not None or (args.init is None and machine is None):
             start["hypotheses"] = parse_hypotheses(args.hypotheses)
         tune = ObserverTuneConfig(
             train_spills=args.train_spills,
@@ -608,7 +628,7 @@ def run(args: argparse.Namespace) -> int:
             randomize=parse_randomize(args.randomize, args.machines, args.train_spills),
             **start,
         )
-        result = train_observer(tune, device=device, progress=progress)
+        result = train_observer(tune, machine, device=device, progress=progress)
     else:
         from spill_hls.training.supervised import SLConfig, train_supervised
 

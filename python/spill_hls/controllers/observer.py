@@ -751,3 +751,11 @@ def lift_strict(controller: TorchController) -> TorchController:
         if isinstance(module, HarmonicObserver):
             module.strict = False
     return controller
+
+
+def assumed_machine(controller: TorchController) -> SpillConfig:
+    """The SpillConfig a controller was built for: its observer's, or the model's nominal one."""
+    for module in controller.modules():
+        if isinstance(module, HarmonicObserver):
+            return module.config
+    return SpillConfig()

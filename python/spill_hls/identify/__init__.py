@@ -1,0 +1,1 @@
+"""Identify the machine behind logged spills (spill-hls identify)."""
