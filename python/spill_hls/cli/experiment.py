@@ -1,5 +1,6 @@
-"""`spill-hls experiment {table1,table2,table3,figure1,figure2,robustness}`: the paper's experiments,
-and the shipped controllers under model mismatch.
+"""`spill-hls experiment {table1,table2,table3,figure1,figure2,robustness,adaptation}`: the paper's
+experiments, the shipped controllers under model mismatch, and the observer adapted between
+spills.
 
 Each table cell is trained and evaluated once and cached in DIR/cells/ under a hash of its
 configuration, so an interrupted run resumes where it stopped; --quick is a small version.
@@ -9,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 
-EXPERIMENTS = ("table1", "table2", "table3", "figure1", "figure2", "robustness")
+EXPERIMENTS = ("table1", "table2", "table3", "figure1", "figure2", "robustness", "adaptation")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

@@ -20,7 +20,6 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
-import torch
 
 from spill_hls.controllers.observer import (
     ObserverHypotheses,
@@ -30,18 +29,24 @@ from spill_hls.controllers.observer import (
     ripple_prior_std,
 )
 from spill_hls.errors import SpillHlsError
-from spill_hls.identify.likelihood import replay
+from spill_hls.identify.likelihood import replay, replay_lines
 from spill_hls.sim.config import SpillConfig
 
 #: latencies searched, cycles
 LATENCIES = (1, 2, 3, 4, 5, 6)
 #: factors on the assumed machine's screening cutoff / slow share / slow time
-COARSE: dict[str, tuple[float, ...]] = {"f_screen": (0.7, 1.0, 1.4), "slow_fraction": (0.7, 1.0, 1.3)}
+#: the screening cutoff is searched as a nuisance "effective lag": the observer's likelihood puts
+#: the actuator's lag well below the true cutoff (at the nominal machine its maximum is near
+#: 0.3-0.7 x the cutoff; bench/results/adaptation.md), so the cutoff is reported as not identified
+#: and kept, while searching it down to 0.3 keeps that bias from moving the latency by a cycle
+COARSE: dict[str, tuple[float, ...]] = {"f_screen": (0.2, 0.3, 0.4, 0.55, 0.75, 1.0, 1.4, 2.0)}
 FINE: dict[str, tuple[float, ...]] = {
-    "f_screen": (0.65, 0.85, 1.1, 1.35),
-    "slow_fraction": (0.7, 0.9, 1.1, 1.3),
-    "slow_mean": (0.7, 0.9, 1.1, 1.3),
+    "f_screen": (0.3, 0.45, 0.65, 0.9),
+    "slow_fraction": (0.7, 0.85, 1.0, 1.15, 1.3),
+    "slow_mean": (0.7, 1.0, 1.3),
 }
+#: mains hypotheses of the machine scans (passes 1 and 2)
+SCAN_BANK = 3
 #: tempering of the summed log-likelihoods (bench/identify_coverage.py)
 TEMPER = 0.05
 #: the interval's two-sided coverage
@@ -49,7 +54,7 @@ LEVEL = 0.9
 _Z = 1.6448536269514722  # the normal quantile of 0.95
 #: extra lines searched, Hz, and how much above the spectrum's median a line must stand
 LINE_BAND = (20.0, 400.0)
-LINE_STEP = 20.0
+LINE_STEP = 5.0
 LINE_GAIN = 3.0
 
 
@@ -140,12 +145,13 @@ def _continuous(
 def _ripple_scale(obs: Any, base: SpillConfig, k_spills: int, seed: int = 0) -> Estimate:
     """The ripple amplitude's scale on `base`: the harmonic coefficients' power over the ripple
     law's prior power, per harmonic and spill, and its interval from the law's per-spill draws."""
-    nh = len(base.harmonics)
+    nh, nl = len(base.harmonics), len(base.lines)  # state: [cos (lines), sin (lines), bias, E_0]
     x, p = obs._x.numpy(), obs._p.numpy()
     w = obs._weights().numpy()  # (K, NK)
     sd = ripple_prior_std(base)  # per coefficient, at scale 1
-    coef = x[..., : 2 * nh]
-    var = np.diagonal(p, axis1=-2, axis2=-1)[..., : 2 * nh]
+    pick = np.r_[0:nh, nl : nl + nh]  # the harmonics' cos and sin
+    coef = x[..., pick]
+    var = np.diagonal(p, axis1=-2, axis2=-1)[..., pick]
     power = ((coef**2 + var) * w[..., None]).sum(1)  # (K, 2H): E[c^2 | data]
     ratio = power / np.concatenate([sd, sd]) ** 2  # E = scale^2 under the law
     est2 = float(ratio.mean())
@@ -188,33 +194,29 @@ def _mains(obs: Any, base: SpillConfig, params: ObserverParams, k_spills: int) -
 
 
 def _extra_line(
-    intensity: np.ndarray,
-    action: np.ndarray,
-    machine: SpillConfig,
-    params: ObserverParams,
-    grid: tuple[float, ...] | None = None,
+    intensity: np.ndarray, action: np.ndarray, machine: SpillConfig, params: ObserverParams
 ) -> tuple[float, float, float] | None:
-    """One ripple line `machine` lacks: the observer's line hypotheses (a fixed observer per
-    candidate every LINE_STEP Hz over LINE_BAND, the modelled lines skipped) scored by their
-    marginal likelihood summed over the spills against the observer without the line. Returns
-    (frequency, amplitude, tempered log-likelihood gain) of the best candidate, or None."""
-    grid = grid or line_grid(machine, LINE_BAND[0], LINE_BAND[1], LINE_STEP)
+    """One ripple line `machine` lacks: every LINE_STEP Hz over LINE_BAND (the modelled lines
+    skipped) a hypothesis of the observer's bank (identify/likelihood.py `replay_lines`), scored
+    by its marginal likelihood summed over the spills against no line. Returns (frequency,
+    amplitude, tempered log-likelihood gain) of the best candidate, or None."""
+    grid = line_grid(machine, LINE_BAND[0], LINE_BAND[1], LINE_STEP)
     if not grid:
         return None
-    run = replay(intensity, action, machine, params, ObserverHypotheses(line=grid, line_bank=3))
-    members = [run.observer, *run.observer._members]
-    ll = np.stack(
-        [(torch.logsumexp(o._loglik, 1) - math.log(o._loglik.shape[1])).numpy() for o in members], 1
-    )
+    ll, amp = replay_lines(intensity, action, machine, params.replace(bank=SCAN_BANK), grid)
     gain = TEMPER * (ll[:, 1:].sum(0) - ll[:, 0].sum())  # (F,)
     best = int(gain.argmax())
     if gain[best] < LINE_GAIN:
         return None
-    member = members[1 + best]
-    nh = member._nh
-    x, w = member._x.numpy(), member._weights().numpy()  # (K, NK, n), (K, NK)
-    amp = np.hypot(x[..., nh - 1], x[..., 2 * nh - 1])  # the line's cos and sin: the last of each
-    return float(grid[best]), float((w * amp).sum(1).mean()), float(gain[best])
+    return float(grid[best]), float(amp[:, best].mean()), float(gain[best])
+
+
+def _with_mains(cfg: SpillConfig, base: SpillConfig, offset: float) -> SpillConfig:
+    """`cfg` with the mains (and every harmonic with it) at base's nominal + offset Hz."""
+    ratio = (base.mains_freq + offset) / base.mains_freq
+    return replace(
+        cfg, mains_freq=base.mains_freq + offset, harmonics=tuple(f * ratio for f in base.harmonics)
+    )
 
 
 def identify_machine(
@@ -226,8 +228,16 @@ def identify_machine(
     open_loop: bool = False,
     spill_ids: list[int] | None = None,
     max_lines: int = 2,
+    rounds: int = 2,
 ) -> Identification:
-    """The posterior over the mismatch parameters of the machine behind logged spills (K, T)."""
+    """The posterior over the mismatch parameters of the machine behind logged spills (K, T).
+
+    Block coordinate ascent on the observer's likelihood, `rounds` times: the latency (with the
+    screening's effective lag as a nuisance), the extra lines (first round), the slow channel,
+    then the mains offset and the ripple scale from the observer built for the machine so far.
+    A slow-channel or mains mismatch biases the latency scan by a cycle, so the second round
+    scans again around the first round's latency on the corrected machine.
+    """
     import time
 
     from spill_hls.training.common import tune_threads
@@ -239,74 +249,76 @@ def identify_machine(
     k_spills = intensity.shape[0]
     warnings: list[str] = []
     est: dict[str, Estimate] = {}
-    if open_loop or not np.any(action):
-        # no action: latency and screening leave no trace in the spills
+    closed = not (open_loop or not np.any(action))
+    if not closed:  # no action: latency and screening leave no trace in the spills
         warnings.append("open-loop spills: the latency and the screening cutoff are not identifiable")
-        latencies: tuple[int, ...] = (base.latency,)
-        coarse: dict[str, tuple[float, ...]] = {"slow_fraction": COARSE["slow_fraction"]}
-    else:
-        latencies, coarse = LATENCIES, COARSE
-    first = replay(intensity, action, base, params, _grid_hypotheses(base, latencies, coarse))
-    total = first.loglik.sum(0)
-    w = _weights(total)
-    lat_post = {
-        lat: float(sum(wi for wi, m in zip(w, first.machines, strict=True) if m.latency == lat))
-        for lat in latencies
-    }
-    latency = max(lat_post, key=lambda lat: lat_post[lat])
-    if len(latencies) > 1:
+    scan = params.replace(bank=SCAN_BANK)  # the machine scans: a smaller mains bank (3x faster)
+    machine, lines = base, []
+    latency, lat_post = base.latency, {base.latency: 1.0}
+    offset = 0.0
+    for r in range(rounds):
+        if closed:  # 1. the latency, the screening's lag a nuisance
+            latencies = LATENCIES
+            first = replay(intensity, action, machine, scan, _grid_hypotheses(machine, latencies, COARSE))
+            w = _weights(first.loglik.sum(0))
+            lat_post = {
+                lat: float(sum(wi for wi, m in zip(w, first.machines, strict=True) if m.latency == lat))
+                for lat in latencies
+            }
+            latency = max(lat_post, key=lambda lat: lat_post[lat])
+            machine = replace(machine, latency=latency)
+        if r == 0:  # 2. the extra lines, at that latency
+            for _ in range(max_lines):
+                line = _extra_line(intensity, action, machine, params)
+                if line is None:
+                    break
+                lines.append((round(line[0], 3), line[1]))
+                machine = replace(
+                    machine,
+                    extra_lines=(*machine.extra_lines, round(line[0], 3)),
+                    extra_amps=(*machine.extra_amps, line[1]),
+                )
+        # 3. the slow channel (the screening's lag a nuisance once more)
+        fine = dict(FINE) if closed else {k: v for k, v in FINE.items() if k != "f_screen"}
+        at = replace(machine, slow_fraction=base.slow_fraction, slow_mean=base.slow_mean)
+        second = replay(intensity, action, at, scan, _grid_hypotheses(at, (latency,), fine))
+        w2 = _weights(second.loglik.sum(0))
+        for name, factors in fine.items():
+            values = np.array([getattr(m, name) for m in second.machines])
+            e = _continuous(name, w2, values, getattr(at, name), factors)
+            if name == "f_screen":  # the effective lag's posterior, not the cutoff's (see COARSE)
+                lag = f"effective-lag cutoff {e.value:.4g} Hz [{e.lo:.4g}, {e.hi:.4g}]"
+                est[name] = Estimate(base.f_screen, identified=False, note=f"kept; {lag}")
+                continue
+            est[name] = e
+            if e.identified:
+                change: dict[str, Any] = {name: min(e.value, 1.0) if name == "slow_fraction" else e.value}
+                machine = replace(machine, **change)
+        # 4. the mains offset and the ripple scale, from the observer built for that machine
+        third = replay(intensity, action, machine, params)
+        mains = _mains(third.observer, machine, params, k_spills)
+        offset += mains.value
+        half = 0.5 * ((mains.hi or 0.0) - (mains.lo or 0.0))
+        mains = Estimate(offset, offset - half, offset + half, note=mains.note)
+        scale = _ripple_scale(third.observer, machine, k_spills)  # absolute: not relative to machine's
+        machine = replace(_with_mains(machine, base, offset), ripple_amp=scale.value)
+    est["mains_offset"] = mains
+    est["ripple_amp"] = scale
+    if closed:
         est["latency"] = Estimate(float(latency), note=f"posterior {lat_post[latency]:.3f}")
         if lat_post[latency] < 0.9:
             warnings.append(f"latency {latency} has posterior {lat_post[latency]:.2f} only")
+        warnings.append(
+            "f_screen: not identified by this likelihood (biased low); the assumed cutoff is kept"
+        )
     else:
-        est["latency"] = Estimate(float(latency), identified=False, note="open loop: not identifiable")
-    # 2. the continuous transit / screening parameters at that latency
-    at = replace(base, latency=latency)
-    fine = dict(FINE) if len(latencies) > 1 else {k: v for k, v in FINE.items() if k != "f_screen"}
-    second = replay(intensity, action, at, params, _grid_hypotheses(at, (latency,), fine))
-    w2 = _weights(second.loglik.sum(0))
-    machine = at
-    for name, factors in fine.items():
-        values = np.array([getattr(m, name) for m in second.machines])
-        e = _continuous(name, w2, values, getattr(at, name), factors)
-        est[name] = e
-        if not e.identified:
-            warnings.append(f"{name}: {e.note}")
-        else:
-            change: dict[str, Any] = {name: min(e.value, 1.0) if name == "slow_fraction" else e.value}
-            machine = replace(machine, **change)
-    if "f_screen" not in fine:
+        est["latency"] = Estimate(float(base.latency), identified=False, note="open loop: not identifiable")
         est["f_screen"] = Estimate(base.f_screen, identified=False, note="open loop: not identifiable")
-    # 3. ripple, mains and extra lines from the observer built for that machine
-    wide = params
-    third = replay(intensity, action, machine, wide)
-    scale = _ripple_scale(third.observer, machine, k_spills)
-    est["ripple_amp"] = scale
-    mains = _mains(third.observer, machine, wide, k_spills)
-    est["mains_offset"] = mains
+    for name in ("slow_fraction", "slow_mean"):
+        if not est[name].identified:
+            warnings.append(f"{name}: {est[name].note}")
     if mains.note:
         warnings.append(f"mains_offset: {mains.note}")
-    ratio = (base.mains_freq + mains.value) / base.mains_freq
-    machine = replace(
-        machine,
-        ripple_amp=scale.value,
-        mains_freq=base.mains_freq + mains.value,
-        harmonics=tuple(f * ratio for f in base.harmonics),
-    )
-    lines: list[tuple[float, float]] = []
-    for _ in range(max_lines):
-        line = _extra_line(intensity, action, machine, params)
-        if line is None:
-            break
-        # refine: candidates every LINE_STEP / 8 Hz within a grid step of the best
-        near = line_grid(machine, line[0] - LINE_STEP * 0.75, line[0] + LINE_STEP * 0.75, LINE_STEP / 8)
-        line = _extra_line(intensity, action, machine, params, near) or line
-        lines.append((round(line[0], 3), line[1]))
-        machine = replace(
-            machine,
-            extra_lines=(*machine.extra_lines, round(line[0], 3)),
-            extra_amps=(*machine.extra_amps, line[1]),
-        )
     return Identification(
         machine,
         est,

@@ -14,6 +14,8 @@ from __future__ import annotations
 TRAINING_START, TRAINING_CAPACITY = 0, 500_000
 VALIDATION_START, VALIDATION_CAPACITY = 500_000, 500_000
 EVALUATION_START, EVALUATION_CAPACITY = 1_000_000, 1_000
+#: the spills a machine delivers in `experiment adaptation`: 1000 per machine, machines 0..999
+ADAPTATION_START, ADAPTATION_PER_MACHINE, ADAPTATION_MACHINES = 2_000_000, 1_000, 1_000
 
 
 def _range(name: str, start: int, capacity: int, n: int) -> list[int]:
@@ -35,3 +37,14 @@ def validation_seeds(n: int) -> list[int]:
 def evaluation_seeds(n: int = EVALUATION_CAPACITY) -> list[int]:
     """The fixed evaluation set of 1000 unseen spills (or its first n)."""
     return _range("evaluation", EVALUATION_START, EVALUATION_CAPACITY, n)
+
+
+def adaptation_seeds(machine: int, n: int) -> list[int]:
+    """The first n spills machine number `machine` delivers in the adaptation loop (disjoint from
+    every other set and from every other machine's)."""
+    if isinstance(machine, bool) or not isinstance(machine, int) or not 0 <= machine < ADAPTATION_MACHINES:
+        raise ValueError(
+            f"adaptation machine must be an integer in [0, {ADAPTATION_MACHINES}), got {machine!r}"
+        )
+    start = ADAPTATION_START + machine * ADAPTATION_PER_MACHINE
+    return _range("adaptation", start, ADAPTATION_PER_MACHINE, n)

@@ -210,6 +210,9 @@ def cell_key(cell: Cell, budget: Budget) -> str:
     A batch larger than the training set is the whole set, so the key holds the batch in
     effect: raising the batch size does not invalidate the cells of small training sets.
     """
+    if hasattr(cell, "key_parts"):  # a cell that is not a training (experiment adaptation's)
+        parts = {**cell.key_parts(budget), "version": __version__, "physics": physics_fingerprint()}
+        return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:12]
     fields = budget.fields_for(cell.method)
     for name in ("sl_batch", "gd_batch"):
         if name in fields:
@@ -379,24 +382,27 @@ class CellCache:
         record, model = compute_cell(cell, self.budget, self.device, self.progress, path.stem)
         return self.store(cell, record, model)
 
-    def store(self, cell: Cell, record: dict[str, Any], model: bytes) -> dict[str, Any]:
+    def store(self, cell: Cell, record: dict[str, Any], model: bytes | None) -> dict[str, Any]:
         """Write a computed cell (its record and model.pt bytes) into the cache, atomically."""
         path = self.path(cell)
         self.dir.mkdir(parents=True, exist_ok=True)
-        with atomic_path(path.with_suffix(".pt")) as tmp:
-            Path(tmp).write_bytes(model)
+        if model is not None:  # a cell that trains nothing has no model file
+            with atomic_path(path.with_suffix(".pt")) as tmp:
+                Path(tmp).write_bytes(model)
         write_text_atomic(path, json.dumps(record, indent=1))
         return record
 
 
 def compute_cell(
     cell: Cell, budget: Budget, device: torch.device | str, progress: bool, stem: str
-) -> tuple[dict[str, Any], bytes]:
+) -> tuple[dict[str, Any], bytes | None]:
     """Train and evaluate one cell; its record and model file bytes (nothing written to the cache).
 
     A pure function of (cell, budget), so it runs as well in a Ray worker on another host as here.
     """
     device = torch.device(device)
+    if hasattr(cell, "compute"):  # a cell that computes itself (experiment adaptation's)
+        return cell.compute(budget, device, progress, stem)
     result = train_cell(cell, budget, device, progress)
     start = time.perf_counter()
     seeds = evaluation_seeds(budget.eval_spills)
@@ -690,6 +696,13 @@ def robustness(out: Path, cache: CellCache, quick: bool) -> list[Path]:
     return run_robustness(out, cache.budget.eval_spills, device=cache.device, progress=cache.progress)
 
 
+def adaptation(out: Path, cache: CellCache, quick: bool) -> list[Path]:
+    """The observer rebuilt between spills for the identified machine (training.adaptation)."""
+    from spill_hls.training.adaptation_report import write_adaptation
+
+    return write_adaptation(out, cache, quick)
+
+
 EXPERIMENTS: dict[str, Callable[[Path, CellCache, bool], list[Path]]] = {
     "table1": table1,
     "table2": table2,
@@ -697,6 +710,7 @@ EXPERIMENTS: dict[str, Callable[[Path, CellCache, bool], list[Path]]] = {
     "figure1": figure1,
     "figure2": figure2,
     "robustness": robustness,
+    "adaptation": adaptation,
 }
 
 
