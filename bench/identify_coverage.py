@@ -83,7 +83,8 @@ def main() -> None:
                 for n in TRUTH
                 if n != "latency"
             )
-            + f"; lines {row['lines_true']} -> {[(round(f, 1), round(x, 2)) for f, x in r.lines]}; {cpu:.1f} s",
+            + f"; lines {row['lines_true']} -> {[(round(f, 1), round(x, 2)) for f, x in r.lines]}"
+            + f"; {cpu:.1f} s",
             flush=True,
         )
     summary = {"latency_correct": float(np.mean([r["latency"]["true"] == r["latency"]["est"] for r in rows]))}
