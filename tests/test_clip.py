@@ -92,7 +92,7 @@ def test_a_missing_clip_field_is_one_line(projects: dict[str, Path]) -> None:
     d0 = json.loads((projects["clip"] / "ir.json").read_text())
     assert d0["layers"][0]["op"] == "clip"
     for k in d0["layers"][0]:
-        if k in ("op", "reuse_factor"):  # op: dispatch; reuse_factor defaults (it never changes a value)
+        if k == "op":  # the dispatch: "unknown op"
             continue
         d = copy.deepcopy(d0)
         del d["layers"][0][k]

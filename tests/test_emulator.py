@@ -96,7 +96,6 @@ def projects(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         save_model(root / f"{name}.pt", make())
         convert(root / f"{name}.pt", root / name, config_from_dict(cfg) if cfg else None)
         out[name] = root / name
-        build_csim(out[name], build_type="")  # unoptimised: the quickest to compile
     return out
 
 

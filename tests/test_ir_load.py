@@ -126,16 +126,25 @@ def test_pid_integral_naming_no_tensor(projects):
     _refused(d, "pid: 'nope' is not a tensor")
 
 
-def test_every_required_key_is_named_when_missing(projects):
+def test_every_key_is_named_when_missing(projects):
+    """Every field, none defaulted (review of 2026-12-25: without a GRU's `sigmoid`, `tanh` or
+    `recurrent_reuse_factor` ir.json verified PASS on defaults)."""
     d0 = _ir_dict(projects)
-    for k in ("name", "kind", "tensors", "tables", "output", "target", "input_precision"):
+    for k in ("name", "kind", "tensors", "tables", "output", "target", "input_precision", "source"):
         d = copy.deepcopy(d0)
         del d[k]
-        _refused(d, f"missing field '{k}'" if k != "layers" else "layers")
+        _refused(d, f"missing field '{k}'")
+    for k in d0["target"]:
+        d = copy.deepcopy(d0)
+        del d["target"][k]
+        _refused(d, f"ir.target: missing field '{k}'")
+    d = copy.deepcopy(d0)
+    del d["output"]["feedback"]
+    _refused(d, "ir.output: missing field 'feedback'")
+    assert "gru" in [ly["op"] for ly in d0["layers"]]
     for i, ly in enumerate(d0["layers"]):
         for k in ly:
-            # op: dispatch; the others default
-            if k in ("op", "reuse_factor", "recurrent_reuse_factor", "sigmoid", "tanh"):
+            if k == "op":  # the dispatch: "unknown op"
                 continue
             d = copy.deepcopy(d0)
             del d["layers"][i][k]

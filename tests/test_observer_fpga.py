@@ -175,10 +175,11 @@ def test_a_tampered_observer_ir_is_one_line(projects: dict[str, Path]) -> None:
         with pytest.raises(SpillHlsError) as e:
             IR.from_dict(d)
         assert expect in str(e.value) and "\n" not in str(e.value), str(e.value)
-    older = copy.deepcopy(d0)  # an ir.json written before the action gain existed: gain 1
+    older = copy.deepcopy(d0)  # an ir.json written before the action gain existed: no silent 1
     assert d0["layers"][0]["action_gain"] == 0.8999999761581421  # float32(0.9)
     del older["layers"][0]["action_gain"]
-    assert IR.from_dict(older).layers[0].action_gain == 1.0
+    with pytest.raises(SpillHlsError, match="layers\\[0\\]: missing field 'action_gain'"):
+        IR.from_dict(older)
     p = load_ir(projects["observer"]).to_dict()  # the C++ reader, Python's validation bypassed
     p["layers"][0]["gate"] = 0.1
     with pytest.raises(ValueError, match="gate.*not a float32 value"):

@@ -1,5 +1,5 @@
 """`spill-hls verify` on a small project: the JSON keys, the report files, a failing check gives exit
-status 1 (a stale project whose csim no longer matches its IR), user errors give status 2."""
+status 1 (a stale project whose firmware no longer matches its IR), user errors give status 2."""
 
 from __future__ import annotations
 
@@ -13,7 +13,6 @@ from spill_hls.artifact import save_model
 from spill_hls.cli import main
 from spill_hls.controllers import PIDController
 from spill_hls.convert.api import convert
-from spill_hls.verify.csim import build_csim
 
 pytestmark = pytest.mark.skipif(
     shutil.which("cmake") is None or shutil.which("g++") is None, reason="cmake and g++ build the csim"
@@ -41,7 +40,6 @@ def project(tmp_path_factory: pytest.TempPathFactory) -> Path:
     root = tmp_path_factory.mktemp("verify")
     save_model(root / "pid.pt", PIDController(4.0, 0.8, 2.0, clip=3.0, integral_limit=2.0))
     convert(root / "pid.pt", root / "pid")
-    build_csim(root / "pid", build_type="")  # verify reuses an up-to-date build
     return root / "pid"
 
 
@@ -63,11 +61,12 @@ def test_verify_fails_on_a_stale_project(
 ) -> None:
     stale = tmp_path / "stale"
     shutil.copytree(project, stale, symlinks=True)
-    ir = json.loads((stale / "ir.json").read_text())
-    gains = ir["layers"][0]["gains"]
-    gains["raw"][0] += 37  # the IR no longer matches the compiled csim
-    (stale / "ir.json").write_text(json.dumps(ir))
-    build_csim(stale, build_type="")
+    weights = stale / "firmware" / "weights.h"
+    raw = json.loads((stale / "ir.json").read_text())["layers"][0]["gains"]["raw"]
+    row = "    " + ", ".join(map(str, raw)) + ","
+    assert row in weights.read_text()
+    raw[0] += 37  # the firmware no longer matches the IR (and its model)
+    weights.write_text(weights.read_text().replace(row, "    " + ", ".join(map(str, raw)) + ","))
     rc = main(["verify", str(stale), "--spills", "5", "--csim-spills", "5"])
     out = capsys.readouterr().out
     assert rc == 1

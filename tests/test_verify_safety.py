@@ -1,6 +1,7 @@
 """verify against hostile or unlucky project folders (reliability review D10, D11, D13, D15, D24,
-D25, and `--csim-spills 0`): CMake decides what to rebuild, builds take a lock, reports never
-follow a symbolic link, bad arguments are one line, and a skipped csim is never a bit-accuracy PASS."""
+D25, and `--csim-spills 0`): the csim is built afresh from the project's sources, in a folder of
+verify's own, reports never follow a symbolic link, bad arguments are one line, and a skipped csim
+is never a bit-accuracy PASS."""
 
 from __future__ import annotations
 
@@ -122,8 +123,9 @@ def test_read_only_project_refused_before_the_run(capsys, read_only_project):
     assert "cannot write" in line
 
 
-def test_concurrent_verify_runs_share_one_build(pid_project, tmp_path):
-    """D25: two verify runs of a project without build/ raced in CMake's try_compile."""
+def test_concurrent_verify_runs_of_one_project(pid_project, tmp_path):
+    """D25: two verify runs of a project without build/ raced in CMake's try_compile (each now
+    builds in a private folder)."""
     p = _copy(pid_project, tmp_path / "c")
     shutil.rmtree(p / "build", ignore_errors=True)
     cmd = [

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import types
 import typing
-from dataclasses import MISSING, dataclass, fields
+from dataclasses import dataclass, fields
 from typing import Any, ClassVar, Literal, TypeVar
 
 from spill_hls.errors import SpillHlsError
@@ -172,21 +172,18 @@ _MAX_INT = 1 << 63
 
 
 def build(cls: type[T], d: Any, where: str) -> T:
-    """`cls` from a JSON mapping: every field present (or defaulted) and of its declared type."""
+    """`cls` from a JSON mapping: every field present and of its declared type. A field missing
+    from ir.json is refused by name, never defaulted: convert writes every one, so a missing one
+    is an edit, and a default (a GRU's tables, its W_hh reuse) would change the design silently."""
     check(isinstance(d, dict), f"{where}: expected an object, got {_kind(d)}")
     hints = typing.get_type_hints(cls)
     known = {f.name: f for f in fields(cls) if f.init}  # type: ignore[arg-type]
     for k in d:
         check(k in known, f"{where}: unknown field {str(k)[:40]!r}")
     kw: dict[str, Any] = {}
-    for name, f in known.items():
-        if name in d:
-            kw[name] = _value(d[name], hints[name], f"{where}.{name}")
-        else:
-            check(
-                f.default is not MISSING or f.default_factory is not MISSING,
-                f"{where}: missing field '{name}'",
-            )
+    for name in known:
+        check(name in d, f"{where}: missing field '{name}'")
+        kw[name] = _value(d[name], hints[name], f"{where}.{name}")
     try:
         return cls(**kw)
     except SpillHlsError as exc:  # a precision string the parser refuses

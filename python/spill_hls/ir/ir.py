@@ -25,6 +25,7 @@ from spill_hls.ir.core import (
     CLOCK_MIN_NS,
     MAX_SIZE,
     ROLES,
+    TICK_US,
     IRError,
     Output,
     Part,
@@ -245,6 +246,8 @@ def validate(ir: IR) -> None:
         check(ir.has_tensor(out.feedback), f"output feedback {out.feedback!r} is not a tensor")
         fb = ir.tensor(out.feedback)
         check(fb.role == "state" and fb.precision == out.precision and fb.size == 1, "output feedback tensor")
+    tick = ir.target.tick_us
+    check(tick == TICK_US, f"target tick_us {tick:g}: the loop's tick is {TICK_US:g} us")
     clock = ir.target.clock_period_ns
     check(
         CLOCK_MIN_NS <= clock < CLOCK_MAX_NS,
