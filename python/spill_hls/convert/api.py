@@ -34,6 +34,21 @@ def model_hls_config(model: str | Path) -> Path | None:
     return side if side.is_file() else None
 
 
+def check_target(config: HLSConfig) -> None:
+    """Refuse a part the estimator (and so `verify`) cannot describe, of another vendor than the
+    backend, or whose name is not a plain part number (it is written into build_prj.tcl); set
+    `config.part` to the part's checked name (what ir.json records)."""
+    part = lookup_part(config.part_name)
+    vendor = {"vitis": "xilinx", "oneapi": "intel"}[config.backend]
+    if part.family.vendor != vendor:
+        raise SpillHlsError(
+            f"part {config.part_name} is of the {part.family.name} family; --backend {config.backend} takes "
+            f"{'an Intel' if vendor == 'intel' else 'an AMD/Xilinx'} part "
+            f"(default {DEFAULT_PARTS[config.backend]})"
+        )
+    config.part = checked_part_name(config.part_name)
+
+
 def convert(model: str | Path, out: str | Path, config: HLSConfig | None = None, force: bool = False) -> IR:
     """Convert `model` (a model.pt or builtin:NAME) into the project folder `out`; returns its IR.
 
@@ -45,17 +60,7 @@ def convert(model: str | Path, out: str | Path, config: HLSConfig | None = None,
     if config.backend not in BACKENDS:  # the CLI checks it too; this is the Python API's line
         raise SpillHlsError(f"unknown backend {config.backend!r} (known: {', '.join(BACKENDS)})")
     check_destination(Path(out), force)  # before any work: the model is read, the project rendered after
-    # Refuse, up front, a part the estimator (and so `verify`) cannot describe, or whose name is not
-    # a plain part number: it is written into build_prj.tcl.
-    part = lookup_part(config.part_name)
-    vendor = {"vitis": "xilinx", "oneapi": "intel"}[config.backend]
-    if part.family.vendor != vendor:
-        raise SpillHlsError(
-            f"part {config.part_name} is of the {part.family.name} family; --backend {config.backend} takes "
-            f"{'an Intel' if vendor == 'intel' else 'an AMD/Xilinx'} part "
-            f"(default {DEFAULT_PARTS[config.backend]})"
-        )
-    config.part = checked_part_name(config.part_name)
+    check_target(config)
     controller, source, name = load_for_convert(model)
     ir = build_ir(controller, config, name, source)
     write_project(ir, controller, out, force=force)

@@ -27,7 +27,7 @@ from spill_hls.controllers import (
 from spill_hls.controllers.observer import HarmonicObserver, bank_scale, priors, transit_filter
 from spill_hls.controllers.residual import ACTION_SCALE, ObserverResidual
 from spill_hls.controllers.tcn import MAX_RECEPTIVE_FIELD
-from spill_hls.convert.precision import HLSConfig, resolve_accum
+from spill_hls.convert.precision import HLSConfig, config_record, resolve_accum
 from spill_hls.convert.reuse import auto_reuse
 from spill_hls.convert.rules import difference_precision, integrator_precision
 from spill_hls.errors import SpillHlsError
@@ -461,7 +461,7 @@ def build_ir(
         tables=tables,
         output=b.output(y, controller.clip, feedback),
         target=Target(part=cfg.part_name, clock_period_ns=cfg.clock_period_ns),
-        source=dict(source or {}),
+        source={**(source or {}), "config": config_record(cfg)},  # verify converts again with it
         warnings=b.warnings,
     )
     ir = for_backend(ir, cfg.backend)  # spelled in the backend's family: the same words

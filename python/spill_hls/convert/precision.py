@@ -271,6 +271,49 @@ def config_from_dict(d: Any, where: str = "config") -> HLSConfig:
     return cfg
 
 
+def config_record(cfg: HLSConfig) -> dict[str, Any]:
+    """`cfg` as the mapping `config_from_dict` reads back to an equal HLSConfig, with the backend
+    beside it: what ir.json records of its conversion, so that `verify` can convert again."""
+    model: dict[str, Any] = {
+        "Precision": dict(cfg.model),
+        "ReuseFactor": "auto" if cfg.reuse_factor is None else cfg.reuse_factor,
+        "Tables": {
+            fn: {"Size": t.size, "Range": t.range, "Indexing": t.indexing} for fn, t in cfg.tables.items()
+        },
+    }
+    if cfg.latency_target_us is not None:
+        model["LatencyTargetUs"] = cfg.latency_target_us
+    if cfg.recurrent_reuse_factor is not None:
+        model["RecurrentReuseFactor"] = cfg.recurrent_reuse_factor
+    layers: dict[str, Any] = {}
+    for name, lc in cfg.layers.items():
+        entry: dict[str, Any] = {"Precision": dict(lc.precision)}
+        if lc.reuse_factor is not None:
+            entry["ReuseFactor"] = lc.reuse_factor
+        if lc.recurrent_reuse_factor is not None:
+            entry["RecurrentReuseFactor"] = lc.recurrent_reuse_factor
+        layers[name] = entry
+    hls: dict[str, Any] = {"Model": model, "LayerName": layers, "ClockPeriod": cfg.clock_period_ns}
+    if cfg.part is not None:
+        hls["Part"] = cfg.part
+    return {"backend": cfg.backend, "hls": hls}
+
+
+def config_from_record(record: Any, where: str = "ir.json source.config") -> HLSConfig:
+    """The HLSConfig of a `config_record` (validated as a YAML config is); one line if it is bad."""
+    if not isinstance(record, dict) or set(record) != {"backend", "hls"}:
+        raise SpillHlsError(f"{where}: expected an object of 'backend' and 'hls'")
+    try:
+        cfg = config_from_dict(record["hls"])
+    except SpillHlsError as exc:
+        raise SpillHlsError(f"{where}: {exc}") from None
+    backend = record["backend"]
+    if not isinstance(backend, str) or backend not in BACKENDS:
+        raise SpillHlsError(f"{where}: backend {shown(backend)} (known: {', '.join(BACKENDS)})")
+    cfg.backend = backend
+    return cfg
+
+
 def _table_size(v: Any, where: str) -> int:
     n = _posint(v, where)
     if n < 2 or n & (n - 1) or n > 1 << 16:

@@ -642,6 +642,7 @@ def estimate(
     layout: str = "spill-hls",
     strategy: str = "Resource",
     clock_uncertainty: float | None = None,
+    budget_us: float = BUDGET_US,
 ) -> Estimate:
     """Estimate cycles per tick and resources of `ir` on its target part (or `part`) and clock.
 
@@ -671,7 +672,7 @@ def estimate(
     cycles = sum(ly.cycles for ly in layers)
     period = ir.target.clock_period_ns
     latency_us = cycles * period / 1000.0
-    budget = float(getattr(ir.target, "tick_us", BUDGET_US) or BUDGET_US)
+    budget = float(budget_us)  # the loop's tick, never ir.json's
     totals = {k: sum(getattr(ly, k) for ly in layers) for k in ("dsp", "lut", "ff", "bram", "lutram")}
     fam = p.family
     lut_units = math.ceil(totals["lut"] / fam.luts_per_logic_unit)

@@ -13,16 +13,18 @@ from typing import Any
 import numpy as np
 import torch
 
-from spill_hls.artifact import load_model, resolve_model_path
+from spill_hls.artifact import resolve_model_path
 from spill_hls.controllers import TorchController
 from spill_hls.controllers.base import spill_config_of
+from spill_hls.convert.frontend import load_for_convert
 from spill_hls.errors import SpillHlsError
 from spill_hls.hls.project import MODEL_FILE
 from spill_hls.ir import IR, load_ir
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillBatch, summarize
 from spill_hls.sim.sets import evaluation_seeds
-from spill_hls.verify.csim import BitAccuracy, check_bit_accuracy
+from spill_hls.verify.conversion import check_conversion
+from spill_hls.verify.csim import BitAccuracy, check_bit_accuracy, refuse_links
 from spill_hls.verify.emulator import EmulatedController
 
 
@@ -61,8 +63,14 @@ class VerifyResult:
         out = []
         if self.bit is not None and not self.bit.bit_exact:
             out.append(self.bit.summary())
-        if float(self.sdf_loss.mean()) > self.tolerance:
-            out.append(f"mean SDF loss {self.sdf_loss.mean():.5f} exceeds the tolerance {self.tolerance:g}")
+        loss = float(self.sdf_loss.mean())
+        if loss > self.tolerance:
+            out.append(f"mean SDF loss {loss:.5f} exceeds the tolerance {self.tolerance:g}")
+        elif -loss > self.tolerance:  # a design this much better than its model is not its conversion
+            out.append(
+                f"mean SDF loss {loss:.5f}: the fixed design beats its float model by more than the "
+                f"tolerance {self.tolerance:g}, so it does not behave as the model does"
+            )
         if self.estimate is not None:
             e = self.estimate
             if e["latency_us"] > e["budget_us"]:
@@ -121,8 +129,9 @@ class VerifyResult:
         return d
 
 
-def float_model(ir: IR, project: Path) -> tuple[TorchController, list[str]]:
-    """The float controller the project was converted from (its source in ir.json), checked by hash."""
+def float_model(ir: IR, project: Path) -> tuple[TorchController, dict[str, Any], list[str]]:
+    """The float controller the project was converted from (the project's copy, else its source
+    in ir.json, checked by hash), and its description as `convert` records it."""
     src = ir.source.get("model")
     if not src:
         raise SpillHlsError(f"{project}/ir.json names no source model; cannot run the float reference")
@@ -141,7 +150,8 @@ def float_model(ir: IR, project: Path) -> tuple[TorchController, list[str]]:
                 f"{path} has changed since the project was converted (sha256 differs); convert it again"
             )
         notes.append(f"float model: {c}" + (f" (copy of {src})" if c == candidates[0] else ""))
-        return load_model(c), notes
+        controller, source, _ = load_for_convert(c)
+        return controller, source, notes
     raise SpillHlsError(f"the source model {src} of {project} is not found, nor its {MODEL_FILE}")
 
 
@@ -155,8 +165,10 @@ def verify_project(
 ) -> VerifyResult:
     """Run every check of `spill-hls verify` on a project folder."""
     project = Path(project)
+    refuse_links(project)
     ir = load_ir(project)
-    controller, notes = float_model(ir, project)
+    controller, source, notes = float_model(ir, project)
+    check_conversion(ir, controller, source, project)  # ir.json is the model's conversion, or one line
     controller.eval()
     # a model-based controller is evaluated on the machine it was built for (the default for others)
     batch = SpillBatch.draw(evaluation_seeds(spills), spill_config_of(controller))
@@ -173,7 +185,7 @@ def verify_project(
         from spill_hls.estimate.estimate import estimate as _estimate
         from spill_hls.estimate.estimate import estimate_to_dict
 
-        est = estimate_to_dict(_estimate(ir))
+        est = estimate_to_dict(_estimate(ir, budget_us=batch.config.dt * 1e6))  # the loop's tick
     return VerifyResult(
         project=str(project),
         name=ir.name,

@@ -1,14 +1,21 @@
 """Bit accuracy: run a generated project's csim on the intensity sequences the emulator saw and
 compare the raw action words at every step of every spill.
 
-The csim is the project's own CMake build (`PROJECT/build/csim`; `cmake --build` decides what to
-rebuild); its testbench reads one spill per line and writes one raw word per tick.
+The csim compared is one this module linked itself, from a copy of the project's sources in a
+private temporary folder: never a `PROJECT/build/csim` (which a stale build, `cp -p` of an older
+source or an unpacked archive can leave out of step with the sources), never through a symbolic
+link, and every step (configure, build, run) with a time limit. Its testbench reads one spill per
+line and writes one raw word per tick. The project's CMakeLists.txt and testbench are the project's
+code: verify builds and runs them with the user's rights.
 """
 
 from __future__ import annotations
 
-import fcntl
+import atexit
+import os
 import shutil
+import signal
+import stat
 import subprocess
 import tempfile
 from collections.abc import Iterator
@@ -52,69 +59,136 @@ class BitAccuracy:
         )
 
 
-def _cmake_home(build: Path) -> Path | None:
-    """The source folder a build folder was configured for (from its CMakeCache.txt), or None."""
-    cache = build / "CMakeCache.txt"
-    if not cache.is_file():
-        return None
-    with open(cache, encoding="utf-8", errors="replace") as f:
-        for line in f:
-            if line.startswith("CMAKE_HOME_DIRECTORY:"):
-                return Path(line.split("=", 1)[1].strip())
-    return None
+#: What a csim is built from: the project's build file and its C++ (firmware, testbench, the
+#: ap/ac_types headers it ships, oneAPI's kernel); copied, nothing else of the folder is read.
+SOURCES = ("CMakeLists.txt", "firmware", "tb", "include", "src")
+#: The most bytes those sources may hold together (a project's are some 100 KB; a GRU-64's 1 MB).
+MAX_SOURCE_BYTES = 64 << 20
+#: Time limits, s: CMake's configure, the compile, and the csim's run (a base plus a share per tick;
+#: the observer's csim takes some 0.1 ms a tick at -O1).
+CONFIGURE_TIMEOUT_S = 300.0
+BUILD_TIMEOUT_S = 900.0
+RUN_TIMEOUT_S, RUN_TIMEOUT_PER_TICK_S = 60.0, 0.01
 
 
-def _run(cmd: list[str]) -> None:
-    r = subprocess.run(cmd, capture_output=True)
-    if r.returncode != 0:
-        text = (r.stdout + r.stderr).decode("utf-8", errors="replace")
-        tail = text.strip().splitlines()[-15:]
-        raise SpillHlsError(f"csim build failed ({' '.join(cmd[:2])}...):\n" + "\n".join(tail))
-
-
-@contextmanager
-def _build_lock(build: Path) -> Iterator[None]:
-    """Serialise builds of one build folder (two `verify` runs of one project at once)."""
-    build.mkdir(parents=True, exist_ok=True)
-    with open(build / ".spill-hls-build.lock", "a") as f:
-        fcntl.flock(f, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(f, fcntl.LOCK_UN)
-
-
-def build_csim(project: str | Path, build_type: str = "Release", build_dir: str | Path | None = None) -> Path:
-    """The csim executable of `project`, configured (once) and built with cmake.
-
-    `cmake --build` runs every time: CMake's own dependency tracking decides what is stale
-    (firmware, testbench, the project's include/ headers, an external AP_TYPES_DIR), so a binary
-    older than any of its inputs is never taken for the csim. Builds of one folder take a lock.
-    """
+def refuse_links(project: str | Path) -> None:
+    """One line if the project folder, or its `build` folder, is a symbolic link: verify writes its
+    report into the one and must never be led by the other into a folder the project does not own."""
     project = Path(project)
+    for p, what in ((project, "project folder"), (project / "build", "build folder")):
+        if p.is_symlink():
+            raise SpillHlsError(f"{p}: the {what} is a symbolic link; verify refuses links")
+
+
+def _copy_file(src: Path, dest: Path, budget: list[int]) -> None:
+    """Copy one regular file, opened without following a link (a file swapped for a link between
+    the listing and the copy is refused too)."""
+    try:
+        fd = os.open(src, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    except OSError as exc:
+        raise SpillHlsError(f"{src}: cannot read it as a plain file ({exc.strerror})") from None
+    with os.fdopen(fd, "rb") as f:
+        if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+            raise SpillHlsError(f"{src}: not a regular file; a project's sources are plain files")
+        data = f.read(budget[0] + 1)
+    budget[0] -= len(data)
+    if budget[0] < 0:
+        raise SpillHlsError(f"the csim sources of {src.parent} exceed {MAX_SOURCE_BYTES >> 20} MiB")
+    dest.write_bytes(data)
+
+
+def _copy_tree(src: Path, dest: Path, budget: list[int]) -> None:
+    dest.mkdir()
+    with os.scandir(src) as it:
+        entries = sorted(it, key=lambda e: e.name)
+    for e in entries:
+        path = src / e.name
+        if e.is_symlink():
+            raise SpillHlsError(f"{path}: a symbolic link among the project's sources; verify refuses links")
+        if e.is_dir(follow_symlinks=False):
+            _copy_tree(path, dest / e.name, budget)
+        else:
+            _copy_file(path, dest / e.name, budget)
+
+
+def stage_sources(project: str | Path, dest: str | Path) -> None:
+    """Copy the project's csim sources (SOURCES) into the new folder `dest`: plain files and folders
+    only, one line naming the first link or special file, bounded in size."""
+    project, dest = Path(project), Path(dest)
     if not (project / "CMakeLists.txt").is_file():
         raise SpillHlsError(f"{project}: no CMakeLists.txt (not a spill-hls project folder)")
-    build = Path(build_dir) if build_dir is not None else project / "build"
+    refuse_links(project)
+    dest.mkdir()
+    budget = [MAX_SOURCE_BYTES]
+    for name in SOURCES:
+        path = project / name
+        if path.is_symlink():
+            raise SpillHlsError(f"{path}: a symbolic link among the project's sources; verify refuses links")
+        if path.is_dir():
+            _copy_tree(path, dest / name, budget)
+        elif path.exists():
+            _copy_file(path, dest / name, budget)
+
+
+def _run(cmd: list[str], timeout: float, what: str, step: str, cwd: Path | None = None) -> str:
+    """Run one step in its own process group, killed whole (make, the compiler) at its time limit;
+    its output, or one SpillHlsError with the output's tail."""
+    with subprocess.Popen(
+        cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True
+    ) as p:
+        try:
+            out, _ = p.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.communicate()
+            raise SpillHlsError(f"{what} ({step}) did not finish within {timeout:g} s; stopped") from None
+    text = out.decode("utf-8", errors="replace")
+    if p.returncode != 0:
+        tail = text.strip().splitlines()[-15:]
+        raise SpillHlsError(f"{what} failed ({step}, exit {p.returncode}):\n" + "\n".join(tail))
+    return text
+
+
+def _build(project: Path, root: Path, build_type: str) -> Path:
     cmake = shutil.which("cmake")
     if cmake is None:
         raise SpillHlsError("cmake is not installed; it is needed to build the csim")
-    with _build_lock(build):
-        home = _cmake_home(build)
-        if home is not None and home.resolve() != project.resolve():
-            # a build folder copied along with the project: configured for another source folder
-            (build / "CMakeCache.txt").unlink()
-            shutil.rmtree(build / "CMakeFiles", ignore_errors=True)
-            home = None
-        if home is None:
-            configure = [cmake, "-S", str(project), "-B", str(build)]
-            if build_type:
-                configure.append(f"-DCMAKE_BUILD_TYPE={build_type}")
-            _run(configure)
-        _run([cmake, "--build", str(build), "--target", "csim"])
+    src, build = root / "src", root / "build"
+    stage_sources(project, src)
+    configure = [cmake, "-S", str(src), "-B", str(build)]
+    if build_type:
+        configure.append(f"-DCMAKE_BUILD_TYPE={build_type}")
+    _run(configure, CONFIGURE_TIMEOUT_S, "csim build", "cmake configure")
+    _run([cmake, "--build", str(build), "--target", "csim"], BUILD_TIMEOUT_S, "csim build", "compile")
     exe = build / "csim"
     if not exe.is_file():
-        raise SpillHlsError(f"csim build did not produce {exe}")
+        raise SpillHlsError(f"the csim build of {project} produced no csim executable")
     return exe
+
+
+@contextmanager
+def private_csim(project: str | Path, build_type: str = "Release") -> Iterator[Path]:
+    """The csim of `project`, linked here from a copy of its sources in a temporary folder that is
+    removed afterwards: what verify compares, so nothing left in the project folder is ever run."""
+    with tempfile.TemporaryDirectory(prefix="spill-hls-csim-build-") as tmp:
+        yield _build(Path(project), Path(tmp), build_type)
+
+
+def build_csim(project: str | Path, build_type: str = "Release", build_dir: str | Path | None = None) -> Path:
+    """Link a fresh csim of `project` (as `private_csim` does) in `build_dir`, a folder that must
+    not exist yet, or (None) in a temporary folder removed when the interpreter exits."""
+    if build_dir is None:
+        root = Path(tempfile.mkdtemp(prefix="spill-hls-csim-build-"))
+        atexit.register(shutil.rmtree, root, ignore_errors=True)
+    else:
+        root = Path(build_dir)
+        root.mkdir(parents=True)
+    return _build(Path(project), root, build_type)
+
+
+def run_timeout(ticks: int) -> float:
+    """The csim's time limit for `ticks` ticks."""
+    return RUN_TIMEOUT_S + RUN_TIMEOUT_PER_TICK_S * ticks
 
 
 def run_csim(exe: str | Path, intensity: np.ndarray) -> np.ndarray:
@@ -128,10 +202,7 @@ def run_csim(exe: str | Path, intensity: np.ndarray) -> np.ndarray:
             f.write("# spill-hls verify: the intensity samples the emulator saw, one spill per line\n")
             for row in intensity:
                 f.write(" ".join(repr(float(x)) for x in row) + "\n")  # repr round-trips exactly
-        r = subprocess.run([str(exe), str(inp), str(out)], capture_output=True)
-        if r.returncode != 0:
-            text = (r.stdout + r.stderr).decode("utf-8", errors="replace").strip()
-            raise SpillHlsError(f"csim failed (exit {r.returncode}): {text[-500:]}")
+        _run([str(exe), str(inp), str(out)], run_timeout(intensity.size), "csim", "run", cwd=Path(tmp))
         raw = np.loadtxt(out, dtype=np.int64, ndmin=1)
     if raw.size != intensity.size:
         raise SpillHlsError(f"csim wrote {raw.size} words for {intensity.size} ticks")
@@ -151,6 +222,6 @@ def compare(emulator_raw: np.ndarray, csim_raw: np.ndarray) -> BitAccuracy:
 def check_bit_accuracy(
     project: str | Path, intensity: np.ndarray, emulator_raw: np.ndarray, build_type: str = "Release"
 ) -> BitAccuracy:
-    """Build (if needed) and run the project's csim on `intensity`; compare with the emulator's words."""
-    exe = build_csim(project, build_type)
-    return compare(emulator_raw, run_csim(exe, intensity))
+    """Link the project's csim privately, run it on `intensity`, compare with the emulator's words."""
+    with private_csim(project, build_type) as exe:
+        return compare(emulator_raw, run_csim(exe, intensity))
