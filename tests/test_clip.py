@@ -100,6 +100,8 @@ def test_a_missing_clip_field_is_one_line(projects: dict[str, Path]) -> None:
             IR.from_dict(d)
         msg = str(e.value)
         assert msg.startswith("IR") and "\n" not in msg and f"layers[0]: missing field '{k}'" in msg, msg
+        if k == "reuse_factor":  # pragmas and the estimate only: the emulator never reads it
+            continue
         # the C++ reader, Python's validation bypassed
         p = load_ir(projects["clip"]).to_dict()
         del p["layers"][0][k]
