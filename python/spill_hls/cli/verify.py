@@ -30,7 +30,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--tolerance",
         type=float,
         default=0.005,
-        help="largest acceptable mean SDF loss, float minus fixed (default 0.005)",
+        help="largest acceptable mean SDF loss, float minus fixed, either way (default 0.005)",
     )
     p.add_argument(
         "--csim-spills",

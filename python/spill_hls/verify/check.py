@@ -169,6 +169,7 @@ def verify_project(
     ir = load_ir(project)
     controller, source, notes = float_model(ir, project)
     check_conversion(ir, controller, source, project)  # ir.json is the model's conversion, or one line
+    notes.append("conversion: ir.json equals the float model converted again with its recorded configuration")
     controller.eval()
     # a model-based controller is evaluated on the machine it was built for (the default for others)
     batch = SpillBatch.draw(evaluation_seeds(spills), spill_config_of(controller))
