@@ -188,3 +188,16 @@ def test_m1_the_budget_is_the_loops_tick(capsys, projects, tmp_path):
     p = _edit_ir(projects["pid"], tmp_path / "part", lambda d: d["target"].update(part="xcvu9p-flga2104-2-e"))
     line = one_error_line(capsys, "verify", p, "--spills", "2")
     assert "target.part is 'xcvu9p-flga2104-2-e', converting the model gives 'xcu50-fsvh2104-2-e'" in line
+
+
+@needs_csim
+def test_m12_a_failed_configure_does_not_stick(capsys, projects, tmp_path, monkeypatch):
+    """M12: after one configure without a working compiler, every later verify of the project
+    failed (a CMakeCache.txt without a build system was taken as configured)."""
+    p = _copy(projects["pid"], tmp_path / "p")
+    monkeypatch.setenv("CXX", str(tmp_path / "no-such-g++"))
+    code, _, err = run_cli(capsys, "verify", p, "--spills", "1", "--csim-spills", "1")
+    assert code == 2 and err.startswith("error: csim build failed (cmake configure"), err
+    monkeypatch.delenv("CXX")
+    code, out, err = run_cli(capsys, "verify", p, "--spills", "1", "--csim-spills", "1")
+    assert code == 0 and "bit-exact" in out, err
