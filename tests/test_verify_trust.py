@@ -201,3 +201,24 @@ def test_m12_a_failed_configure_does_not_stick(capsys, projects, tmp_path, monke
     monkeypatch.delenv("CXX")
     code, out, err = run_cli(capsys, "verify", p, "--spills", "1", "--csim-spills", "1")
     assert code == 0 and "bit-exact" in out, err
+
+
+def test_m1_the_synthesis_target_is_the_one_verified(capsys, projects, tmp_path):
+    """M1: with ir.json's target part (and its recorded configuration) swapped, verify estimated
+    resources on a part other than the one build_prj.tcl synthesises for."""
+    part = "xcvu9p-flga2104-2-e"
+
+    def swap(d):
+        d["target"]["part"] = part
+        d["source"]["config"]["hls"]["Part"] = part
+
+    p = _edit_ir(projects["pid"], tmp_path / "swap", swap)
+    line = one_error_line(capsys, "verify", p, "--spills", "2", "--csim-spills", "0")
+    assert "build_prj.tcl is not what ir.json renders" in line
+    q = _copy(projects["pid"], tmp_path / "rf")
+    params = q / "firmware" / "parameters.h"
+    text = params.read_text()
+    assert "reuse_factor = 1;" in text
+    params.write_text(text.replace("reuse_factor = 1;", "reuse_factor = 2;", 1))
+    line = one_error_line(capsys, "verify", q, "--spills", "2", "--csim-spills", "0")
+    assert "parameters.h is not what ir.json renders" in line

@@ -103,8 +103,10 @@ def environment() -> jinja2.Environment:
     return env
 
 
-def render_project(ir: IR, extra: dict[str, object] | None = None) -> dict[str, str]:
-    """{relative path: text} of every rendered file."""
+def render_project(
+    ir: IR, extra: dict[str, object] | None = None, only: tuple[str, ...] | None = None
+) -> dict[str, str]:
+    """{relative path: text} of every rendered file (or of the rendered files named in `only`)."""
     env = environment()
     out = Precision.parse(ir.output.precision)
     ctx = {
@@ -118,8 +120,10 @@ def render_project(ir: IR, extra: dict[str, object] | None = None) -> dict[str, 
         "oneapi": ir.target.backend == "oneapi",  # ac_fixed types (validate: one family per IR)
         **(extra or {}),
     }
-    files = {dst: env.get_template(src).render(**ctx) for src, dst in FILES[ir.target.backend]}
-    files.update({rel: (templates_dir() / rel).read_text(encoding="utf-8") for rel in static_headers()})
+    wanted = [(src, dst) for src, dst in FILES[ir.target.backend] if only is None or dst in only]
+    files = {dst: env.get_template(src).render(**ctx) for src, dst in wanted}
+    if only is None:
+        files.update({rel: (templates_dir() / rel).read_text(encoding="utf-8") for rel in static_headers()})
     return files
 
 

@@ -23,7 +23,7 @@ from spill_hls.ir import IR, load_ir
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillBatch, summarize
 from spill_hls.sim.sets import evaluation_seeds
-from spill_hls.verify.conversion import check_conversion
+from spill_hls.verify.conversion import check_conversion, check_target_files
 from spill_hls.verify.csim import BitAccuracy, check_bit_accuracy, refuse_links
 from spill_hls.verify.emulator import EmulatedController
 
@@ -169,6 +169,7 @@ def verify_project(
     ir = load_ir(project)
     controller, source, notes = float_model(ir, project)
     check_conversion(ir, controller, source, project)  # ir.json is the model's conversion, or one line
+    check_target_files(ir, project)  # and the synthesis scripts are ir.json's
     notes.append("conversion: ir.json equals the float model converted again with its recorded configuration")
     controller.eval()
     # a model-based controller is evaluated on the machine it was built for (the default for others)

@@ -1,7 +1,8 @@
 """ir.json against its model: convert the float model again with the configuration ir.json records
 and refuse, in one line naming the first difference, a design that is not that conversion (every
 constant, precision, table, reuse factor and the target), so that `verify` certifies the step
-from model.pt to the design and not only the design.
+from model.pt to the design and not only the design; and the project's files that carry what the
+csim cannot see (part, clock, reuse factors) against their rendering from that IR.
 """
 
 from __future__ import annotations
@@ -14,6 +15,13 @@ from typing import Any
 from spill_hls.controllers import TorchController
 from spill_hls.errors import SpillHlsError
 from spill_hls.ir import IR
+
+#: Per backend, the project's files that tell the vendor tool the part, the clock and the reuse
+#: factors: the csim's words do not depend on them, so they are compared with their rendering.
+TARGET_FILES = {
+    "vitis": ("build_prj.tcl", "firmware/parameters.h"),
+    "oneapi": ("CMakeLists.txt", "firmware/parameters.h"),
+}
 
 #: What of ir.json's `source` a conversion determines (the rest, such as the model's path, its
 #: hash and provenance, describes where it came from).
@@ -81,3 +89,20 @@ def check_conversion(ir: IR, controller: TorchController, source: dict[str, Any]
             f"{project}/ir.json is not the conversion of its model: {path} is {_SHOWN.repr(got)}, "
             f"converting the model gives {_SHOWN.repr(want)}"
         )
+
+
+def check_target_files(ir: IR, project: Path) -> None:
+    """Refuse a project whose TARGET_FILES are not what `ir` renders (edited, or rendered from
+    another ir.json): the estimate and the synthesis would describe two designs."""
+    from spill_hls.hls.render import render_project
+
+    names = TARGET_FILES[ir.target.backend]
+    for name, text in render_project(ir, only=names).items():
+        path = project / name
+        if path.is_symlink() or not path.is_file():
+            raise SpillHlsError(f"{path}: missing or not a plain file; convert the model again")
+        if path.read_bytes() != text.encode("utf-8"):
+            raise SpillHlsError(
+                f"{path} is not what ir.json renders (edited, or from another conversion); "
+                "convert the model again"
+            )
