@@ -210,7 +210,8 @@ def test_m1_the_synthesis_target_is_the_one_verified(capsys, projects, tmp_path)
 
     def swap(d):
         d["target"]["part"] = part
-        d["source"]["config"]["hls"]["Part"] = part
+        if "config" in d["source"]:  # the recorded configuration too, so the conversion check passes
+            d["source"]["config"]["hls"]["Part"] = part
 
     p = _edit_ir(projects["pid"], tmp_path / "swap", swap)
     line = one_error_line(capsys, "verify", p, "--spills", "2", "--csim-spills", "0")
