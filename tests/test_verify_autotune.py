@@ -26,7 +26,7 @@ def test_autotune_keeps_only_designs_within_tolerance(model: Path) -> None:
     r = autotune(str(model), tolerance=0.002, spills=8, step=4)
     kept = [t for t in r.trials if t.accepted]
     assert kept[0].change.startswith("start") and len(r.trials) > len(kept) >= 2
-    assert all(t.loss_mean <= 0.002 for t in kept[1:])
+    assert all(abs(t.loss_mean) <= 0.002 for t in kept[1:])  # either way, as verify
     assert [t.cost for t in kept] == sorted((t.cost for t in kept), reverse=True)
     assert r.best == kept[-1].design
     cfg = config_from_dict(yaml.safe_load(r.yaml()))

@@ -1,5 +1,5 @@
 """Precision autotune: the cheapest design, by the resource estimate, whose emulated closed-loop SDF
-loss (float minus fixed, mean over spills) stays within a tolerance.
+loss (float minus fixed, mean over spills) stays within a tolerance, either way (as `verify`'s).
 
 Greedy coordinate descent from a start: the model's own HLS config (NAME.hls.yaml beside it,
 what `convert` takes) if it ships one, else a config given, else the converter's defaults
@@ -120,7 +120,7 @@ class TuneResult:
     def yaml(self) -> str:
         head = (
             f"# spill-hls autotune: the cheapest design tried whose mean SDF loss over {self.spills} "
-            f"validation spills is <= {self.tolerance:g}\n"
+            f"validation spills is within +-{self.tolerance:g}\n"
         )
         return head + yaml.safe_dump(self.best.config(), sort_keys=False)
 
@@ -142,7 +142,7 @@ class _Evaluator:
             emu = EmulatedController(ir, threads=self.threads)
             sdf_fixed = run_loop(emu, self.batch).sdf.double().numpy()
         loss = self.sdf_float - sdf_fixed
-        ok = float(loss.mean()) <= tolerance and (best_cost is None or cost <= best_cost)
+        ok = abs(float(loss.mean())) <= tolerance and (best_cost is None or cost <= best_cost)
         return Trial(change, copy.deepcopy(d), cost, res, float(loss.mean()), float(np.max(loss)), ok)
 
 
