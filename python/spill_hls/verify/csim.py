@@ -62,10 +62,11 @@ class BitAccuracy:
 #: What a csim is built from: the project's build file and its C++ (firmware, testbench, the
 #: ap/ac_types headers it ships, oneAPI's kernel); copied, nothing else of the folder is read.
 SOURCES = ("CMakeLists.txt", "firmware", "tb", "include", "src")
-#: The most bytes those sources may hold together (a project's are some 100 KB; a GRU-64's 1 MB).
+#: The most bytes those sources may hold together (builtin:observer-gru16's are 0.18 MB,
+#: builtin:gru64's 0.48 MB).
 MAX_SOURCE_BYTES = 64 << 20
 #: Time limits, s: CMake's configure, the compile, and the csim's run (a base plus a share per tick;
-#: the observer's csim takes some 0.1 ms a tick at -O1).
+#: builtin:observer-gru16's csim took 66 us a tick at -O1 and 20 us at -O3 on a 2-core x86-64).
 CONFIGURE_TIMEOUT_S = 300.0
 BUILD_TIMEOUT_S = 900.0
 RUN_TIMEOUT_S, RUN_TIMEOUT_PER_TICK_S = 60.0, 0.01
