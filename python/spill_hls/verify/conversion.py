@@ -87,7 +87,8 @@ def check_conversion(ir: IR, controller: TorchController, source: dict[str, Any]
         path, got, want = diff
         raise SpillHlsError(
             f"{project}/ir.json is not the conversion of its model: {path} is {_SHOWN.repr(got)}, "
-            f"converting the model gives {_SHOWN.repr(want)}"
+            f"converting the model gives {_SHOWN.repr(want)} (an edit, or another spill-hls's "
+            "conversion: convert the model again)"
         )
 
 
