@@ -92,7 +92,7 @@ def test_a_missing_clip_field_is_one_line(projects: dict[str, Path]) -> None:
     d0 = json.loads((projects["clip"] / "ir.json").read_text())
     assert d0["layers"][0]["op"] == "clip"
     for k in d0["layers"][0]:
-        if k in ("op", "reuse_factor"):  # op: dispatch; reuse_factor defaults (it never changes a value)
+        if k == "op":  # the dispatch: "unknown op"
             continue
         d = copy.deepcopy(d0)
         del d["layers"][0][k]
@@ -100,6 +100,8 @@ def test_a_missing_clip_field_is_one_line(projects: dict[str, Path]) -> None:
             IR.from_dict(d)
         msg = str(e.value)
         assert msg.startswith("IR") and "\n" not in msg and f"layers[0]: missing field '{k}'" in msg, msg
+        if k == "reuse_factor":  # pragmas and the estimate only: the emulator never reads it
+            continue
         # the C++ reader, Python's validation bypassed
         p = load_ir(projects["clip"]).to_dict()
         del p["layers"][0][k]
