@@ -85,7 +85,9 @@ def test_the_frontend_emits_the_observer_op(projects: dict[str, Path]) -> None:
     ir = load_ir(projects["observer"])
     (op,) = ir.layers
     assert op.op == "observer" and op.inputs == ["e"] and ir.output.feedback == op.prev_action
-    assert (op.cycles, op.latency, op.lines, op.hypotheses, op.compartments) == (80, 3, 4, 3, 3)
+    # 4 harmonics + 2 reserved extra-line slots (--max-extra-lines), a queue for latency <= 4
+    assert (op.cycles, op.latency, op.lines, op.hypotheses, op.compartments) == (80, 3, 6, 3, 3)
+    assert op.latency_max == 4
     assert all(np.float32(v) == v for v in op.ramp + op.tf + op.nu)
     res = load_ir(projects["residual"])
     assert [ly.op for ly in res.layers] == ["observer", "dense", "dense", "gru", "dense", "dense"]
@@ -215,5 +217,9 @@ def test_the_op_lives_in_its_own_files() -> None:
         "cpp/emulator/ops/observer.hpp",
         "hls_templates/ops/observer.j2",
         "hls_templates/firmware/spill_observer.h",
+        # its run-time constants: the machine's values, the file, the reload
+        "python/spill_hls/convert/observer_values.py",
+        "python/spill_hls/convert/reload.py",
+        "python/spill_hls/hls/constants.py",
     }
     assert_lives_in_own_files(pattern, own)

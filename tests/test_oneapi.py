@@ -246,7 +246,7 @@ def test_the_observers_float_state_is_a_member(projects: dict[str, Path]) -> Non
     """The observer op's own state is declared by its template: a member of SpillController here
     (a static of the top function for Vitis), so the SYCL kernel holds it too."""
     h = (projects["observer-gru16"] / "firmware" / "controller.h").read_text()
-    assert "spill_obs::State<spill::observer_cfg> observer_state;" in h
+    assert "spill_obs::State<spill::observer_consts> observer_state;" in h
     assert "static" not in (projects["observer-gru16"] / "firmware" / "controller.cpp").read_text()
 
 

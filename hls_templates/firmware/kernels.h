@@ -151,12 +151,14 @@ void clip(const x_t x[CFG::n_in], y_t y[CFG::n_in], const typename CFG::bound_ra
 }
 
 // Harmonic observer (controllers/observer.py): its float32 tick is spill_observer.h's, on the
-// state of one spill (the controller's: a static of the Vitis top, a member of the oneAPI class);
+// state of one spill (the controller's: a static of the Vitis top, a member of the oneAPI class)
+// and the run-time constants `c` (the top's `constants` argument: sizes static, values written
+// by the host between spills);
 // s = e + 1 and the applied action come in as doubles rounded to float, the action goes out as
 // y_t(double(a)) (exact, then y_t's own rounding and overflow).
-template <class CFG, class e_t, class a_t, class y_t>
-void observer(const e_t e[1], const a_t applied[1], bool reset, y_t y[1], spill_obs::State<CFG>& state) {
-    const CFG c;
+template <class C, class e_t, class a_t, class y_t>
+void observer(const e_t e[1], const a_t applied[1], bool reset, y_t y[1], spill_obs::State<C>& state,
+              const C& c) {
     const float s = float(e[0].to_double() + 1.0);
     const float a = spill_obs::tick(c, state, reset, s, float(applied[0].to_double()));
     y[0] = y_t(double(a));

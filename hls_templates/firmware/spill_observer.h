@@ -6,9 +6,10 @@
 // never taken from a maths library (glibc's and the HLS tools' differ in the last bits). Compile
 // with -ffp-contract=off: a fused multiply-add rounds once where this code rounds twice.
 //
-// `C` holds the sizes and constants (an HLS config struct with static members, or the emulator's
-// run-time one), `S` the state of one spill (the kernel's static struct, or a view into the
-// emulator's per-spill block); both are read as c.name / s.name.
+// `C` holds the sizes and constants (the generated project's constants struct: static sizes,
+// the values written at run time; or the emulator's run-time one), `S` the state of one spill
+// (the kernel's static struct, or a view into the emulator's per-spill block); both are read as
+// c.name / s.name. The latency is a run-time value up to the queue's depth (C::latency_max).
 #ifndef SPILL_OBSERVER_H
 #define SPILL_OBSERVER_H
 
@@ -384,11 +385,12 @@ float tick(const C& c, S& s, bool reset, float sample, float applied) {
     return c.action_gain * a - c.nowcast * s.residual;
 }
 
-//! The state of one spill, for a config with static sizes (the generated project's kernel).
+//! The state of one spill, for a config with static sizes (the generated project's kernel): a
+//! latency queue as deep as the deepest latency the design takes.
 template <class C>
 struct State {
     float k, i_f, i_f_end, exits, exit_var, residual;
-    float pending[C::latency > 1 ? C::latency - 1 : 1];
+    float pending[C::latency_max > 1 ? C::latency_max - 1 : 1];
     float tx[C::nt], tp[C::nt * C::nt];
     float x[C::nb * C::n], p[C::nb * C::n * C::n], loglik[C::nb];
 };

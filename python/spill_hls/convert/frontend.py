@@ -24,9 +24,10 @@ from spill_hls.controllers import (
     TorchController,
     limit_action,
 )
-from spill_hls.controllers.observer import HarmonicObserver, bank_scale, priors, transit_filter
+from spill_hls.controllers.observer import HarmonicObserver
 from spill_hls.controllers.residual import ACTION_SCALE, ObserverResidual
 from spill_hls.controllers.tcn import MAX_RECEPTIVE_FIELD
+from spill_hls.convert.observer_values import observer_values
 from spill_hls.convert.precision import HLSConfig, resolve_accum
 from spill_hls.convert.reuse import auto_reuse
 from spill_hls.convert.rules import difference_precision, integrator_precision
@@ -35,10 +36,9 @@ from spill_hls.ir import GRU, IR, PID, Const, Conv1DStream, Dense, Output, Targe
 from spill_hls.ir.ir import for_backend
 from spill_hls.ir.ops.clip import Clip
 from spill_hls.ir.ops.conv1d_stream import buffer_length
-from spill_hls.ir.ops.observer import MAX_COMPARTMENTS, MAX_HYPOTHESES, MAX_LINES, Observer, float32
+from spill_hls.ir.ops.observer import Observer
 from spill_hls.ir.precision import Precision
 from spill_hls.ir.tables import build_table
-from spill_hls.sim.model import cycle_matrices, programmed_ramp
 
 
 class _Builder:
@@ -338,34 +338,24 @@ def _linear(weight: torch.Tensor) -> torch.nn.Linear:
 
 
 def _observer_op(c: HarmonicObserver, b: _Builder) -> Observer:
-    """The observer's op, its output (the action) and its `prev_action` state tensor."""
-    cfg, p = c.config, c.params
-    if not c.hypotheses.fixed:
+    """The observer's op, its output (the action) and its `prev_action` state tensor: the design's
+    sizes (a latency queue of HLSConfig.max_latency, max_extra_lines line slots beyond the
+    harmonics) with the model's machine's constants (convert/observer_values.py)."""
+    cfg = c.config
+    if cfg.latency > b.cfg.max_latency:
         raise SpillHlsError(
-            "cannot convert the self-calibrating observer (machine or line hypotheses) yet: only "
-            "the fixed observer (builtin:observer) has an FPGA kernel"
+            f"observer: latency {cfg.latency} above --max-latency {b.cfg.max_latency}; convert with "
+            f"--max-latency {cfg.latency} or more"
         )
-    if cfg.slew is not None:
-        raise SpillHlsError("cannot convert an observer built for a slew-limited supply (SpillConfig.slew)")
-    f, th = transit_filter(cfg)
-    nc, nh = f.shape[0] - 2, len(cfg.lines)
-    for what, v, top in (
-        ("transit compartments", nc, MAX_COMPARTMENTS),
-        ("ripple lines", nh, MAX_LINES),
-        ("mains hypotheses", p.bank, MAX_HYPOTHESES),
-    ):
-        if v > top:
-            raise SpillHlsError(f"observer: {v} {what}, the kernel takes at most {top}")
-    m = cfg.substeps
-    wf, _ = cycle_matrices(cfg)  # column m: I_f at the cycle's end from [I_f0, cmd_1..M]
-    nu = (1.0 + bank_scale(p))[:, None] * np.asarray(cfg.lines, dtype=np.float64)[None, :]
-    prior_var, walk = priors(cfg, p)
-
-    def arr(v: Any) -> list[float]:
-        return [float32(x) for x in np.asarray(v, dtype=np.float64).reshape(-1)]
-
+    if len(cfg.extra_lines) > b.cfg.max_extra_lines:
+        raise SpillHlsError(
+            f"observer: {len(cfg.extra_lines)} extra ripple lines above --max-extra-lines "
+            f"{b.cfg.max_extra_lines}"
+        )
+    v = observer_values(c, len(cfg.harmonics) + b.cfg.max_extra_lines)
     prev = b.tensor("a_prev", 1, b.out, "state")
     out = b.tensor("observer_out", 1, b.out, "activation")
+    sizes = ("cycles", "substeps", "compartments", "hypotheses")
     op = Observer(
         name="observer",
         inputs=["e"],
@@ -373,42 +363,10 @@ def _observer_op(c: HarmonicObserver, b: _Builder) -> Observer:
         prev_action=prev,
         reuse_factor=1,  # set below, from the op's product count
         accum=b.out,
-        cycles=cfg.cycles,
-        substeps=m,
-        latency=cfg.latency,
-        compartments=nc,
-        lines=nh,
-        hypotheses=p.bank,
-        w_if=float32(wf[0, m]),
-        current_max=float32(cfg.current_max),
-        plant_clip=float32(-1.0 if cfg.clip is None else cfg.clip),
-        r_nom=float32(cfg.r_nom),
-        r_nom2=float32(cfg.r_nom**2),
-        meas_noise=float32(cfg.meas_noise),
-        gate=float32(p.gate),
-        release_var=float32(p.release_std**2),
-        noise_scale=float32(p.noise_scale),
-        noise_floor2=float32(p.noise_floor**2),
-        c0=float32(cfg.c0),
-        span=float32(cfg.i_span),
-        e_lo=float32(math.exp(-cfg.c0) * 0.999),
-        e_hi=float32(1.0 - 1e-9),
-        bias_gain=float32(p.bias_gain),
-        nowcast=float32(p.nowcast),
-        tau=float32(cfg.tau_screen),
-        dt_sub=float32(cfg.dt_sub),
-        forget=float32(p.forget),
-        e0_mean=float32(p.e0_mean),
-        half_cycle=float32((m - 1) / 2.0),
-        action_gain=float32(p.action_gain),
-        w_cmd=arr(wf[1:, m]),
-        ramp=arr(programmed_ramp(cfg)),
-        tf=arr(f),
-        th=arr(th),
-        nu=arr(nu),
-        omega=arr(2.0 * math.pi * nu),
-        prior_var=arr(prior_var),
-        q=arr(walk),
+        max_latency=b.cfg.max_latency,
+        lines=len(cfg.harmonics) + b.cfg.max_extra_lines,
+        **{k: v[k] for k in sizes},
+        **{k: v[k] for k in ("latency", *Observer.SCALARS, *Observer.ARRAYS)},
     )
     op.reuse_factor = _observer_reuse(b.cfg, op)
     return op

@@ -72,6 +72,10 @@ class HLSConfig:
     part: str | None = None  # None: the backend's default part (DEFAULT_PARTS)
     clock_period_ns: float = DEFAULT_CLOCK_NS
     backend: str = "vitis"  # "vitis" (ap_fixed) | "oneapi" (ac_fixed)
+    #: an observer's latency queue depth: the run-time latency may be any value up to it
+    max_latency: int = 4
+    #: an observer's line slots beyond the harmonics, for ripple lines a machine adds at run time
+    max_extra_lines: int = 2
 
     @property
     def part_name(self) -> str:

@@ -8,6 +8,7 @@ from pathlib import Path
 import jinja2
 
 from spill_hls import __version__
+from spill_hls.hls.constants import VERSION, block_words, constants_op, design_hash
 from spill_hls.hls.paths import templates_dir
 from spill_hls.ir import IR, Const, Op
 from spill_hls.ir.precision import Precision
@@ -36,6 +37,8 @@ FILES = {
         ("README.md.j2", "README.md"),
     ],
 }
+#: The host side of an observer's run-time constants (README "Run-time constants").
+CONSTANTS_FILE = ("tb/constants.h.j2", "tb/constants.h")
 #: The header folders under include/ each backend's csim compiles against (cpp/ of the package).
 INCLUDES = {"vitis": ("fixed", "ap_types"), "oneapi": ("fixed", "ac_types")}
 
@@ -103,6 +106,24 @@ def environment() -> jinja2.Environment:
     return env
 
 
+def _constants_context(ir: IR) -> dict[str, object]:
+    """The run-time constants of the design's observer, if it has one: the op, the top's extra
+    parameter, and the header and nominal block tb/constants.h holds."""
+    op = constants_op(ir)
+    if op is None:
+        return {"consts_op": None, "consts_param": ""}
+    header = {
+        "version": VERSION,
+        "hash": design_hash(ir),
+        "nominal": [f"0x{w:08x}u" for w in block_words(op).tolist()],
+    }
+    return {
+        "consts_op": op,
+        "consts_param": f", const spill::{op.name}_consts &constants",
+        "consts_header": header,
+    }
+
+
 def render_project(ir: IR, extra: dict[str, object] | None = None) -> dict[str, str]:
     """{relative path: text} of every rendered file."""
     env = environment()
@@ -116,9 +137,11 @@ def render_project(ir: IR, extra: dict[str, object] | None = None) -> dict[str, 
         "out_frac": out.frac,
         "bound_literal": literal(ir.output.bound_raw * out.lsb),
         "oneapi": ir.target.backend == "oneapi",  # ac_fixed types (validate: one family per IR)
+        **_constants_context(ir),
         **(extra or {}),
     }
-    files = {dst: env.get_template(src).render(**ctx) for src, dst in FILES[ir.target.backend]}
+    todo = FILES[ir.target.backend] + ([CONSTANTS_FILE] if ctx["consts_op"] is not None else [])
+    files = {dst: env.get_template(src).render(**ctx) for src, dst in todo}
     files.update({rel: (templates_dir() / rel).read_text(encoding="utf-8") for rel in static_headers()})
     return files
 

@@ -71,9 +71,10 @@ class Observer(Op):
     accum: Precision  # no accumulator: the result's precision (the common field every op has)
     cycles: int  # control cycles per spill (the programmed ramp's length)
     substeps: int  # the spill model's sub-steps per cycle
-    latency: int  # cycles from an action to its effect
+    latency: int  # cycles from an action to its effect (a run-time constant, <= max_latency)
+    max_latency: int = 0  # the latency queue's depth fixed at conversion (0, older ir.json: latency)
     compartments: int  # transit compartments nc (the filter's state has nc + 2)
-    lines: int  # mains-harmonic lines H (the regression's state has 2H + 2)
+    lines: int  # ripple-line slots H (the regression's state has 2H + 2); unused slots are zero
     hypotheses: int  # mains-frequency hypotheses of the bank
     w_if: float  # screening: I_f <- w_if I_f + sum_j w_cmd[j] cmd_j, per cycle
     current_max: float  # the power supply's rail, A
@@ -118,10 +119,33 @@ class Observer(Op):
     def nt(self) -> int:
         return self.compartments + 2
 
+    @property
+    def latency_max(self) -> int:
+        """The deepest latency the design's queue holds (max_latency, or latency in older ir.json)."""
+        return self.max_latency or self.latency
+
+    def array_sizes(self) -> dict[str, int]:
+        """The length of every ARRAYS constant, from the sizes (the constants block's layout)."""
+        nb_nh = self.hypotheses * self.lines
+        return {
+            "w_cmd": self.substeps,
+            "ramp": self.cycles * self.substeps,
+            "tf": self.nt * self.nt,
+            "th": self.nt,
+            "nu": nb_nh,
+            "omega": nb_nh,
+            "prior_var": self.n,
+            "q": self.n,
+        }
+
+    def constants_words(self) -> int:
+        """Float32 words of the run-time constants block: the latency, the SCALARS, the ARRAYS."""
+        return 1 + len(self.SCALARS) + sum(self.array_sizes().values())
+
     def float_state(self) -> int:
         """Floats of state per spill (kernels.h's static struct; the emulator's block)."""
         n, nt, k = self.n, self.nt, self.hypotheses
-        return 6 + max(self.latency - 1, 1) + nt + nt * nt + k * n + k * n * n + k
+        return 6 + max(self.latency_max - 1, 1) + nt + nt * nt + k * n + k * n * n + k
 
     def products(self) -> int:
         """Float multiplications of one tick, with a gap in every hypothesis (the longest path):
@@ -164,21 +188,15 @@ class Observer(Op):
         check(1 <= self.cycles <= 1 << 20 and 1 <= self.substeps <= 1000, f"{w}: cycles / substeps")
         check(1 <= self.latency <= 64, f"{w}: latency {self.latency} outside [1, 64]")
         check(
+            self.max_latency == 0 or self.latency <= self.max_latency <= 64,
+            f"{w}: max_latency {self.max_latency} outside [latency {self.latency}, 64]",
+        )
+        check(
             1 <= self.compartments <= MAX_COMPARTMENTS, f"{w}: compartments outside [1, {MAX_COMPARTMENTS}]"
         )
         check(1 <= self.lines <= MAX_LINES, f"{w}: lines outside [1, {MAX_LINES}]")
         check(1 <= self.hypotheses <= MAX_HYPOTHESES, f"{w}: hypotheses outside [1, {MAX_HYPOTHESES}]")
-        sizes = {
-            "w_cmd": self.substeps,
-            "ramp": self.cycles * self.substeps,
-            "tf": self.nt * self.nt,
-            "th": self.nt,
-            "nu": self.hypotheses * self.lines,
-            "omega": self.hypotheses * self.lines,
-            "prior_var": self.n,
-            "q": self.n,
-        }
-        for name, size in sizes.items():
+        for name, size in self.array_sizes().items():
             check(
                 len(getattr(self, name)) == size,
                 f"{w}.{name}: {len(getattr(self, name))} values, expected {size}",
