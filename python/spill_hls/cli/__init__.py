@@ -21,6 +21,7 @@ COMMANDS: tuple[str, ...] = (
     "experiment",
     "models",
     "convert",
+    "constants",
     "verify",
     "autotune",
 )

@@ -54,6 +54,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--clock-period", type=float, metavar="NS", help="clock period in ns")
     p.add_argument("--table-size", type=int, metavar="N", help="entries of the sigmoid and tanh tables")
+    p.add_argument(
+        "--max-latency",
+        type=int,
+        default=4,
+        metavar="N",
+        help="an observer's deepest run-time latency (its queue's depth; default 4)",
+    )
+    p.add_argument(
+        "--max-extra-lines",
+        type=int,
+        default=2,
+        metavar="K",
+        help="an observer's line slots beyond its harmonics, for ripple lines loaded at run time (default 2)",
+    )
     p.add_argument("--force", action="store_true", help="replace the contents of a non-empty output folder")
     p.set_defaults(run=run)
 
@@ -65,6 +79,18 @@ def _reuse_arg(v: str) -> int | str:
         return int(v)
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be a positive integer or 'auto', got {v!r}") from None
+
+
+def _run_time_sizes(max_latency: int, max_extra_lines: int) -> tuple[int, int]:
+    """--max-latency and --max-extra-lines, checked (the kernel's bounds)."""
+    from spill_hls.errors import SpillHlsError
+    from spill_hls.sim.config import MAX_EXTRA_LINES
+
+    if not 1 <= max_latency <= 64:
+        raise SpillHlsError(f"--max-latency must be in [1, 64], got {max_latency}")
+    if not 0 <= max_extra_lines <= MAX_EXTRA_LINES:
+        raise SpillHlsError(f"--max-extra-lines must be in [0, {MAX_EXTRA_LINES}], got {max_extra_lines}")
+    return max_latency, max_extra_lines
 
 
 def run(args: argparse.Namespace) -> int:
@@ -86,6 +112,7 @@ def run(args: argparse.Namespace) -> int:
         args.latency_target_us,
         args.backend,
     )
+    cfg.max_latency, cfg.max_extra_lines = _run_time_sizes(args.max_latency, args.max_extra_lines)
     ir = convert(args.model, args.output, cfg, force=args.force)
     for w in ir.warnings:
         sys.stderr.write(f"warning: {w}\n")

@@ -40,6 +40,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--threads", type=int, default=1, help="emulator threads (default 1)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
+    p.add_argument(
+        "--constants",
+        metavar="FILE",
+        help="an observer design reloaded with these run-time constants (spill-hls constants)",
+    )
+    p.add_argument(
+        "--plant",
+        metavar="SPEC",
+        help="with --constants: the machine of the loop and of the float reference (FIELD=VALUE "
+        "pairs or a machine.json; default the model's)",
+    )
     p.set_defaults(run=run)
 
 
@@ -58,8 +69,18 @@ def run(args: argparse.Namespace) -> int:
         raise SpillHlsError(f"{project} is not a folder; verify takes a project folder written by convert")
     if project.is_dir():  # the report goes into the project: refuse a read-only one before the run
         probe_writable(project)
+    if args.plant is not None and args.constants is None:
+        raise SpillHlsError("--plant needs --constants: the design's constants for that machine")
     threads = max(1, min(args.threads, MAX_THREADS))  # the emulator uses at most one per spill anyway
-    result = verify_project(project, args.spills, args.tolerance, args.csim_spills, threads)
+    result = verify_project(
+        project,
+        args.spills,
+        args.tolerance,
+        args.csim_spills,
+        threads,
+        constants=args.constants,
+        plant=args.plant,
+    )
     files = write_report(result)
     if args.json:
         sys.stdout.write(json.dumps(result.summary(), indent=1, allow_nan=False) + "\n")

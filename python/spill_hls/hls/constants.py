@@ -138,16 +138,16 @@ def read_constants(path: str | Path, ir: IR) -> IR:
     mine = header_words(ir, op)
     if head[2] != VERSION:
         raise SpillHlsError(f"{p}: constants format version {head[2]}, this project reads version {VERSION}")
-    if head[3] != mine[3] or head[4] != mine[4]:
-        raise SpillHlsError(
-            f"{p}: constants for another project (hash {head[3]:08x}{head[4]:08x}, this project's "
-            f"{mine[3]:08x}{mine[4]:08x})"
-        )
     for i, name in enumerate(SHAPE_NAMES):
         if head[5 + i] != mine[5 + i]:
             raise SpillHlsError(
                 f"{p}: constants of another shape ({name} {head[5 + i]}, this project's {mine[5 + i]})"
             )
+    if head[3] != mine[3] or head[4] != mine[4]:
+        raise SpillHlsError(
+            f"{p}: constants for another project (hash {head[3]:08x}{head[4]:08x}, this project's "
+            f"{mine[3]:08x}{mine[4]:08x})"
+        )
     n = op.constants_words()
     if head[11] != n or len(data) != 4 * (HEADER_WORDS + n):
         raise SpillHlsError(f"{p}: {len(data)} bytes, a block of {n} words has {4 * (HEADER_WORDS + n)}")

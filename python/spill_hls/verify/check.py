@@ -24,6 +24,7 @@ from spill_hls.sim import SpillBatch, summarize
 from spill_hls.sim.sets import evaluation_seeds
 from spill_hls.verify.csim import BitAccuracy, check_bit_accuracy
 from spill_hls.verify.emulator import EmulatedController
+from spill_hls.verify.reloaded import reloaded_design
 
 
 @dataclass
@@ -152,14 +153,21 @@ def verify_project(
     csim_spills: int = 20,
     threads: int = 1,
     estimate: bool = True,
+    constants: str | Path | None = None,
+    plant: str | None = None,
 ) -> VerifyResult:
-    """Run every check of `spill-hls verify` on a project folder."""
+    """Run every check of `spill-hls verify` on a project folder; with `constants` (and the machine
+    `plant`), on the design reloaded with them (verify/reloaded.py)."""
     project = Path(project)
     ir = load_ir(project)
     controller, notes = float_model(ir, project)
-    controller.eval()
     # a model-based controller is evaluated on the machine it was built for (the default for others)
-    batch = SpillBatch.draw(evaluation_seeds(spills), spill_config_of(controller))
+    machine = spill_config_of(controller)
+    if constants is not None:
+        ir, controller, machine, more = reloaded_design(ir, controller, constants, plant)
+        notes += more
+    controller.eval()
+    batch = SpillBatch.draw(evaluation_seeds(spills), machine)
     with torch.no_grad():
         ref = run_loop(controller, batch)
         emu = EmulatedController(ir, threads=threads)
@@ -167,7 +175,7 @@ def verify_project(
     bit = None
     if csim_spills > 0:
         n = min(csim_spills, spills)
-        bit = check_bit_accuracy(project, emu.inputs[:n], emu.raw[:n])
+        bit = check_bit_accuracy(project, emu.inputs[:n], emu.raw[:n], constants=constants)
     est = None
     if estimate:
         from spill_hls.estimate.estimate import estimate as _estimate

@@ -117,8 +117,9 @@ def build_csim(project: str | Path, build_type: str = "Release", build_dir: str 
     return exe
 
 
-def run_csim(exe: str | Path, intensity: np.ndarray) -> np.ndarray:
-    """Raw action words (spills, steps) of the csim on `intensity` (spills, steps), reset at each spill."""
+def run_csim(exe: str | Path, intensity: np.ndarray, constants: str | Path | None = None) -> np.ndarray:
+    """Raw action words (spills, steps) of the csim on `intensity` (spills, steps), reset at each
+    spill; with `constants`, an observer design's run-time constants file (its testbench reads it)."""
     intensity = np.asarray(intensity, dtype=np.float64)
     if intensity.ndim != 2 or intensity.size == 0:
         raise ValueError("intensity must be a non-empty (spills, steps) array")
@@ -128,7 +129,8 @@ def run_csim(exe: str | Path, intensity: np.ndarray) -> np.ndarray:
             f.write("# spill-hls verify: the intensity samples the emulator saw, one spill per line\n")
             for row in intensity:
                 f.write(" ".join(repr(float(x)) for x in row) + "\n")  # repr round-trips exactly
-        r = subprocess.run([str(exe), str(inp), str(out)], capture_output=True)
+        extra = [] if constants is None else ["--constants", str(constants)]
+        r = subprocess.run([str(exe), *extra, str(inp), str(out)], capture_output=True)
         if r.returncode != 0:
             text = (r.stdout + r.stderr).decode("utf-8", errors="replace").strip()
             raise SpillHlsError(f"csim failed (exit {r.returncode}): {text[-500:]}")
@@ -149,8 +151,12 @@ def compare(emulator_raw: np.ndarray, csim_raw: np.ndarray) -> BitAccuracy:
 
 
 def check_bit_accuracy(
-    project: str | Path, intensity: np.ndarray, emulator_raw: np.ndarray, build_type: str = "Release"
+    project: str | Path,
+    intensity: np.ndarray,
+    emulator_raw: np.ndarray,
+    build_type: str = "Release",
+    constants: str | Path | None = None,
 ) -> BitAccuracy:
     """Build (if needed) and run the project's csim on `intensity`; compare with the emulator's words."""
     exe = build_csim(project, build_type)
-    return compare(emulator_raw, run_csim(exe, intensity))
+    return compare(emulator_raw, run_csim(exe, intensity, constants))
