@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import Any
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -93,6 +94,20 @@ def _run_time_sizes(max_latency: int, max_extra_lines: int) -> tuple[int, int]:
     return max_latency, max_extra_lines
 
 
+def _print_run_time_constants(ir: Any) -> None:
+    """An observer's run-time constants block: its size and what it leaves free."""
+    from spill_hls.hls.constants import constants_op
+
+    op = constants_op(ir)
+    if op is None:
+        return
+    used = sum(1 for f in op.nu[: op.lines] if f != 0.0)
+    print(
+        f"  run-time constants: {op.constants_words():,} words, latency {op.latency} of at most "
+        f"{op.latency_max}, {used} of {op.lines} line slots (spill-hls constants writes another machine's)"
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     from spill_hls.convert.api import DEFAULT_MODEL, convert, model_hls_config
     from spill_hls.convert.precision import apply_overrides, load_config
@@ -132,6 +147,7 @@ def run(args: argparse.Namespace) -> int:
                 else f"reuse {ly.reuse_text()}"
             )
         )
+    _print_run_time_constants(ir)
     for tb in ir.tables:
         print(
             f"  table {tb.function:<7} {tb.size} entries over [-{tb.range:g}, {tb.range:g}), "

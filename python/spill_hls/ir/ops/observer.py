@@ -172,11 +172,6 @@ class Observer(Op):
     def constant_count(self) -> int:
         return len(self.SCALARS) + sum(len(getattr(self, a)) for a in self.ARRAYS)
 
-    def float_literals(self, name: str) -> list[str]:
-        """A float32 constant (scalar or array) as exact C++ hexadecimal float literals."""
-        v = getattr(self, name)
-        return [_hex(x) for x in (v if isinstance(v, list) else [v])]
-
     def check(self, ir: IR, n_in: int) -> None:
         w = self.name
         check(n_in == 1 and ir.tensor(self.output).size == 1, f"{w}: sizes")
@@ -210,11 +205,3 @@ class Observer(Op):
                     f"{w}.{f.name}: not float32 values",
                 )
         check(0.0 < self.e_lo <= self.e_hi and self.c0 > 0.0, f"{w}: needs 0 < e_lo <= e_hi and c0 > 0")
-
-
-def _hex(x: float) -> str:
-    """An exact C++ float literal of a float32 value (0x1.8p+1f)."""
-    if x == 0.0:
-        return "0.0f"
-    m, e = float.hex(x).split("p")
-    return f"{m.rstrip('0').rstrip('.') if '.' in m else m}p{e}f"
