@@ -88,15 +88,17 @@ def test_a_reload_is_bit_exact_against_the_csim_on_that_machine(root: Path, mach
     assert r.bit is not None and r.bit.bit_exact and not r.failures, r.failures
     assert "the constants are those of the observer rebuilt for the machine" in r.notes
     assert abs(float(r.sdf_loss.mean())) < 0.01
-    # the reload acts: the nominal constants answer otherwise on the same samples
-    inputs = r.intensity_fixed[:, :]  # the intensity after each action; the csim saw the samples
-    em = Emulator(load_ir(root / "p"), 4)
-    em.reset()
-    nominal = np.stack([em.step(inputs[:, k])[1] for k in range(inputs.shape[1])], 1)
-    reloaded = Emulator(read_constants(machine_file, load_ir(root / "p")), 4)
-    reloaded.reset()
-    words = np.stack([reloaded.step(inputs[:, k])[1] for k in range(inputs.shape[1])], 1)
-    assert np.count_nonzero(words != nominal) > inputs.size // 2
+    # the reload acts: on the same samples, the nominal constants answer otherwise
+    samples = r.intensity_fixed
+    words = {}
+    for name, design in (
+        ("nominal", load_ir(root / "p")),
+        ("reloaded", read_constants(machine_file, load_ir(root / "p"))),
+    ):
+        em = Emulator(design, samples.shape[0])
+        em.reset()
+        words[name] = np.stack([em.step(samples[:, k])[1] for k in range(samples.shape[1])], 1)
+    assert np.count_nonzero(words["reloaded"] != words["nominal"]) > samples.size // 2
 
 
 def _tampered(src: Path, dst: Path, word: int, value: int) -> Path:
