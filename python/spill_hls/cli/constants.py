@@ -7,6 +7,10 @@ reads a constants file against the project instead (its header: version, project
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from spill_hls.ir import IR
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -50,20 +54,21 @@ def run(args: argparse.Namespace) -> int:
     return _write(args, ir)
 
 
-def _write(args: argparse.Namespace, ir: object) -> int:
+def _write(args: argparse.Namespace, ir: IR) -> int:
+    """The block of the model's observer rebuilt for --plant, written for the design `ir`."""
     from spill_hls.artifact import load_model
     from spill_hls.convert.reload import observer_of, reloaded_ir
     from spill_hls.hls.constants import constants_bytes, design_hash, observer_op, write_constants
-    from spill_hls.ir import IR
+    from spill_hls.outputs import check_output_file
     from spill_hls.sim.plant import parse_plant, plant_label
 
-    assert isinstance(ir, IR)
+    check_output_file(args.output, args.force)
     model = load_model(args.model)
     base = observer_of(model).config
     cfg = parse_plant(args.plant, base)
     design = reloaded_ir(model, cfg, ir)
     op = observer_op(design)
-    path = write_constants(args.output, constants_bytes(design, op), force=args.force)
+    path = write_constants(args.output, constants_bytes(design, op))
     used = len(cfg.lines)
     print(
         f"constants for {args.project} (design {design_hash(ir)}) from {args.model} on the machine "

@@ -28,6 +28,7 @@ import numpy as np
 from spill_hls.errors import SpillHlsError
 from spill_hls.ir import IR
 from spill_hls.ir.ops.observer import Observer
+from spill_hls.outputs import atomic_path
 
 MAGIC = b"SPILLCST"
 VERSION = 1
@@ -171,14 +172,8 @@ def read_constants(path: str | Path, ir: IR) -> IR:
         raise SpillHlsError(f"{p}: {exc}") from None
 
 
-def write_constants(path: str | Path, data: bytes, force: bool = False) -> Path:
-    """Write a constants file; an existing file only with `force`."""
-    p = Path(path)
-    if p.exists() and not force:
-        raise SpillHlsError(f"{p} exists; --force to replace it")
-    if p.is_dir():
-        raise SpillHlsError(f"{p} is a folder; -o takes a file name")
-    tmp = p.with_name(p.name + ".part")
-    tmp.write_bytes(data)
-    tmp.replace(p)
-    return p
+def write_constants(path: str | Path, data: bytes) -> Path:
+    """Write a constants file whole (a temporary file renamed into place; `check_output_file` first)."""
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+    return Path(path)
