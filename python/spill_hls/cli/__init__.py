@@ -22,6 +22,7 @@ COMMANDS: tuple[str, ...] = (
     "experiment",
     "models",
     "convert",
+    "constants",
     "verify",
     "autotune",
 )

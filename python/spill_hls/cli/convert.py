@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import Any
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -54,6 +55,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--clock-period", type=float, metavar="NS", help="clock period in ns")
     p.add_argument("--table-size", type=int, metavar="N", help="entries of the sigmoid and tanh tables")
+    p.add_argument(
+        "--max-latency",
+        type=int,
+        default=4,
+        metavar="N",
+        help="an observer's deepest run-time latency (its queue's depth; default 4)",
+    )
+    p.add_argument(
+        "--max-extra-lines",
+        type=int,
+        default=2,
+        metavar="K",
+        help="an observer's line slots beyond its harmonics, for ripple lines loaded at run time (default 2)",
+    )
     p.add_argument("--force", action="store_true", help="replace the contents of a non-empty output folder")
     p.set_defaults(run=run)
 
@@ -65,6 +80,32 @@ def _reuse_arg(v: str) -> int | str:
         return int(v)
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be a positive integer or 'auto', got {v!r}") from None
+
+
+def _run_time_sizes(max_latency: int, max_extra_lines: int) -> tuple[int, int]:
+    """--max-latency and --max-extra-lines, checked (the kernel's bounds)."""
+    from spill_hls.errors import SpillHlsError
+    from spill_hls.sim.config import MAX_EXTRA_LINES
+
+    if not 1 <= max_latency <= 64:
+        raise SpillHlsError(f"--max-latency must be in [1, 64], got {max_latency}")
+    if not 0 <= max_extra_lines <= MAX_EXTRA_LINES:
+        raise SpillHlsError(f"--max-extra-lines must be in [0, {MAX_EXTRA_LINES}], got {max_extra_lines}")
+    return max_latency, max_extra_lines
+
+
+def _print_run_time_constants(ir: Any) -> None:
+    """An observer's run-time constants block: its size and what it leaves free."""
+    from spill_hls.hls.constants import constants_op
+
+    op = constants_op(ir)
+    if op is None:
+        return
+    used = sum(1 for f in op.nu[: op.lines] if f != 0.0)
+    print(
+        f"  run-time constants: {op.constants_words():,} words, latency {op.latency} of at most "
+        f"{op.latency_max}, {used} of {op.lines} line slots (spill-hls constants writes another machine's)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -86,6 +127,7 @@ def run(args: argparse.Namespace) -> int:
         args.latency_target_us,
         args.backend,
     )
+    cfg.max_latency, cfg.max_extra_lines = _run_time_sizes(args.max_latency, args.max_extra_lines)
     ir = convert(args.model, args.output, cfg, force=args.force)
     for w in ir.warnings:
         sys.stderr.write(f"warning: {w}\n")
@@ -105,6 +147,7 @@ def run(args: argparse.Namespace) -> int:
                 else f"reuse {ly.reuse_text()}"
             )
         )
+    _print_run_time_constants(ir)
     for tb in ir.tables:
         print(
             f"  table {tb.function:<7} {tb.size} entries over [-{tb.range:g}, {tb.range:g}), "

@@ -26,6 +26,7 @@ from spill_hls.sim.sets import evaluation_seeds
 from spill_hls.verify.conversion import check_conversion, check_target_files
 from spill_hls.verify.csim import BitAccuracy, check_bit_accuracy, refuse_links
 from spill_hls.verify.emulator import EmulatedController
+from spill_hls.verify.reloaded import reloaded_design
 
 
 @dataclass
@@ -162,8 +163,11 @@ def verify_project(
     csim_spills: int = 20,
     threads: int = 1,
     estimate: bool = True,
+    constants: str | Path | None = None,
+    plant: str | None = None,
 ) -> VerifyResult:
-    """Run every check of `spill-hls verify` on a project folder."""
+    """Run every check of `spill-hls verify` on a project folder; with `constants` (and the machine
+    `plant`), on the design reloaded with them (verify/reloaded.py)."""
     project = Path(project)
     refuse_links(project)
     ir = load_ir(project)
@@ -173,7 +177,12 @@ def verify_project(
     notes.append("conversion: ir.json equals the float model converted again with its recorded configuration")
     controller.eval()
     # a model-based controller is evaluated on the machine it was built for (the default for others)
-    batch = SpillBatch.draw(evaluation_seeds(spills), spill_config_of(controller))
+    machine = spill_config_of(controller)
+    if constants is not None:
+        ir, controller, machine, more = reloaded_design(ir, controller, constants, plant)
+        notes += more
+    controller.eval()
+    batch = SpillBatch.draw(evaluation_seeds(spills), machine)
     with torch.no_grad():
         ref = run_loop(controller, batch)
         emu = EmulatedController(ir, threads=threads)
@@ -181,7 +190,7 @@ def verify_project(
     bit = None
     if csim_spills > 0:
         n = min(csim_spills, spills)
-        bit = check_bit_accuracy(project, emu.inputs[:n], emu.raw[:n])
+        bit = check_bit_accuracy(project, emu.inputs[:n], emu.raw[:n], constants=constants)
     est = None
     if estimate:
         from spill_hls.estimate.estimate import estimate as _estimate

@@ -192,8 +192,9 @@ def run_timeout(ticks: int) -> float:
     return RUN_TIMEOUT_S + RUN_TIMEOUT_PER_TICK_S * ticks
 
 
-def run_csim(exe: str | Path, intensity: np.ndarray) -> np.ndarray:
-    """Raw action words (spills, steps) of the csim on `intensity` (spills, steps), reset at each spill."""
+def run_csim(exe: str | Path, intensity: np.ndarray, constants: str | Path | None = None) -> np.ndarray:
+    """Raw action words (spills, steps) of the csim on `intensity` (spills, steps), reset at each
+    spill; with `constants`, an observer design's run-time constants file (its testbench reads it)."""
     intensity = np.asarray(intensity, dtype=np.float64)
     if intensity.ndim != 2 or intensity.size == 0:
         raise ValueError("intensity must be a non-empty (spills, steps) array")
@@ -203,7 +204,9 @@ def run_csim(exe: str | Path, intensity: np.ndarray) -> np.ndarray:
             f.write("# spill-hls verify: the intensity samples the emulator saw, one spill per line\n")
             for row in intensity:
                 f.write(" ".join(repr(float(x)) for x in row) + "\n")  # repr round-trips exactly
-        _run([str(exe), str(inp), str(out)], run_timeout(intensity.size), "csim", "run", cwd=Path(tmp))
+        extra = [] if constants is None else ["--constants", str(constants)]
+        command = [str(exe), *extra, str(inp), str(out)]
+        _run(command, run_timeout(intensity.size), "csim", "run", cwd=Path(tmp))
         raw = np.loadtxt(out, dtype=np.int64, ndmin=1)
     if raw.size != intensity.size:
         raise SpillHlsError(f"csim wrote {raw.size} words for {intensity.size} ticks")
@@ -221,8 +224,12 @@ def compare(emulator_raw: np.ndarray, csim_raw: np.ndarray) -> BitAccuracy:
 
 
 def check_bit_accuracy(
-    project: str | Path, intensity: np.ndarray, emulator_raw: np.ndarray, build_type: str = "Release"
+    project: str | Path,
+    intensity: np.ndarray,
+    emulator_raw: np.ndarray,
+    build_type: str = "Release",
+    constants: str | Path | None = None,
 ) -> BitAccuracy:
     """Link the project's csim privately, run it on `intensity`, compare with the emulator's words."""
     with private_csim(project, build_type) as exe:
-        return compare(emulator_raw, run_csim(exe, intensity))
+        return compare(emulator_raw, run_csim(exe, intensity, constants))
