@@ -4,6 +4,12 @@
 // (python/spill_hls/convert/IR.md), so the emulator computes the same bits. C++14, no dynamic
 // memory, loops with constant bounds.
 //
+// Each kernel states its schedule for both backends (spill_pragmas.h, the backend's own):
+// SPILL_PRAGMA(HLS ...) lines for Vitis HLS, SPILL_UNROLL_ALL on a loop that runs at once, and
+// SPILL_UNROLL(CFG::...) on a loop, its unroll factor, set per layer in parameters.h by the backend
+// (python/spill_hls/hls/backends/<name>), so that what the estimator costs is what the code asks the HLS
+// compiler to build.
+//
 // The fixed-point types are ap_fixed (Vitis) or ac_fixed (oneAPI): the project's spill_types.h
 // holds the little that differs. Constants (weights, biases, tables, PID gains) are arrays of raw
 // words (weights.h): a C integer per value in the C simulation (spill_types.h), reinterpreted as
@@ -13,9 +19,9 @@
 #ifndef SPILL_KERNELS_H
 #define SPILL_KERNELS_H
 
-#include "spill_observer.h"
-#include "spill_pragmas.h"
+#include "spill_pragmas.h"  // the backend's: SPILL_PRAGMA (Vitis HLS) and SPILL_UNROLL (both)
 #include "spill_types.h"
+#include "spill_observer.h"  // after the pragmas: its row loops take SPILL_UNROLL
 
 namespace spill {
 
@@ -37,8 +43,11 @@ void dense(const x_t x[CFG::n_in], y_t y[CFG::n_out],
     typedef typename CFG::bias_t bias_t;
     SPILL_PRAGMA(HLS PIPELINE II = CFG::reuse_factor)
     SPILL_PRAGMA(HLS ARRAY_PARTITION variable = w cyclic factor = CFG::multipliers)
+    SPILL_PRAGMA(HLS ALLOCATION operation instances = mul limit = CFG::multipliers)
+    SPILL_UNROLL(CFG::unroll_out)
     for (int o = 0; o < CFG::n_out; o++) {
         typename CFG::accum_t acc = word<bias_t>(b[o]);
+        SPILL_UNROLL(CFG::unroll_in)
         for (int j = 0; j < CFG::n_in; j++) acc = acc + word<weight_t>(w[o * CFG::n_in + j]) * x[j];
         if (CFG::relu && acc < 0) acc = 0;
         y[o] = acc;
@@ -63,16 +72,20 @@ void gru(const x_t x[CFG::n_in], typename CFG::state_t h[CFG::n_hid],
     typedef typename CFG::weight_t weight_t;
     typedef typename CFG::bias_t bias_t;
     accum_t ax[3 * CFG::n_hid], ah[3 * CFG::n_hid];
+    SPILL_UNROLL(CFG::unroll_gate)
     for (int g = 0; g < 3 * CFG::n_hid; g++) {
         accum_t a = word<bias_t>(b_ih[g]);
+        SPILL_UNROLL(CFG::unroll_ih)
         for (int j = 0; j < CFG::n_in; j++) a = a + word<weight_t>(w_ih[g * CFG::n_in + j]) * x[j];
         accum_t c = word<bias_t>(b_hh[g]);
+        SPILL_UNROLL(CFG::unroll_hh)
         for (int j = 0; j < CFG::n_hid; j++) c = c + word<weight_t>(w_hh[g * CFG::n_hid + j]) * h[j];
         ax[g] = a;
         ah[g] = c;
     }
     typename CFG::table_t r[CFG::n_hid], z[CFG::n_hid], n[CFG::n_hid];
-    for (int i = 0; i < CFG::n_hid; i++) {
+    SPILL_UNROLL_ALL  // the gates of every unit at once, as the estimate costs them
+        for (int i = 0; i < CFG::n_hid; i++) {
         typename CFG::act_t pr = ax[i] + ah[i];
         typename CFG::act_t pz = ax[CFG::n_hid + i] + ah[CFG::n_hid + i];
         r[i] = lookup<typename CFG::sigmoid_cfg>(pr, sigmoid_table);
@@ -80,6 +93,7 @@ void gru(const x_t x[CFG::n_in], typename CFG::state_t h[CFG::n_hid],
         typename CFG::act_t pn = ax[2 * CFG::n_hid + i] + r[i] * ah[2 * CFG::n_hid + i];
         n[i] = lookup<typename CFG::tanh_cfg>(pn, tanh_table);
     }
+    SPILL_UNROLL_ALL
     for (int i = 0; i < CFG::n_hid; i++) h[i] = n[i] + z[i] * (h[i] - n[i]);
 }
 
@@ -95,16 +109,23 @@ void conv1d_stream(const x_t x[CFG::c_in], x_t buf[CFG::c_in * CFG::buf_len], y_
     SPILL_PRAGMA(HLS PIPELINE II = CFG::reuse_factor)
     SPILL_PRAGMA(HLS ARRAY_PARTITION variable = w cyclic factor = CFG::multipliers)
     SPILL_PRAGMA(HLS ARRAY_PARTITION variable = buf complete)
-    for (int i = 0; i < CFG::c_in; i++) {
+    SPILL_PRAGMA(HLS ALLOCATION operation instances = mul limit = CFG::multipliers)
+    SPILL_UNROLL_ALL  // the line buffer shifts at once: registers (complete partition)
+        for (int i = 0; i < CFG::c_in; i++) {
+        SPILL_UNROLL_ALL
         for (int t = 0; t < CFG::buf_len - 1; t++) buf[i * CFG::buf_len + t] = buf[i * CFG::buf_len + t + 1];
         buf[i * CFG::buf_len + CFG::buf_len - 1] = x[i];
     }
+    SPILL_UNROLL(CFG::unroll_out)
     for (int o = 0; o < CFG::c_out; o++) {
         typename CFG::accum_t acc = word<bias_t>(b[o]);
-        for (int i = 0; i < CFG::c_in; i++)
+        SPILL_UNROLL(CFG::unroll_in)
+        for (int i = 0; i < CFG::c_in; i++) {
+            SPILL_UNROLL(CFG::unroll_tap)
             for (int j = 0; j < CFG::kernel; j++)
                 acc = acc + word<weight_t>(w[(o * CFG::c_in + i) * CFG::kernel + j]) *
                                 buf[i * CFG::buf_len + j * CFG::dilation];
+        }
         if (CFG::relu && acc < 0) acc = 0;
         y[o] = acc;
     }
@@ -143,6 +164,7 @@ void clip(const x_t x[CFG::n_in], y_t y[CFG::n_in], const typename CFG::bound_ra
     SPILL_PRAGMA(HLS PIPELINE II = CFG::reuse_factor)
     typedef typename CFG::bound_t bound_t;
     const bound_t lo = word<bound_t>(bounds[0]), hi = word<bound_t>(bounds[1]);
+    SPILL_UNROLL_ALL
     for (int i = 0; i < CFG::n_in; i++) {
         if (x[i] > hi) y[i] = hi;
         else if (x[i] < lo) y[i] = lo;
@@ -153,9 +175,14 @@ void clip(const x_t x[CFG::n_in], y_t y[CFG::n_in], const typename CFG::bound_ra
 // Harmonic observer (controllers/observer.py): its float32 tick is spill_observer.h's, on the
 // state of one spill (the controller's: a static of the Vitis top, a member of the oneAPI class);
 // s = e + 1 and the applied action come in as doubles rounded to float, the action goes out as
-// y_t(double(a)) (exact, then y_t's own rounding and overflow).
+// y_t(double(a)) (exact, then y_t's own rounding and overflow). Its float multiply-add lanes:
+// the unroll factor of spill_observer.h's row loops, and (Vitis) at most that many float
+// multipliers and adders over the whole tick, inlined into this function.
 template <class CFG, class e_t, class a_t, class y_t>
 void observer(const e_t e[1], const a_t applied[1], bool reset, y_t y[1], spill_obs::State<CFG>& state) {
+    SPILL_PRAGMA(HLS INLINE recursive)
+    SPILL_PRAGMA(HLS ALLOCATION operation instances = fmul limit = CFG::lanes)
+    SPILL_PRAGMA(HLS ALLOCATION operation instances = fadd limit = CFG::lanes)
     const CFG c;
     const float s = float(e[0].to_double() + 1.0);
     const float a = spill_obs::tick(c, state, reset, s, float(applied[0].to_double()));

@@ -14,6 +14,12 @@
 
 #include <cmath>
 
+// The row loops' unroll (the float lanes, C::lanes): a project's spill_pragmas.h, included first,
+// sets it for its HLS compiler; the emulator has no schedule.
+#ifndef SPILL_UNROLL
+#define SPILL_UNROLL(n)
+#endif
+
 namespace spill_obs {
 
 //! Nearest integer, ties to even, for |x| < 2^22 (the 1.5 * 2^23 shift of IEEE rounding).
@@ -214,6 +220,7 @@ void update_bank(const C& c, S& s, int j, float y, float y_var, bool extracting)
         hv[nh2 + 1] = c.span * dx;
         for (int i = 0; i < n; i++) {
             float acc = 0.0f;
+            SPILL_UNROLL(C::lanes)
             for (int m = 0; m < n; m++) acc = acc + p[i * n + m] * hv[m];
             ph[i] = acc;
         }
@@ -239,8 +246,10 @@ void update_bank(const C& c, S& s, int j, float y, float y_var, bool extracting)
         const float g = shift / var;
         for (int i = 0; i < n; i++) x[i] = x[i] + ph[i] * g;
         const float f = (1.0f - keep) / var;
-        for (int i = 0; i < n; i++)
+        for (int i = 0; i < n; i++) {
+            SPILL_UNROLL(C::lanes)
             for (int m = 0; m < n; m++) p[i * n + m] = p[i * n + m] - (ph[i] * ph[m]) * f;
+        }
         for (int i = 0; i < n; i++) p[i * n + i] = p[i * n + i] + c.q[i];
         s.loglik[k] = c.forget * s.loglik[k] + ll;
     }
@@ -351,11 +360,13 @@ float tick(const C& c, S& s, bool reset, float sample, float applied) {
         float row[C::T_MAX];
         for (int m = 0; m < nt; m++) {
             float acc = 0.0f;
+            SPILL_UNROLL(C::lanes)
             for (int l = 0; l < nt; l++) acc = acc + c.tf[i * nt + l] * s.tp[l * nt + m];
             row[m] = acc;
         }
         for (int m = 0; m < nt; m++) {
             float acc = 0.0f;
+            SPILL_UNROLL(C::lanes)
             for (int l = 0; l < nt; l++) acc = acc + row[l] * c.tf[m * nt + l];
             nx[m] = acc;
         }

@@ -1,6 +1,8 @@
 """Latency and resource estimates of a converted controller, from the IR alone (no vendor tool).
 
-The model follows the kernels in hls_templates/firmware/kernels.h as the pragmas build them:
+The model follows the kernels in hls_templates/firmware/kernels.h as the pragmas build them, with
+the multipliers the backend's schedule builds (hls/backends: Vitis's pipeline shares them as the
+reuse factor asks, oneAPI's loop unrolls may build fewer, and the estimate says where):
 - a matrix-vector product of P products at reuse factor R runs on M = ceil(P / R) multipliers,
   each used ceil(P / M) times in successive cycles; its weights sit in M ROM banks (the cyclic
   ARRAY_PARTITION), each read once a cycle;
@@ -29,6 +31,7 @@ from spill_hls.errors import SpillHlsError
 from spill_hls.estimate.bands import ERROR_BANDS
 from spill_hls.estimate.csd import CSD_DSP_DIGITS, classify
 from spill_hls.estimate.parts import Family, Part, lookup_part
+from spill_hls.hls.backends import backend_unit
 from spill_hls.ir import GRU, IR, PID, Conv1DStream, Dense, Op, Table
 from spill_hls.ir.ops.clip import Clip
 from spill_hls.ir.ops.observer import Observer
@@ -107,6 +110,8 @@ class Estimate:
     #: ops whose rules have no measured error (no public synthesis to compare with): the error
     #: bands of the fixed-point rules do not apply to them
     uncalibrated: list[str] = field(default_factory=list)
+    #: what the backend does not build as the IR asks (its schedule's words): costed as built
+    unbuilt: list[str] = field(default_factory=list)
 
     @property
     def fits(self) -> bool:
@@ -213,6 +218,7 @@ class _Ctx:
         self.part = part
         self.fam = part.family
         self.usable = ir.target.clock_period_ns * (1.0 - clock_uncertainty)
+        self.backend = backend_unit(ir.target.backend)
 
     def mult(self, path: _Path, a: int, b: int) -> None:
         """Append one product to a path: a pipelined DSP (clocked), or a LUT multiplier (combinational)."""
@@ -372,7 +378,7 @@ def _dense(c: _Ctx, ly: Dense | Conv1DStream) -> LayerEstimate:
         ly.products(),
         n_in,
         n_out,
-        ly.multipliers(),
+        c.backend.schedule(ly).multipliers[0],
         w.width,
         x.width,
         a.width,
@@ -402,6 +408,7 @@ def _gru(c: _Ctx, ly: GRU) -> LayerEstimate:
     x, st, w, a = gru_widths(c.ir, ly)
     act = Precision.parse(ly.activation)
     tab = Precision.parse(ly.table)
+    m_ih, m_hh = c.backend.schedule(ly).multipliers
     # the two matrix-vector products run side by side (independent)
     cyc_ih = _matvec(
         c,
@@ -409,7 +416,7 @@ def _gru(c: _Ctx, ly: GRU) -> LayerEstimate:
         ly.products_ih(),
         ly.n_in,
         3 * h,
-        ly.multipliers_ih(),
+        m_ih,
         w.width,
         x.width,
         a.width,
@@ -422,7 +429,7 @@ def _gru(c: _Ctx, ly: GRU) -> LayerEstimate:
         ly.products_hh(),
         h,
         3 * h,
-        ly.multipliers_hh(),
+        m_hh,
         w.width,
         st.width,
         a.width,
@@ -556,7 +563,7 @@ OBSERVER_CHAIN += FDIV_STAGES + 10 * (FMUL[3] + FADD[3]) + _LOG + _EXP + _EXP
 @_estimates("observer")
 def _observer(c: _Ctx, ly: Observer) -> LayerEstimate:
     acc = _Acc()
-    lanes = ly.multipliers()
+    (lanes,) = c.backend.schedule(ly).multipliers
     dsp = lanes * (FMUL[0] + FADD[0])
     acc.multipliers = lanes
     acc.dsp += dsp
@@ -668,6 +675,7 @@ def estimate(
             raise SpillHlsError(f"estimate: no estimate for op {unknown[0]!r}")
         layers = [_LAYERS[ly.op](c, ly) for ly in ir.layers]
         layers.append(_io_stage(c))
+    unbuilt = [] if layout == "hls4ml" else [n for ly in ir.layers for n in c.backend.schedule(ly).unbuilt]
     cycles = sum(ly.cycles for ly in layers)
     period = ir.target.clock_period_ns
     latency_us = cycles * period / 1000.0
@@ -699,6 +707,7 @@ def estimate(
         fits_resources=all(v <= 1.0 for v in share.values()),
         uncalibrated=sorted({ly.op for ly in ir.layers if ly.op in UNCALIBRATED})
         + ([INTEL_PART] if fam.vendor == "intel" else []),
+        unbuilt=unbuilt,
     )
 
 
@@ -788,6 +797,8 @@ def format_estimate(est: Estimate) -> str:
         why = uncalibrated_text(est.uncalibrated)
         covered = "the error row does not cover it" if calibrated_part else "no error row"
         lines += ["", f"Not calibrated, so {covered}: {why}."]
+    if est.unbuilt:
+        lines += ["", "Not built as the IR asks (costed as built):", *(f"- {n}" for n in est.unbuilt)]
     lines += ["", *(_BANDS_NOTE if calibrated_part else _INTEL_NOTE)]
     if not est.fits_resources:
         over = ", ".join(k for k, v in sh.items() if v > 1.0)

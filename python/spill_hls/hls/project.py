@@ -10,9 +10,10 @@ from pathlib import Path
 from spill_hls.artifact import resolve_model_path
 from spill_hls.controllers import TorchController
 from spill_hls.errors import SpillHlsError
+from spill_hls.hls.backends import backend_unit
 from spill_hls.hls.destination import check_destination, staged_project
 from spill_hls.hls.paths import include_dir
-from spill_hls.hls.render import INCLUDES, render_project, write_rendered
+from spill_hls.hls.render import render_project, write_rendered
 from spill_hls.hls.vectors import Vectors, make_vectors
 from spill_hls.ir import IR
 
@@ -74,7 +75,7 @@ def write_project(ir: IR, controller: TorchController, out: str | Path, force: b
     with staged_project(root) as stage:
         write_rendered(files, stage)
         inc = include_dir()
-        for sub in INCLUDES[ir.target.backend]:
+        for sub in backend_unit(ir.target.backend).includes:
             shutil.copytree(inc / sub, stage / "include" / sub)
         _write_vectors(vectors, stage)
         if model is not None:

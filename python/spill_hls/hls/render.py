@@ -8,36 +8,10 @@ from pathlib import Path
 import jinja2
 
 from spill_hls import __version__
+from spill_hls.hls.backends import Backend, backend_unit
 from spill_hls.hls.paths import templates_dir
 from spill_hls.ir import IR, Const, Op
 from spill_hls.ir.precision import Precision
-
-#: The files rendered into every project, (template, file written), in the order they are rendered.
-_COMMON = [
-    ("firmware/spill_types.h.j2", "firmware/spill_types.h"),
-    ("firmware/parameters.h.j2", "firmware/parameters.h"),
-    ("firmware/weights.h.j2", "firmware/weights.h"),
-    ("firmware/controller.h.j2", "firmware/controller.h"),
-    ("firmware/controller.cpp.j2", "firmware/controller.cpp"),
-    ("tb/testbench.cpp.j2", "tb/testbench.cpp"),
-]
-#: Each backend's files: the common ones, then its build (and, for oneAPI, the SYCL kernel).
-FILES = {
-    "vitis": _COMMON
-    + [
-        ("CMakeLists.txt.j2", "CMakeLists.txt"),
-        ("build_prj.tcl.j2", "build_prj.tcl"),
-        ("README.md.j2", "README.md"),
-    ],
-    "oneapi": _COMMON
-    + [
-        ("oneapi/kernel.h.j2", "src/kernel.h"),
-        ("oneapi/CMakeLists.txt.j2", "CMakeLists.txt"),
-        ("README.md.j2", "README.md"),
-    ],
-}
-#: The header folders under include/ each backend's csim compiles against (cpp/ of the package).
-INCLUDES = {"vitis": ("fixed", "ap_types"), "oneapi": ("fixed", "ac_types")}
 
 
 def static_headers() -> list[str]:
@@ -90,9 +64,11 @@ def display(text: object) -> str:
     return "".join("?" if unicodedata.category(ch) in ("Cc", "Cs") else ch for ch in s)
 
 
-def environment() -> jinja2.Environment:
+def environment(backend: Backend | None = None) -> jinja2.Environment:
+    """The templates of hls_templates/, with `backend`'s own folder searched first."""
+    folders = ([str(backend.folder)] if backend is not None else []) + [str(templates_dir())]
     env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(templates_dir())),
+        loader=jinja2.FileSystemLoader(folders),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
         lstrip_blocks=True,
@@ -105,7 +81,8 @@ def environment() -> jinja2.Environment:
 
 def render_project(ir: IR, extra: dict[str, object] | None = None) -> dict[str, str]:
     """{relative path: text} of every rendered file."""
-    env = environment()
+    backend = backend_unit(ir.target.backend)
+    env = environment(backend)
     out = Precision.parse(ir.output.precision)
     ctx = {
         "ir": ir,
@@ -116,10 +93,13 @@ def render_project(ir: IR, extra: dict[str, object] | None = None) -> dict[str, 
         "out_frac": out.frac,
         "bound_literal": literal(ir.output.bound_raw * out.lsb),
         "oneapi": ir.target.backend == "oneapi",  # ac_fixed types (validate: one family per IR)
+        "schedule": backend.schedule,
+        "unroll_spelling": backend.unroll_spelling,
         **(extra or {}),
     }
-    files = {dst: env.get_template(src).render(**ctx) for src, dst in FILES[ir.target.backend]}
+    files = {dst: env.get_template(src).render(**ctx) for src, dst in backend.files}
     files.update({rel: (templates_dir() / rel).read_text(encoding="utf-8") for rel in static_headers()})
+    files.update({dst: (backend.folder / src).read_text(encoding="utf-8") for src, dst in backend.copied})
     return files
 
 
