@@ -23,4 +23,4 @@ repos:
         name: clang-format --dry-run -Werror
         entry: clang-format --dry-run -Werror
         language: system
-        files: ^(cpp/|hls_templates/firmware/).*\.(h|hpp|cpp)$
+        files: ^(cpp/|hls_templates/firmware/|python/spill_hls/hls/backends/).*\.(h|hpp|cpp)$

@@ -9,10 +9,13 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-#: Where every op is also named: IR.md, kernels.h, the estimator and the frontend that emits it.
+#: Where every op is also named: IR.md, kernels.h, the estimator, the frontend that emits it and
+#: each backend's schedule of it.
 SHARED = {
     "python/spill_hls/convert/IR.md",
     "hls_templates/firmware/kernels.h",
+    "python/spill_hls/hls/backends/vitis/__init__.py",
+    "python/spill_hls/hls/backends/oneapi/__init__.py",
     "python/spill_hls/estimate/estimate.py",
     "python/spill_hls/convert/frontend.py",
 }

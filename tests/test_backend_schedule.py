@@ -19,7 +19,7 @@ from spill_hls.estimate.parts import checked_part_name
 from spill_hls.hls.backends import BACKEND_UNITS
 from spill_hls.hls.render import render_project
 from spill_hls.ir import IR
-from spill_hls.ir.ops import OPS
+from spill_hls.ir.ops import OPS, Op
 
 #: Models that hold every op of the IR between them (checked by the first test).
 MODELS = ("builtin:gru16", "builtin:tcn16", "builtin:pid", "builtin:observer")
@@ -36,9 +36,14 @@ def _ir(model: str, backend: str, reuse: int | str, config: HLSConfig | None = N
 
 
 @pytest.fixture(scope="module")
-def irs() -> dict[tuple[str, str], IR]:
-    """Every model on every backend at reuse factor 8 (most products shared: issue > 1)."""
-    return {(m, b): _ir(m, b, 8) for m in MODELS for b in BACKEND_UNITS}
+def irs() -> dict[tuple[str, str], tuple[IR, dict[str, str]]]:
+    """Every model on every backend at reuse factor 8 (most products shared: issue > 1), rendered."""
+    out = {}
+    for m in MODELS:
+        for b in BACKEND_UNITS:
+            ir = _ir(m, b, 8)
+            out[m, b] = (ir, render_project(ir, EXTRA))
+    return out
 
 
 def _cfg(parameters: str, layer: str) -> dict[str, int]:
@@ -76,26 +81,26 @@ def _oneapi_multipliers(op: str, f: dict[str, int]) -> tuple[int, ...]:
     return (f["lanes"],) if op == "observer" else ()
 
 
-def _layers(irs: dict[tuple[str, str], IR], op: str, backend: str) -> list[tuple[IR, object]]:
-    return [(ir, ly) for (_, b), ir in irs.items() if b == backend for ly in ir.layers if ly.op == op]
+Rendered = dict[tuple[str, str], tuple[IR, dict[str, str]]]
 
 
-def test_the_models_hold_every_op(irs: dict[tuple[str, str], IR]) -> None:
-    assert {ly.op for ir in irs.values() for ly in ir.layers} == set(OPS)
+def _layers(irs: Rendered, op: str, backend: str) -> list[tuple[IR, dict[str, str], Op]]:
+    return [(ir, f, ly) for (_, b), (ir, f) in irs.items() if b == backend for ly in ir.layers if ly.op == op]
+
+
+def test_the_models_hold_every_op(irs: Rendered) -> None:
+    assert {ly.op for ir, _ in irs.values() for ly in ir.layers} == set(OPS)
 
 
 @pytest.mark.parametrize("backend", sorted(BACKEND_UNITS))
 @pytest.mark.parametrize("op", sorted(OPS))
-def test_the_costed_schedule_is_in_the_generated_code(
-    irs: dict[tuple[str, str], IR], op: str, backend: str
-) -> None:
+def test_the_costed_schedule_is_in_the_generated_code(irs: Rendered, op: str, backend: str) -> None:
     unit = BACKEND_UNITS[backend]
     found = _layers(irs, op, backend)
     assert found, f"no {op} layer in {MODELS}"
-    for ir, ly in found:
-        files = render_project(ir, EXTRA)
-        cfg = _cfg(files["firmware/parameters.h"], ly.name)  # type: ignore[attr-defined]
-        sched = unit.schedule(ly)  # type: ignore[arg-type]
+    for ir, files, ly in found:
+        cfg = _cfg(files["firmware/parameters.h"], ly.name)
+        sched = unit.schedule(ly)
         kernel = _kernel(files, op)
         for u in sched.unrolls:
             assert cfg[u.name] == u.factor, (ly, u)
@@ -113,12 +118,12 @@ def test_the_costed_schedule_is_in_the_generated_code(
             built = tuple(cfg[k] for k in VITIS_MULTIPLIERS.get(op, ()))
             assert ("PIPELINE II = CFG::reuse_factor" in kernel) == (op != "observer")
         assert built == sched.multipliers
-        (est,), _ = layer_estimates(ir, [ly])  # type: ignore[list-item]
+        (est,), _ = layer_estimates(ir, [ly])
         if op == "observer":
             assert est.multipliers == built[0]
         for m, label in zip(
             built, ("W_ih x", "W_hh h") if op == "gru" else (ly.name,)[: len(built)], strict=True
-        ):  # type: ignore[attr-defined]
+        ):
             costed = [n for n in est.notes if n.startswith(f"{label}: ") and " products on " in n]
             assert all(f" on {m} multipliers " in n for n in costed), (costed, m)
 
@@ -193,5 +198,5 @@ def test_clang_builds_the_oneapi_unroll_factors(tmp_path: Path) -> None:
         factors = set()
         for ref in re.findall(r"!llvm.loop !(\d+)", body.group(1)):
             factors |= {counts[m] for m in re.findall(r"!(\d+)", loops[ref]) if m in counts}
-        want = {u.factor for u in BACKEND_UNITS["oneapi"].schedule(ly).unrolls}  # type: ignore[arg-type]
+        want = {u.factor for u in BACKEND_UNITS["oneapi"].schedule(ly).unrolls}
         assert factors == want, (ly.name, factors, want)

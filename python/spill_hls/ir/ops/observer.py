@@ -67,7 +67,7 @@ class Observer(Op):
     inputs: list[str]
     output: str
     prev_action: str  # state tensor (1), the output's precision: the action applied last tick
-    reuse_factor: int  # the initiation interval of the bank's inner loops (pragmas only)
+    reuse_factor: int  # products per float lane: the row loops unroll by the lanes (pragmas only)
     accum: Precision  # no accumulator: the result's precision (the common field every op has)
     cycles: int  # control cycles per spill (the programmed ramp's length)
     substeps: int  # the spill model's sub-steps per cycle
