@@ -18,7 +18,7 @@ from spill_hls.estimate.estimate import estimate, format_estimate, layer_estimat
 from spill_hls.estimate.parts import checked_part_name
 from spill_hls.hls.backends import BACKEND_UNITS
 from spill_hls.hls.render import render_project
-from spill_hls.ir import IR
+from spill_hls.ir import GRU, IR
 from spill_hls.ir.ops import OPS, Op
 
 #: Models that hold every op of the IR between them (checked by the first test).
@@ -37,12 +37,13 @@ def _ir(model: str, backend: str, reuse: int | str, config: HLSConfig | None = N
 
 @pytest.fixture(scope="module")
 def irs() -> dict[tuple[str, str], tuple[IR, dict[str, str]]]:
-    """Every model on every backend at reuse factor 8 (most products shared: issue > 1), rendered."""
+    """Every model on every backend at reuse factor 8 (most products shared: issue > 1), and the
+    TCN at 512 (2 multipliers asked of 3-tap loops: oneAPI builds 1), rendered."""
     out = {}
-    for m in MODELS:
+    for m, reuse in [*((m, 8) for m in MODELS), ("builtin:tcn16", 512)]:
         for b in BACKEND_UNITS:
-            ir = _ir(m, b, 8)
-            out[m, b] = (ir, render_project(ir, EXTRA))
+            ir = _ir(m, b, reuse)
+            out[m, b, reuse] = (ir, render_project(ir, EXTRA))
     return out
 
 
@@ -81,11 +82,18 @@ def _oneapi_multipliers(op: str, f: dict[str, int]) -> tuple[int, ...]:
     return (f["lanes"],) if op == "observer" else ()
 
 
-Rendered = dict[tuple[str, str], tuple[IR, dict[str, str]]]
+Rendered = dict[tuple[str, str, int], tuple[IR, dict[str, str]]]
+
+
+def _asked(ly: Op) -> tuple[int, ...]:
+    """The multipliers the IR's reuse factor asks of an op (products / reuse factor)."""
+    return (ly.multipliers_ih(), ly.multipliers_hh()) if isinstance(ly, GRU) else (ly.multipliers(),)
 
 
 def _layers(irs: Rendered, op: str, backend: str) -> list[tuple[IR, dict[str, str], Op]]:
-    return [(ir, f, ly) for (_, b), (ir, f) in irs.items() if b == backend for ly in ir.layers if ly.op == op]
+    return [
+        (ir, f, ly) for (_, b, _), (ir, f) in irs.items() if b == backend for ly in ir.layers if ly.op == op
+    ]
 
 
 def test_the_models_hold_every_op(irs: Rendered) -> None:
@@ -126,6 +134,8 @@ def test_the_costed_schedule_is_in_the_generated_code(irs: Rendered, op: str, ba
         ):
             costed = [n for n in est.notes if n.startswith(f"{label}: ") and " products on " in n]
             assert all(f" on {m} multipliers " in n for n in costed), (costed, m)
+        if backend == "oneapi" and sched.multipliers and sched.multipliers != _asked(ly):
+            assert sched.unbuilt and set(sched.unbuilt) <= set(estimate(ir).unbuilt)
 
 
 def test_the_oneapi_gru16_loops_differ_between_auto_and_reuse_1() -> None:
