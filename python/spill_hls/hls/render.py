@@ -92,7 +92,6 @@ def render_project(ir: IR, extra: dict[str, object] | None = None) -> dict[str, 
         "weight_precision": weight_precision,
         "out_frac": out.frac,
         "bound_literal": literal(ir.output.bound_raw * out.lsb),
-        "oneapi": ir.target.backend == "oneapi",  # ac_fixed types (validate: one family per IR)
         "schedule": backend.schedule,
         "unroll_spelling": backend.unroll_spelling,
         **(extra or {}),

@@ -1,5 +1,7 @@
-"""The backends, one unit each (a folder with its types header, build templates, pragma header
-and the schedule it builds every op with): BACKEND_UNITS maps ir.json's target.backend to it."""
+"""The backends, one unit each: a folder with its types header (spill_types.h.j2), pragma header
+(spill_pragmas.h), build templates, parts/ (what differs between the backends inside the shared
+templates of hls_templates/, which include parts/NAME.j2 and find this backend's) and the schedule
+it builds every op with. BACKEND_UNITS maps ir.json's target.backend to it."""
 
 from __future__ import annotations
 
