@@ -70,6 +70,7 @@ def _reuse_arg(v: str) -> int | str:
 def run(args: argparse.Namespace) -> int:
     from spill_hls.convert.api import DEFAULT_MODEL, convert, model_hls_config
     from spill_hls.convert.precision import apply_overrides, load_config
+    from spill_hls.estimate.estimate import estimate
     from spill_hls.ir import GRU
     from spill_hls.ir.precision import Precision
 
@@ -121,6 +122,8 @@ def run(args: argparse.Namespace) -> int:
             )
             + " (--reuse-factor N or --latency-target-us to change)"
         )
+    for note in estimate(ir).unbuilt:  # what the backend's schedule does not build as asked
+        print(f"  not built as asked (estimated as built): {note}")
     if side is not None:
         print(f"  config {side.name} (shipped with the model; --config to use another)")
     out = Precision.parse(ir.output.precision)

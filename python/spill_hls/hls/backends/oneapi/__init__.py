@@ -12,21 +12,19 @@ not built, and the estimate says that too.
 
 from __future__ import annotations
 
-import math
-
 from spill_hls.hls.backends.base import Backend, Schedule, Unroll, divisor_at_most, nest_unrolls
 from spill_hls.hls.backends.common import COMMON_FILES, lanes_unroll
 from spill_hls.ir.ops import GRU, Conv1DStream, Dense, Op
 from spill_hls.ir.ops.observer import Observer
 
 
-def _built(ly: Op, label: str, products: int, asked: int, built: int) -> tuple[str, ...]:
+def _built(ly: Op, label: str, reuse: int, products: int, asked: int, built: int) -> tuple[str, ...]:
     """The note for a product whose loops build fewer multipliers than its reuse factor asks."""
     if built == asked:
         return ()
     return (
-        f"{ly.name} ({label}): reuse factor {math.ceil(products / asked)} asks {asked} multipliers; "
-        f"oneAPI unrolls its loops by divisors of their trip counts: {built} multipliers over "
+        f"{ly.name} ({label}): reuse factor {reuse} asks {asked} multipliers; oneAPI unrolls its "
+        f"loops by divisors of their trip counts: {built} multiplier{'s' if built > 1 else ''} over "
         f"{products // built} cycles",
     )
 
@@ -37,7 +35,7 @@ def _dense(ly: Dense) -> Schedule:
     return Schedule(
         unrolls=(Unroll("unroll_out", u_out, "outputs"), Unroll("unroll_in", u_in, "inputs")),
         multipliers=(u_out * u_in,),
-        unbuilt=_built(ly, "W x", ly.products(), m, u_out * u_in),
+        unbuilt=_built(ly, "W x", ly.reuse_factor, ly.products(), m, u_out * u_in),
     )
 
 
@@ -52,7 +50,7 @@ def _conv1d_stream(ly: Conv1DStream) -> Schedule:
             Unroll("unroll_tap", u_tap, "taps"),
         ),
         multipliers=(built,),
-        unbuilt=_built(ly, "W x", ly.products(), m, built),
+        unbuilt=_built(ly, "W x", ly.reuse_factor, ly.products(), m, built),
     )
 
 
@@ -72,8 +70,8 @@ def _gru(ly: GRU) -> Schedule:
             Unroll("unroll_hh", u_hh, "W_hh h's inputs"),
         ),
         multipliers=(built_ih, built_hh),
-        unbuilt=_built(ly, "W_ih x", ly.products_ih(), m_ih, built_ih)
-        + _built(ly, "W_hh h", ly.products_hh(), m_hh, built_hh),
+        unbuilt=_built(ly, "W_ih x", ly.reuse_factor, ly.products_ih(), m_ih, built_ih)
+        + _built(ly, "W_hh h", ly.reuse_hh, ly.products_hh(), m_hh, built_hh),
     )
 
 
