@@ -3,12 +3,16 @@ spills, spill after spill, beside the controllers that do not adapt.
 
 For each machine (the robustness study's listed mismatch cases, and machines drawn from a
 stated prior): the first `safe_spills` spills run under the PID; before each later spill of the
-schedule the machine is identified from the spills logged so far (at most the last `window`),
-the fixed observer is rebuilt for it with the tuned constants of builtin:observer, and it runs
-the spills until the next identification. At each spill index of the schedule, the controller
-in use is scored on the machine's evaluation spills, beside the PID, the nominal observer, the
-in-spill adaptive observer (builtin:observer-adaptive-lines, not deployable) and the observer
-built for the true machine (the matched ceiling). One machine is one cell of the cache.
+schedule the machine is identified from the PID's spills logged so far (at most the last
+`window`), the fixed observer is rebuilt for it with the tuned constants of builtin:observer, and
+it runs the spills until the next identification. Spills the adapted observer ran are logged but
+not identified from: on them the latency scan goes wrong (measured on the nominal machine: from
+spills 1-4, three of them the observer's, latency 1 instead of 2 and an SDF of 0.12), since its
+actions follow the disturbance it predicts; bench/results/adaptation.md. At each spill index of
+the schedule, the controller in use is scored on the machine's evaluation spills, beside the
+PID, the nominal observer, the in-spill adaptive observer (builtin:observer-adaptive-lines, not
+deployable) and the observer built for the true machine (the matched ceiling). One machine is
+one cell of the cache.
 """
 
 from __future__ import annotations
@@ -89,7 +93,7 @@ class AdaptationCell:
     machine: dict[str, Any]  #: the true machine (SpillConfig.to_dict(), tuples as lists)
     index: int  #: the machine's number (its own spills: sim.sets.adaptation_seeds)
     schedule: tuple[int, ...] = (1, 2, 3, 5, 10, 20, 50)
-    safe_spills: int = 1
+    safe_spills: int = 3
     window: int = 10
     max_lines: int = 2
 
@@ -163,20 +167,27 @@ def run_machine(
     controller, built_for = _controller(PID), "PID (safe start)"
     steps: list[dict[str, Any]] = []
     id_wall = 0.0
+    identified_from = 0  # PID spills behind the controller in use
+    scored: dict[str, list[float]] = {}  # the same controller is scored once
     for i in range(1, last + 1):
-        if i > cell.safe_spills and i in cell.schedule:
+        usable = min(len(logged_s), cell.window)
+        if i > cell.safe_spills and i in cell.schedule and usable != identified_from:
             s, a = np.stack(logged_s[-cell.window :]), np.stack(logged_a[-cell.window :])
             t_id = time.perf_counter()
             ident = identify_machine(s, a, SpillConfig(), params, max_lines=cell.max_lines)
             id_wall += time.perf_counter() - t_id
             controller, built_for = _observer_for(ident.machine), plant_label(ident.machine)
             found = {k: round(v.value, 6) for k, v in ident.estimates.items()}
+            identified_from = usable
         with torch.no_grad():
             res = run_loop(controller, draw([seeds[i - 1]], true, device=device))
-        logged_s.append(res.intensity[0].double().cpu().numpy())
-        logged_a.append(res.action[0].double().cpu().numpy())
+        if i <= cell.safe_spills:  # the PID's spills are the ones identified from
+            logged_s.append(res.intensity[0].double().cpu().numpy())
+            logged_a.append(res.action[0].double().cpu().numpy())
         if i in cell.schedule:
-            sdf = score(controller)
+            if built_for not in scored:
+                scored[built_for] = score(controller)
+            sdf = scored[built_for]
             step: dict[str, Any] = {
                 "spill": i,
                 "controller": built_for,
@@ -185,6 +196,7 @@ def run_machine(
                 "delivered_sdf": round(float(res.sdf[0]), 6),
             }
             if i > cell.safe_spills:
+                step["identified_from"] = identified_from
                 step["identified"] = found
                 step["latency_correct"] = int(found["latency"]) == true.latency
             steps.append(step)
@@ -224,6 +236,7 @@ class AdaptationPlan:
     schedule: tuple[int, ...] = (1, 2, 3, 5, 10, 20, 50)
     cases: tuple[str, ...] | None = None  #: None: every listed case
     prior: MachinePrior = field(default_factory=MachinePrior)
+    safe_spills: int = 3
 
     def cells(self) -> list[AdaptationCell]:
         from spill_hls.training.robustness import CASES
@@ -232,12 +245,19 @@ class AdaptationPlan:
         out = []
         for n, (label, change) in enumerate(CASES):
             if self.cases is None or label in self.cases:
-                out.append(AdaptationCell(label, machine_dict(change(base)), 900 + n, self.schedule))
+                cell = AdaptationCell(
+                    label, machine_dict(change(base)), 900 + n, self.schedule, self.safe_spills
+                )
+                out.append(cell)
         width = max(2, int(math.log10(max(self.machines, 1))) + 1)
         for m in range(self.machines):
             out.append(
                 AdaptationCell(
-                    f"random-{m:0{width}d}", machine_dict(self.prior.draw(m, base)), m, self.schedule
+                    f"random-{m:0{width}d}",
+                    machine_dict(self.prior.draw(m, base)),
+                    m,
+                    self.schedule,
+                    self.safe_spills,
                 )
             )
         return out

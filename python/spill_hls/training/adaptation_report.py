@@ -25,7 +25,9 @@ def plan_for(quick: bool) -> AdaptationPlan:
     """The full plan (every listed case, 50 random machines), or --quick's (one case, spills 1
     and 2: about half a minute)."""
     if quick:
-        return AdaptationPlan(machines=0, schedule=(1, 2), cases=("latency 3 cycles (2 assumed)",))
+        return AdaptationPlan(
+            machines=0, schedule=(1, 2), cases=("latency 3 cycles (2 assumed)",), safe_spills=1
+        )
     return AdaptationPlan()
 
 
@@ -74,13 +76,12 @@ def write_adaptation(out: Path, cache: Any, quick: bool) -> list[Path]:
     lines = [
         "# Adaptation between spills",
         "",
-        f"Mean SDF on {cache.budget.eval_spills} evaluation spills of each machine. Spill 1 runs "
-        "under the PID; before each later spill of the schedule the machine is identified from "
-        "the spills logged so far (at most the last 10), and the fixed observer is rebuilt for "
-        "it with builtin:observer's tuned constants (`spill-hls identify`, `train observer "
-        "--machine`). The other columns do not adapt: the PID, builtin:observer (nominal), "
-        "builtin:observer-adaptive-lines (in-spill hypotheses; not deployable), and the observer "
-        "built for the true machine (the matched ceiling).",
+        f"Mean SDF on {cache.budget.eval_spills} evaluation spills of each machine. Spills 1-3 run "
+        "under the PID; after them the machine is identified from those three spills, and the "
+        "fixed observer is rebuilt for it with builtin:observer's tuned constants (`spill-hls "
+        "identify`, `train observer --machine`). The other columns do not adapt: the PID, "
+        "builtin:observer (nominal), builtin:observer-adaptive-lines (in-spill hypotheses; not "
+        "deployable), and the observer built for the true machine (the matched ceiling).",
         "",
         f"| case | {head} |",
         rule,
