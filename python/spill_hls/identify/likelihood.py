@@ -63,14 +63,15 @@ def replay_lines(
     machine: SpillConfig,
     params: ObserverParams,
     freqs: tuple[float, ...],
-    scale: float = 0.3,
+    prior_a: float = 0.4,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The candidates for one ripple line `machine` lacks, scored in one batched pass: the bank's
     hypothesis axis becomes (no line, then each candidate) x mains frequency, the candidate's
-    coefficients with a prior std of `scale` x the ripple law's at its frequency and no random
-    walk (the no-line hypotheses' prior is 0, so their coefficients stay 0). Returns the per-spill
+    coefficients with a prior std of `prior_a` A at every frequency (not the ripple law's, whose
+    1/f prior lets a low candidate absorb the slow wander of the disturbance) and no random walk
+    (the no-line hypotheses' prior is 0, so their coefficients stay 0). Returns the per-spill
     log-likelihood of each (K, 1 + F) and each candidate's amplitude estimate (K, F), A."""
-    from spill_hls.controllers.observer import bank_scale, ripple_prior_std
+    from spill_hls.controllers.observer import bank_scale
 
     k_spills, ticks = intensity.shape
     probe = replace(
@@ -85,7 +86,7 @@ def replay_lines(
     rel = torch.as_tensor(1.0 + bank_scale(params), dtype=torch.float64)
     omega = obs._omega[:nb].repeat(groups, 1).clone()  # (groups x NB, H)
     omega[:, nh - 1] = 2.0 * math.pi * (line[:, None] * rel[None, :]).reshape(-1)
-    sd = np.concatenate([[0.0], scale * ripple_prior_std(machine, tuple(freqs))])
+    sd = np.concatenate([[0.0], np.full(len(freqs), prior_a)])
     var = torch.as_tensor(np.repeat(sd**2, nb), dtype=torch.float64)  # (groups x NB,)
     p0 = obs._p[:, :1].expand(k_spills, groups * nb, n, n).clone()
     for j in (nh - 1, 2 * nh - 1):  # the line's cos and sin

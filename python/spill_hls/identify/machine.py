@@ -56,6 +56,9 @@ _Z = 1.6448536269514722  # the normal quantile of 0.95
 LINE_BAND = (20.0, 400.0)
 LINE_STEP = 5.0
 LINE_GAIN = 3.0
+#: the prior std of an extra line's cos and sin coefficients, A, and the largest amplitude taken
+#: for a line (the adaptation prior's lines are 0.1-0.6 A)
+LINE_PRIOR_A, LINE_MAX_A = 0.4, 1.2
 
 
 @dataclass
@@ -203,8 +206,11 @@ def _extra_line(
     grid = line_grid(machine, LINE_BAND[0], LINE_BAND[1], LINE_STEP)
     if not grid:
         return None
-    ll, amp = replay_lines(intensity, action, machine, params.replace(bank=SCAN_BANK), grid)
+    ll, amp = replay_lines(intensity, action, machine, params.replace(bank=SCAN_BANK), grid, LINE_PRIOR_A)
     gain = TEMPER * (ll[:, 1:].sum(0) - ll[:, 0].sum())  # (F,)
+    # a "line" far above the prior's amplitudes is the model's misfit (a slow wander, a
+    # closed-loop resonance), not a ripple line
+    gain = np.where(amp.mean(0) <= LINE_MAX_A, gain, -np.inf)
     best = int(gain.argmax())
     if gain[best] < LINE_GAIN:
         return None
@@ -253,10 +259,10 @@ def identify_machine(
     if not closed:  # no action: latency and screening leave no trace in the spills
         warnings.append("open-loop spills: the latency and the screening cutoff are not identifiable")
     scan = params.replace(bank=SCAN_BANK)  # the machine scans: a smaller mains bank (3x faster)
-    machine, lines = base, []
+    machine, lines = base, list[tuple[float, float]]()
     latency, lat_post = base.latency, {base.latency: 1.0}
     offset = 0.0
-    for r in range(rounds):
+    for _ in range(rounds):
         if closed:  # 1. the latency, the screening's lag a nuisance
             latencies = LATENCIES
             first = replay(intensity, action, machine, scan, _grid_hypotheses(machine, latencies, COARSE))
@@ -267,17 +273,20 @@ def identify_machine(
             }
             latency = max(lat_post, key=lambda lat: lat_post[lat])
             machine = replace(machine, latency=latency)
-        if r == 0:  # 2. the extra lines, at that latency
-            for _ in range(max_lines):
-                line = _extra_line(intensity, action, machine, params)
-                if line is None:
-                    break
-                lines.append((round(line[0], 3), line[1]))
-                machine = replace(
-                    machine,
-                    extra_lines=(*machine.extra_lines, round(line[0], 3)),
-                    extra_amps=(*machine.extra_amps, line[1]),
-                )
+        # 2. the extra lines, at that latency: searched anew each round (the first round's latency
+        # and slow channel may be off, and a line then stands in for the misfit)
+        machine = replace(machine, extra_lines=base.extra_lines, extra_amps=base.extra_amps)
+        lines = []
+        for _ in range(max_lines):
+            line = _extra_line(intensity, action, machine, params)
+            if line is None:
+                break
+            lines.append((round(line[0], 3), line[1]))
+            machine = replace(
+                machine,
+                extra_lines=(*machine.extra_lines, round(line[0], 3)),
+                extra_amps=(*machine.extra_amps, line[1]),
+            )
         # 3. the slow channel (the screening's lag a nuisance once more)
         fine = dict(FINE) if closed else {k: v for k, v in FINE.items() if k != "f_screen"}
         at = replace(machine, slow_fraction=base.slow_fraction, slow_mean=base.slow_mean)
