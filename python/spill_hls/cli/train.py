@@ -363,9 +363,11 @@ def _check(args: argparse.Namespace) -> None:
     if args.machine is not None:
         if args.method != "observer":
             raise SpillHlsError("--machine is for train observer")
+        from spill_hls.controllers.observer import observer_machine
         from spill_hls.sim.plant import parse_plant
 
-        args.machine_config = parse_plant(args.machine)
+        # the tuned constants carry over with the ripple law they were tuned on (observer_machine)
+        args.machine_config = observer_machine(parse_plant(args.machine))
     if args.randomize is not None and args.method in ("pid-grid", "pid-gd"):
         raise SpillHlsError("--randomize is for train observer, gru, tcn or observer-gru")
     if args.randomize is not None and args.method != "observer":

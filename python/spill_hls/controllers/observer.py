@@ -759,3 +759,26 @@ def assumed_machine(controller: TorchController) -> SpillConfig:
         if isinstance(module, HarmonicObserver):
             return module.config
     return SpillConfig()
+
+
+#: The ripple law's fields: an observer rebuilt for another machine keeps those of the machine its
+#: constants were tuned on (`observer_machine`).
+RIPPLE_LAW = (
+    "ripple_amp",
+    "ripple_ref_freq",
+    "ripple_exponent",
+    "harmonic_spread",
+    "spill_factor_lo",
+    "spill_factor_hi",
+)
+
+
+def observer_machine(cfg: SpillConfig, tuned_on: SpillConfig | None = None) -> SpillConfig:
+    """The SpillConfig an observer with tuned constants is rebuilt on for the machine `cfg`: cfg
+    with the ripple law of `tuned_on` (the nominal model by default). The constants (the random
+    walks, the noise inflation) were tuned with that law's priors, and they do not carry over to
+    another: measured on latency=3 slow_fraction=0.6 ripple_amp=1.3 with a 95 Hz line (50 spills),
+    the observer built with the true ripple_amp 1.3 reached 0.723, with the nominal 1.0 0.830, with
+    an overestimated 1.83 0.582 (bench/results/adaptation.md)."""
+    ref = tuned_on or SpillConfig()
+    return replace(cfg, **{name: getattr(ref, name) for name in RIPPLE_LAW})

@@ -9,7 +9,7 @@ import copy
 from typing import Any
 
 from spill_hls.controllers import TorchController
-from spill_hls.controllers.observer import HarmonicObserver
+from spill_hls.controllers.observer import HarmonicObserver, observer_machine
 from spill_hls.controllers.residual import ObserverResidual
 from spill_hls.convert.observer_values import observer_values
 from spill_hls.errors import SpillHlsError
@@ -28,10 +28,10 @@ def observer_of(controller: TorchController) -> HarmonicObserver:
 
 
 def rebuilt_for(controller: TorchController, cfg: SpillConfig) -> TorchController:
-    """`controller` with its observer built for the machine `cfg`: HarmonicObserver(config=cfg,
-    params=its params), the same clip (a residual GRU on top stays as it is)."""
+    """`controller` with its observer built for the machine `cfg` (with the ripple law its constants
+    were tuned on, `observer_machine`): its params, the same clip (a residual GRU on top stays)."""
     obs = observer_of(controller)
-    fresh = HarmonicObserver(config=cfg, params=obs.params, clip=obs.clip)
+    fresh = HarmonicObserver(config=observer_machine(cfg, obs.config), params=obs.params, clip=obs.clip)
     if isinstance(controller, HarmonicObserver):
         return fresh
     out = copy.deepcopy(controller)

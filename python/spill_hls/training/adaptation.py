@@ -133,10 +133,10 @@ def _controller(name: str) -> Any:
 
 
 def _observer_for(cfg: SpillConfig) -> Any:
-    from spill_hls.controllers.observer import HarmonicObserver
+    from spill_hls.controllers.observer import HarmonicObserver, observer_machine
 
     nominal = _controller(NOMINAL)
-    obs = HarmonicObserver(cfg, nominal.params, clip=nominal.clip)
+    obs = HarmonicObserver(observer_machine(cfg, nominal.config), nominal.params, clip=nominal.clip)
     obs.strict = False
     return obs
 

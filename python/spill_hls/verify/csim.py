@@ -204,7 +204,7 @@ def run_csim(exe: str | Path, intensity: np.ndarray, constants: str | Path | Non
             f.write("# spill-hls verify: the intensity samples the emulator saw, one spill per line\n")
             for row in intensity:
                 f.write(" ".join(repr(float(x)) for x in row) + "\n")  # repr round-trips exactly
-        extra = [] if constants is None else ["--constants", str(constants)]
+        extra = [] if constants is None else ["--constants", str(Path(constants).absolute())]
         command = [str(exe), *extra, str(inp), str(out)]
         _run(command, run_timeout(intensity.size), "csim", "run", cwd=Path(tmp))
         raw = np.loadtxt(out, dtype=np.int64, ndmin=1)

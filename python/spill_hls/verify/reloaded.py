@@ -11,6 +11,7 @@ import numpy as np
 
 from spill_hls.controllers import TorchController
 from spill_hls.controllers.base import spill_config_of
+from spill_hls.controllers.observer import lift_strict
 from spill_hls.convert.reload import rebuilt_for, reloaded_ir
 from spill_hls.hls.constants import block_words, observer_op, read_constants
 from spill_hls.ir import IR
@@ -34,4 +35,6 @@ def reloaded_design(
         if differ == 0
         else f"the constants differ from the observer rebuilt for the machine in {differ} words",
     ]
-    return design, rebuilt_for(controller, cfg), cfg, notes
+    # the rebuilt observer keeps the ripple law its constants were tuned on (observer_machine), so
+    # the loop's machine differs from its own in that law on purpose
+    return design, lift_strict(rebuilt_for(controller, cfg)), cfg, notes
