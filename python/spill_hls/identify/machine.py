@@ -328,9 +328,10 @@ def identify_machine(
             warnings.append(f"{name}: {est[name].note}")
     if mains.note:
         warnings.append(f"mains_offset: {mains.note}")
+    order = ("latency", "f_screen", "slow_fraction", "slow_mean", "ripple_amp", "mains_offset")
     return Identification(
         machine,
-        est,
+        {k: est[k] for k in order},
         lat_post,
         spill_ids if spill_ids is not None else list(range(k_spills)),
         lines,
