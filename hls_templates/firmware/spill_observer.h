@@ -6,6 +6,14 @@
 // never taken from a maths library (glibc's and the HLS tools' differ in the last bits). Compile
 // with -ffp-contract=off: a fused multiply-add rounds once where this code rounds twice.
 //
+// Every function is total: NaN, infinite or out-of-range inputs give a defined, finite value, and
+// every float-to-int conversion sees an integer in range (a NaN converted to int is undefined
+// behaviour, and an HLS operator need not agree with x86 on it). The filter keeps its covariances
+// positive definite the way float32 allows (the variance ratio of a censored update in [0, 1],
+// innovation variances floored at their measurement noise, no negative variance on a diagonal),
+// and the bank returns to its prior if its state is nevertheless not finite. On ordinary spills the
+// guards change nothing; they act in beam gaps, on floor samples and on a spill with no beam.
+//
 // `C` holds the sizes and constants (the generated project's constants struct: static sizes,
 // the values written at run time; or the emulator's run-time one), `S` the state of one spill
 // (the kernel's static struct, or a view into the emulator's per-spill block); both are read as
@@ -23,6 +31,11 @@
 
 namespace spill_obs {
 
+static const float FLOAT_MAX = 3.40282347e+38f, FLOAT_MIN_NORMAL = 1.17549435e-38f;
+
+//! True for a finite float (false for NaN and +-inf), by comparisons alone.
+inline bool finite_f(float x) { return x >= -FLOAT_MAX && x <= FLOAT_MAX; }
+
 //! Nearest integer, ties to even, for |x| < 2^22 (the 1.5 * 2^23 shift of IEEE rounding).
 inline float rint_f(float x) {
     const float shift = 12582912.0f;
@@ -30,8 +43,9 @@ inline float rint_f(float x) {
 }
 
 //! exp(x): x = k ln2 + r, |r| <= ln2 / 2 (ln2 in two parts, the first exact times k), Taylor to r^7.
+//! NaN and x < -87 give 0, x > 88 exp(88): int(k) sees an integer in [-126, 127].
 inline float exp_f(float x) {
-    if (x < -87.0f) return 0.0f;
+    if (!(x >= -87.0f)) return 0.0f;
     if (x > 88.0f) x = 88.0f;
     const float k = rint_f(x * 1.44269504f);
     const float r = (x - k * 0.693145752f) - k * 1.42860677e-6f;
@@ -46,8 +60,11 @@ inline float exp_f(float x) {
     return std::ldexp(p, int(k));
 }
 
-//! log(x), x > 0 and normal: x = m 2^e with m in [sqrt(1/2), sqrt(2)), log m = 2 atanh(f / (2 + f)).
+//! log(x): x = m 2^e with m in [sqrt(1/2), sqrt(2)), log m = 2 atanh(f / (2 + f)); x is taken
+//! into [smallest normal, largest finite] first (NaN, 0 and negatives to the smallest normal).
 inline float log_f(float x) {
+    if (!(x >= FLOAT_MIN_NORMAL)) x = FLOAT_MIN_NORMAL;
+    if (x > FLOAT_MAX) x = FLOAT_MAX;
     int e = 0;
     float m = std::frexp(x, &e);
     if (m < 0.707106781f) {
@@ -66,8 +83,10 @@ inline float log_f(float x) {
     return ef * 0.693145752f + (ls + ef * 1.42860677e-6f);
 }
 
-//! sin and cos of 2 pi `turns` (|turns| < 2^22): exact reduction to |u| <= 1/8 turn, Taylor series.
+//! sin and cos of 2 pi `turns` (|turns| <= 2^22; NaN and beyond give those of 0): exact reduction
+//! to |u| <= 1/8 turn, Taylor series.
 inline void sincos_turns(float turns, float* sin_out, float* cos_out) {
+    if (!(turns >= -4194304.0f && turns <= 4194304.0f)) turns = 0.0f;
     const float r = turns - rint_f(turns);
     const float qf = rint_f(r * 4.0f);
     const float u = r - qf * 0.25f;
@@ -102,8 +121,12 @@ inline void sincos_turns(float turns, float* sin_out, float* cos_out) {
 
 //! log Phi(b), Phi the standard normal CDF: Phi(b) = erfc(z) / 2 with z = -b / sqrt(2), and
 //! erfc(|z|) = t exp(-z^2 + P(t)), t = 1 / (1 + |z| / 2) (the Chebyshev fit of Numerical Recipes'
-//! erfcc, relative error < 1.2e-7), taken in the log domain so that no tail underflows.
+//! erfcc, relative error < 1.2e-7), taken in the log domain so that no tail underflows. b is taken
+//! into [-BETA_MAX, BETA_MAX] first (NaN to -BETA_MAX), where the result is finite.
+static const float BETA_MAX = 1.0e4f;
 inline float log_ndtr_f(float b) {
+    if (!(b >= -BETA_MAX)) b = -BETA_MAX;
+    if (b > BETA_MAX) b = BETA_MAX;
     const float z = -b * 0.707106781f;
     const float az = z < 0.0f ? -z : z;
     const float t = 1.0f / (1.0f + 0.5f * az);
@@ -123,6 +146,31 @@ inline float log_ndtr_f(float b) {
 }
 
 static const float LOG_SQRT_2PI = 0.918938533f;
+
+//! The posterior of a censored measurement, h ~ N(pred, sd^2) observed only as h <= 0, beta =
+//! -pred / sd, log_cdf = log Phi(beta): its mean minus pred (`shift`) and its variance over sd^2
+//! (`keep` = 1 - lam (lam + beta), lam = phi(beta) / Phi(beta); exactly in (0, 1)). Below beta = -6
+//! (u = -beta) both come from the asymptotic series in w = 1 / u^2, lam = u + (1 - 2w + 10w^2 -
+//! 74w^3 + 706w^4) / u and keep = w (1 - 6w + 50w^2 - 518w^3 + 6354w^4) (relative error < 1.2e-3 at
+//! u = 6, < 1e-4 from u = 8): the direct form cancels there in float32 (keep's error grows as
+//! 3e-8 u^4; negative from u ~ 20 in a beam gap, which made P indefinite and the filter NaN).
+inline void censored_posterior(float pred, float sd, float beta, float log_cdf, float* shift, float* keep) {
+    float kp;
+    if (beta < -6.0f) {
+        const float u = -beta;
+        const float w = 1.0f / (u * u);
+        const float lam_minus_u = (1.0f + w * (-2.0f + w * (10.0f + w * (-74.0f + w * 706.0f)))) / u;
+        *shift = -pred - sd * lam_minus_u;  // -sd lam, with sd u = pred taken exactly
+        kp = w * (1.0f + w * (-6.0f + w * (50.0f + w * (-518.0f + w * 6354.0f))));
+    } else {
+        const float lam = exp_f(((-0.5f * beta) * beta - LOG_SQRT_2PI) - log_cdf);
+        *shift = -sd * lam;
+        kp = 1.0f - lam * (lam + beta);
+    }
+    if (!(kp >= 0.0f)) kp = 0.0f;  // the variance ratio's own range, [0, 1]
+    if (kp > 1.0f) kp = 1.0f;
+    *keep = kp;
+}
 
 //! The screened control current's replay of one cycle (SpillModel.actuate): the action through the
 //! plant's clip and latency, cmd_j = clamp(ramp + a, 0, I_max), I_f <- w_if I_f + sum_j w_cmd_j cmd_j.
@@ -165,6 +213,18 @@ float substep_time(const C& c, float pos) {
     return (pos + 0.5f) * c.dt_sub;
 }
 
+//! Every hypothesis of the bank at its prior, with equal weights (a new spill, or a state gone
+//! non-finite).
+template <class C, class S>
+void reset_bank(const C& c, S& s) {
+    for (int k = 0; k < c.nb; k++) {
+        s.loglik[k] = 0.0f;
+        for (int i = 0; i < c.n; i++) s.x[k * c.n + i] = i == c.n - 1 ? c.e0_mean : 0.0f;
+        for (int i = 0; i < c.n; i++)
+            for (int j = 0; j < c.n; j++) s.p[(k * c.n + i) * c.n + j] = i == j ? c.prior_var[i] : 0.0f;
+    }
+}
+
 //! Set the state of a new spill (reset): no action yet, the priors of both filters.
 template <class C, class S>
 void initial_state(const C& c, S& s) {
@@ -177,38 +237,40 @@ void initial_state(const C& c, S& s) {
     for (int i = 0; i < c.latency - 1; i++) s.pending[i] = 0.0f;
     for (int i = 0; i < c.nt; i++) s.tx[i] = i == c.nc ? 1.0f : 0.0f;
     for (int i = 0; i < c.nt * c.nt; i++) s.tp[i] = i == c.nc * c.nt + c.nc ? c.release_var : 0.0f;
-    for (int k = 0; k < c.nb; k++) {
-        s.loglik[k] = 0.0f;
-        for (int i = 0; i < c.n; i++) s.x[k * c.n + i] = i == c.n - 1 ? c.e0_mean : 0.0f;
-        for (int i = 0; i < c.n; i++)
-            for (int j = 0; j < c.n; j++) s.p[(k * c.n + i) * c.n + j] = i == j ? c.prior_var[i] : 0.0f;
-    }
+    reset_bank(c, s);
 }
 
-//! The separatrix position x = sqrt(-log E / c0) of the beam fraction E outside it (E clamped).
+//! The separatrix position x = sqrt(-log E / c0) of the beam fraction E outside it (E clamped into
+//! [e_lo, e_hi], NaN to e_lo; the root's argument is >= 0).
 template <class C>
 float separatrix(const C& c, float e) {
-    if (e < c.e_lo) e = c.e_lo;
+    if (!(e >= c.e_lo)) e = c.e_lo;
     else if (e > c.e_hi) e = c.e_hi;
-    return std::sqrt(-log_f(e) / c.c0);
+    float arg = -log_f(e) / c.c0;
+    if (!(arg >= 0.0f)) arg = 0.0f;
+    return std::sqrt(arg);
 }
 
 //! One EKF step of every hypothesis on the separatrix at the end of cycle j (released beam y,
 //! its variance y_var): an equality while extracting, a censored (h <= 0) measurement in a gap.
+//! P stays exactly symmetric (ph_i ph_m and ph_m ph_i are the same float product); the guards keep
+//! it positive definite as far as float32 allows, and a bank whose state is not finite is reset.
 template <class C, class S, bool MISORDER>
 void update_bank(const C& c, S& s, int j, float y, float y_var, bool extracting) {
     const int n = c.n, nh2 = 2 * c.nh;
     const float t = substep_time(c, float(j * c.substeps + c.substeps - 1));
+    if (!(y_var >= 0.0f)) y_var = 0.0f;
+    bool finite = true;
     for (int k = 0; k < c.nb; k++) {
         float* x = &s.x[k * n];
         float* p = &s.p[k * n * n];
         float hv[C::N_MAX], ph[C::N_MAX];
         features(c, k, t, hv);
         float big_e = x[n - 1] + y;
-        if (big_e < c.e_lo) big_e = c.e_lo;
+        if (!(big_e >= c.e_lo)) big_e = c.e_lo;
         else if (big_e > c.e_hi) big_e = c.e_hi;
-        float xs = std::sqrt(-log_f(big_e) / c.c0);
-        if (xs < 1.0e-3f) xs = 1.0e-3f;
+        float xs = separatrix(c, big_e);
+        if (!(xs >= 1.0e-3f)) xs = 1.0e-3f;
         const float dx = -1.0f / (2.0f * c.c0 * big_e * xs);
         float pred = 0.0f;
         if (MISORDER) {  // the mutation test's deliberately mis-ordered sum (emulator only)
@@ -230,8 +292,12 @@ void update_bank(const C& c, S& s, int j, float y, float y_var, bool extracting)
         float var = 0.0f;
         for (int i = 0; i < n; i++) var = var + ph[i] * hv[i];
         var = var + r;
+        if (!(var >= r)) var = r;  // h P h >= 0: below the measurement noise only if P is not PD
+        if (!(var >= 1.0e-30f)) var = 1.0e-30f;
         const float sd = std::sqrt(var);
-        const float beta = -pred / sd;
+        float beta = -pred / sd;
+        if (!(beta >= -BETA_MAX)) beta = -BETA_MAX;
+        if (beta > BETA_MAX) beta = BETA_MAX;
         float shift, keep, ll;
         if (extracting) {
             shift = -pred;
@@ -239,21 +305,31 @@ void update_bank(const C& c, S& s, int j, float y, float y_var, bool extracting)
             ll = ((-0.5f * beta) * beta - log_f(sd)) - LOG_SQRT_2PI;
         } else {
             const float log_cdf = log_ndtr_f(beta);
-            const float lam = exp_f(((-0.5f * beta) * beta - LOG_SQRT_2PI) - log_cdf);
-            shift = -sd * lam;
-            keep = 1.0f - lam * (lam + beta);
+            censored_posterior(pred, sd, beta, log_cdf, &shift, &keep);
             ll = log_cdf;
         }
         const float g = shift / var;
-        for (int i = 0; i < n; i++) x[i] = x[i] + ph[i] * g;
+        for (int i = 0; i < n; i++) {
+            x[i] = x[i] + ph[i] * g;
+            finite &= finite_f(x[i]);
+        }
         const float f = (1.0f - keep) / var;
         for (int i = 0; i < n; i++) {
             SPILL_UNROLL(C::lanes)
-            for (int m = 0; m < n; m++) p[i * n + m] = p[i * n + m] - (ph[i] * ph[m]) * f;
+            for (int m = 0; m < n; m++) {
+                p[i * n + m] = p[i * n + m] - (ph[i] * ph[m]) * f;
+                finite &= finite_f(p[i * n + m]);
+            }
         }
-        for (int i = 0; i < n; i++) p[i * n + i] = p[i * n + i] + c.q[i];
+        for (int i = 0; i < n; i++) {  // no variance below zero (a NaN stays, for the reset)
+            float d = p[i * n + i];
+            if (d < 0.0f) d = 0.0f;
+            p[i * n + i] = d + c.q[i];
+        }
         s.loglik[k] = c.forget * s.loglik[k] + ll;
+        finite &= finite_f(s.loglik[k]);
     }
+    if (!finite) reset_bank(c, s);
 }
 
 //! The posterior weight of every hypothesis: the softmax of the log-likelihoods.
@@ -295,6 +371,9 @@ float residual_at(const C& c, const S& s, int j, float y, const float* w) {
 template <class C, class S, bool MISORDER = false>
 float tick(const C& c, S& s, bool reset, float sample, float applied) {
     if (reset) initial_state(c, s);
+    // a tick count int() takes, small enough that (k + latency) * substeps stays an int (ticks past
+    // 2^21 repeat the last)
+    if (!(s.k >= 0.0f && s.k <= 2097152.0f)) s.k = 2097152.0f;
     const int k = int(s.k);
     const int nc = c.nc, nt = c.nt;
     // 1. the commanded-current path: cycle 0 runs on no action, cycle k on the previous action
@@ -316,6 +395,7 @@ float tick(const C& c, S& s, bool reset, float sample, float applied) {
     float var_y = 0.0f, guess = 0.0f;
     for (int i = 0; i < nt; i++) var_y = var_y + ph[i] * c.th[i];
     var_y = (var_y + noise * noise) + 1.0e-6f;
+    if (!(var_y >= 1.0e-6f)) var_y = 1.0e-6f;
     for (int i = 0; i < nt; i++) guess = guess + s.tx[i] * c.th[i];
     const float innov = sample - guess;
     for (int i = 0; i < nt; i++) s.tx[i] = s.tx[i] + (ph[i] / var_y) * innov;
@@ -393,7 +473,8 @@ float tick(const C& c, S& s, bool reset, float sample, float applied) {
         a = a + w[kk] * -(current + c.tau * slope);
     }
     s.k = float(k + 1);
-    return c.action_gain * a - c.nowcast * s.residual;
+    const float out = c.action_gain * a - c.nowcast * s.residual;
+    return finite_f(out) ? out : 0.0f;  // the caller converts it to fixed point
 }
 
 //! The state of one spill, for a config with static sizes (the generated project's kernel): a
