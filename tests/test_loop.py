@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 
 from spill_hls.controllers import PIDController
 from spill_hls.controllers.baselines import OpenLoop, Oracle, Replay, oracle_actions
 from spill_hls.loop import LoopResult, run_loop
 from spill_hls.sim import SpillBatch, SpillConfig, SpillModel, sdf
+from spill_hls.sim.gaps import random_gaps
 
 CFG = SpillConfig(cycles=120)
 
@@ -74,3 +76,19 @@ def test_loop_is_differentiable_through_a_pid():
     grads = [p.grad for p in (pid.gp, pid.gi, pid.gd)]
     assert all(g is not None and torch.isfinite(g).all() for g in grads)
     assert any(float(g.abs().sum()) > 0 for g in grads)
+
+
+def test_an_observation_mask_hides_the_beam_from_the_controller_only():
+    """A beam gap (H3's loop): the controller reads 0 where the mask is 0, the model goes on."""
+    spills = SpillBatch.draw(range(3), CFG)
+    mask = torch.as_tensor(random_gaps(3, CFG.cycles, seed=0, shortest=10, longest=20))
+    rec = Recorder(0.0)
+    with torch.no_grad():
+        res = run_loop(rec, spills, observed=mask)
+        ol = run_loop(OpenLoop(), spills)
+    assert torch.equal(torch.stack(rec.seen, 1), res.intensity)
+    gap = mask == 0
+    assert 30 <= int(gap.sum()) <= 60 and bool(torch.all(gap.sum(1) >= 10))
+    assert torch.all(res.intensity[gap] == 0) and torch.equal(res.intensity[~gap], ol.intensity[~gap])
+    with pytest.raises(ValueError, match="observed must be"):
+        run_loop(rec, spills, observed=mask[:, :10])

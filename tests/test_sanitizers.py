@@ -22,6 +22,9 @@ import pytest
 
 import spill_hls
 from spill_hls.convert.api import convert
+from spill_hls.ir import load_ir
+from spill_hls.ir.precision import Precision
+from spill_hls.sim.gaps import stress_spills
 from spill_hls.vendor import cache_dir
 
 REPO = Path(__file__).resolve().parents[1]
@@ -218,6 +221,44 @@ def test_generated_csim_under_sanitizers(tmp_path):
     _check(
         subprocess.run(
             [str(build / "csim"), str(hostile), str(tmp_path / "out.txt")],
+            capture_output=True,
+            text=True,
+            env=env,
+        )
+    )
+
+
+def test_h3_observer_csim_has_no_float_cast_overflow_on_gaps(tmp_path):
+    """builtin:observer's csim under UBSan with float-cast-overflow and float-divide-by-zero (not
+    part of -fsanitize=undefined in GCC) on beam gaps, no beam and floor/ceiling samples: a NaN of
+    its float32 state reached int() in exp_f before the fix (review H3)."""
+    proj = tmp_path / "observer"
+    convert("builtin:observer", proj)
+    ir = load_ir(proj)
+    floor = Precision.parse(ir.input_precision).min_value + 1.0
+    spills = stress_spills(ir.layers[0].cycles, floor=floor, ceiling=1.0e6)
+    build = tmp_path / "build"
+    flags = [*FLAGS, "-fsanitize=float-cast-overflow,float-divide-by-zero"]
+    subprocess.run(
+        [
+            "cmake",
+            "-S",
+            str(proj),
+            "-B",
+            str(build),
+            "-DCMAKE_BUILD_TYPE=",
+            f"-DCMAKE_CXX_FLAGS={' '.join(flags)}",
+        ],
+        check=True,
+        capture_output=True,
+    )
+    subprocess.run(["cmake", "--build", str(build), "--target", "csim"], check=True, capture_output=True)
+    inputs = tmp_path / "stress.txt"
+    inputs.write_text("".join(" ".join(repr(float(v)) for v in row) + "\n" for row in spills))
+    env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1", UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1")
+    _check(
+        subprocess.run(
+            [str(build / "csim"), str(inputs), str(tmp_path / "out.txt")],
             capture_output=True,
             text=True,
             env=env,

@@ -32,8 +32,13 @@ def run_loop(
     model: SpillModel | None = None,
     *,
     truncate: int | None = None,
+    observed: torch.Tensor | None = None,
 ) -> LoopResult:
     """Run all cycles of `controller` against `spills`; differentiable when grad is enabled.
+
+    `observed` (B, T): a factor on each sample before the controller reads it, 0 where the
+    monitor sees no beam (`spill_hls.sim.gaps.random_gaps`); the model goes on as before, and the
+    recorded intensity and the SDF are those of what the controller read.
 
     `truncate` K: every K cycles the plant's and the controller's state are detached, so
     gradients reach back at most K cycles (truncated backpropagation through time; the forward
@@ -42,6 +47,13 @@ def run_loop(
     if truncate is not None and not (isinstance(truncate, int) and truncate >= 1):
         raise ValueError(f"truncate must be a positive number of cycles or None, got {truncate!r}")
     model = model or SpillModel.for_spills(spills)
+    if observed is not None:
+        if tuple(observed.shape) != (spills.size, model.config.cycles):
+            raise ValueError(
+                f"observed must be (spills, cycles) = ({spills.size}, {model.config.cycles}), "
+                f"got {tuple(observed.shape)}"
+            )
+        observed = observed.to(device=spills.device, dtype=spills.dtype)
     state = model.initial_state(spills)
     controller.reset(spills)
     action = torch.zeros(spills.size, device=spills.device, dtype=spills.dtype)
@@ -52,6 +64,8 @@ def run_loop(
             controller.detach_state()  # type: ignore[attr-defined]
             action = action.detach()
         s = model.step(state, action)
+        if observed is not None:
+            s = s * observed[:, k]
         action = controller.step(s)
         if action.dim() != 1:
             action = action.reshape(-1)
