@@ -16,8 +16,10 @@ from spill_hls.controllers import GRUController, PIDController, TCNController
 from spill_hls.convert.api import convert
 from spill_hls.convert.precision import config_from_dict
 from spill_hls.ir import load_ir
+from spill_hls.ir.precision import Precision
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillBatch
+from spill_hls.sim.gaps import stress_spills
 from spill_hls.sim.sets import evaluation_seeds
 from spill_hls.verify.csim import build_csim, compare, run_csim
 from spill_hls.verify.emulator import EmulatedController, Emulator
@@ -182,3 +184,16 @@ def test_bad_inputs_are_refused(projects: dict) -> None:
         em.step(np.zeros(4))
     with pytest.raises(IndexError):
         em.reset([3])
+
+
+@pytest.mark.parametrize("name", list(MODELS))
+def test_gaps_and_glitches_emulator_equals_csim(projects: dict, name: str) -> None:
+    """Review H3's stress spills (a beam gap, a lost beam, no beam, a floor, a zero and a ceiling
+    sample; the observer's in tests/test_observer_gaps.py) for every other kind, raw words."""
+    ir = load_ir(projects[name])
+    spills = stress_spills(430, floor=Precision.parse(ir.input_precision).min_value + 1.0, ceiling=1.0e6)
+    em = Emulator(ir, len(spills))
+    em.reset()
+    raw = np.stack([em.step(spills[:, t])[1] for t in range(spills.shape[1])], 1)
+    acc = compare(raw, run_csim(build_csim(projects[name], build_type=""), spills))
+    assert acc.bit_exact, acc.summary()
