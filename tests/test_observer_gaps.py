@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from spill_hls.artifact import load_model
 from spill_hls.convert.api import convert
@@ -101,3 +103,56 @@ def test_h3_the_fpga_observer_follows_the_float_one_through_the_stress(runs: dic
         if not e < 0.1 * np.sqrt(np.mean(r**2))
     ]
     assert not far, far
+
+
+SEGMENTS = st.lists(
+    st.tuples(
+        st.sampled_from(["ordinary", "gap", "floor", "ceiling", "burst", "dip"]),
+        st.integers(1, 100),  # ticks
+        st.floats(0.0, 1.0),  # where in its range a burst or dip lies
+    ),
+    min_size=1,
+    max_size=6,
+)
+
+
+def segmented(cycles: int, segments: list, floor: float, ceiling: float) -> np.ndarray:
+    """A steady beam (s = 1) with `segments` (kind, ticks, where) one after another, then at least
+    30 ordinary ticks."""
+    s, t = np.ones(cycles), 0
+    for kind, length, where in segments:
+        end = min(t + length, cycles - 30)
+        s[t:end] = {
+            "ordinary": s[t:end],
+            "gap": 0.0,
+            "floor": floor,
+            "ceiling": 1.0e6,
+            "burst": 2.0 + where * (ceiling - 2.0),
+            "dip": floor + where * -floor,
+        }[kind]
+        t = end
+    return s
+
+
+@needs_csim
+@settings(max_examples=30, deadline=None)
+@given(spills=st.lists(SEGMENTS, min_size=8, max_size=8))
+def test_h3_fuzz_gaps_floors_and_bursts(runs: dict[str, Run], spills: list) -> None:
+    """builtin:observer on 8 spills of a steady beam (s = 1, as the stress spills) with random gaps,
+    floor and ceiling samples, bursts and dips, then 30 ordinary ticks: the emulator equals the
+    csim, and the observer acts again in those last ticks (about 2 % of such spills silenced it
+    before the fix)."""
+    project = runs["observer"].project
+    ir = load_ir(project)
+    fmt = Precision.parse(ir.input_precision)
+    floor, ceiling = fmt.min_value + 1.0, fmt.max_value + 1.0  # the input format's range in s
+    s = np.stack([segmented(ir.layers[0].cycles, segments, floor, ceiling) for segments in spills])
+    em = Emulator(ir, len(s))
+    em.reset()
+    raw = np.stack([em.step(s[:, k])[1] for k in range(s.shape[1])], 1)
+    acc = compare(raw, run_csim(build_csim(project, build_type=""), s))
+    assert acc.bit_exact, acc.summary()
+    # a silenced observer gives exactly 0; one that acts may sit on the 80 A rail for some ticks
+    acting = [np.count_nonzero(tail) > 25 and len(np.unique(tail)) > 5 for tail in raw[:, -30:]]
+    silent = [segments for segments, ok in zip(spills, acting, strict=True) if not ok]
+    assert not silent, silent
