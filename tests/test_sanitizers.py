@@ -108,9 +108,10 @@ def sanitized(tmp_path_factory) -> tuple[Path, dict[str, str]]:
     """(folder holding a spill_hls copy with the sanitized _core, environment to run it in)."""
     preload = f"{_runtime('libasan.so')} {_runtime('libubsan.so')}"
     digest = hashlib.sha256(" ".join(FLAGS).encode())
-    for f in sorted(CPP.rglob("*")):
+    firmware = REPO / "hls_templates" / "firmware"  # the emulator includes the observer's kernel
+    for f in [*sorted(CPP.rglob("*")), *sorted(firmware.glob("*.h"))]:
         if f.is_file():
-            digest.update(f.relative_to(CPP).as_posix().encode() + f.read_bytes())
+            digest.update(f.relative_to(REPO).as_posix().encode() + f.read_bytes())
     digest.update(subprocess.run([CXX, "--version"], capture_output=True).stdout)
     digest.update(sys.version.encode())
     ext = sysconfig.get_config_var("EXT_SUFFIX")
@@ -149,7 +150,7 @@ def test_closed_loops_on_the_sanitized_emulator(sanitized):
         timeout=300,
     )
     _check(r)
-    assert all(f"{n}: SDF" in r.stdout for n in ("gru16", "pid", "tcn"))
+    assert all(f"{n}: SDF" in r.stdout for n in ("gru16", "pid", "tcn", "observer"))
 
 
 def test_fixed_point_fuzz_on_the_sanitized_core(sanitized):
