@@ -86,7 +86,7 @@ def test_a_reload_is_bit_exact_against_the_csim_on_that_machine(root: Path, mach
         root / "p", spills=4, csim_spills=4, estimate=False, constants=machine_file, plant=MACHINE
     )
     assert r.bit is not None and r.bit.bit_exact and not r.failures, r.failures
-    assert "the constants are those of the observer rebuilt for the machine" in r.notes
+    assert any("those of the observer rebuilt for latency=3" in n for n in r.notes), r.notes
     assert abs(float(r.sdf_loss.mean())) < 0.01
     # the reload acts: on the same samples, the nominal constants answer otherwise
     samples = r.intensity_fixed
@@ -99,6 +99,35 @@ def test_a_reload_is_bit_exact_against_the_csim_on_that_machine(root: Path, mach
         em.reset()
         words[name] = np.stack([em.step(samples[:, k])[1] for k in range(samples.shape[1])], 1)
     assert np.count_nonzero(words["reloaded"] != words["nominal"]) > samples.size // 2
+
+
+#: the true machine behind an identification that got its line right and its latency one short
+TRUE_PLANT = "latency=4 extra_lines=250 extra_amps=0.4"
+
+
+@needs_csim
+def test_identified_constants_run_on_the_true_plant(root: Path, machine_file: Path) -> None:
+    """--machine names the constants' machine (the float reference), --plant the loop's: the loss is
+    the fixed point's on the true plant, not the two machines' difference."""
+    r = verify_project(
+        root / "p", spills=4, csim_spills=4, estimate=False, constants=machine_file,
+        plant=TRUE_PLANT, machine=MACHINE,
+    )  # fmt: skip
+    assert r.bit is not None and r.bit.bit_exact and not r.failures, r.failures
+    assert any("loop machine: latency=4" in n for n in r.notes), r.notes
+    assert abs(float(r.sdf_loss.mean())) < 0.01
+
+
+def test_constants_of_another_machine_than_the_reference_are_refused(
+    root: Path, machine_file: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """Without --machine the reference is the plant's observer: constants written for another
+    machine would make the SDF loss the identification's error, so verify refuses them."""
+    line = one_error_line(
+        capsys, "verify", root / "p", "--constants", machine_file, "--plant", TRUE_PLANT,
+        "--spills", "2", "--csim-spills", "0",
+    )  # fmt: skip
+    assert "give the machine they were written for with --machine" in line, line
 
 
 def _tampered(src: Path, dst: Path, word: int, value: int) -> Path:

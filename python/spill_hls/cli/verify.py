@@ -48,8 +48,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--plant",
         metavar="SPEC",
-        help="with --constants: the machine of the loop and of the float reference (FIELD=VALUE "
-        "pairs or a machine.json; default the model's)",
+        help="with --constants: the machine of the loop (FIELD=VALUE pairs or a machine.json; "
+        "default the model's)",
+    )
+    p.add_argument(
+        "--machine",
+        metavar="SPEC",
+        help="with --constants: the machine they were written for, whose rebuilt observer is the "
+        "float reference (default the --plant): identified constants run on the true plant",
     )
     p.set_defaults(run=run)
 
@@ -71,6 +77,8 @@ def run(args: argparse.Namespace) -> int:
         probe_writable(project)
     if args.plant is not None and args.constants is None:
         raise SpillHlsError("--plant needs --constants: the design's constants for that machine")
+    if args.machine is not None and args.constants is None:
+        raise SpillHlsError("--machine needs --constants: the machine those constants were written for")
     threads = max(1, min(args.threads, MAX_THREADS))  # the emulator uses at most one per spill anyway
     result = verify_project(
         project,
@@ -80,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
         threads,
         constants=args.constants,
         plant=args.plant,
+        machine=args.machine,
     )
     files = write_report(result)
     if args.json:

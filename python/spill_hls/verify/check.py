@@ -165,9 +165,11 @@ def verify_project(
     estimate: bool = True,
     constants: str | Path | None = None,
     plant: str | None = None,
+    machine: str | None = None,
 ) -> VerifyResult:
-    """Run every check of `spill-hls verify` on a project folder; with `constants` (and the machine
-    `plant`), on the design reloaded with them (verify/reloaded.py)."""
+    """Run every check of `spill-hls verify` on a project folder; with `constants` (written for
+    `machine`, default the loop's machine `plant`), on the design reloaded with them
+    (verify/reloaded.py)."""
     project = Path(project)
     refuse_links(project)
     ir = load_ir(project)
@@ -177,12 +179,12 @@ def verify_project(
     notes.append("conversion: ir.json equals the float model converted again with its recorded configuration")
     controller.eval()
     # a model-based controller is evaluated on the machine it was built for (the default for others)
-    machine = spill_config_of(controller)
+    loop_machine = spill_config_of(controller)
     if constants is not None:
-        ir, controller, machine, more = reloaded_design(ir, controller, constants, plant)
+        ir, controller, loop_machine, more = reloaded_design(ir, controller, constants, plant, machine)
         notes += more
     controller.eval()
-    batch = SpillBatch.draw(evaluation_seeds(spills), machine)
+    batch = SpillBatch.draw(evaluation_seeds(spills), loop_machine)
     with torch.no_grad():
         ref = run_loop(controller, batch)
         emu = EmulatedController(ir, threads=threads)
