@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
+import numpy as np
 import pytest
 from _reference import reference_dir_or_skip
 
@@ -98,3 +100,25 @@ def test_compare_reference_bad_file_is_one_line(capsys, tmp_path, content):
     code, out, err = run(capsys, "compare-reference", "--spills", "2", "--reference-dir", str(tmp_path))
     lines = err.strip().splitlines()
     assert code == 2 and out == "" and len(lines) == 1 and lines[0].startswith("error: "), err
+
+
+def _synthetic_reference(folder: Path) -> Path:
+    """Two made-up text spills (time in ms, protons per pulse) in the reference spills' format."""
+    t = np.arange(0.0, 43.2, 0.01)
+    for name, f in (("Normal.txt", 180.0), ("Pathological.txt", 300.0)):
+        n = 1e8 * (1.0 + 0.5 * np.sin(2 * np.pi * f * t * 1e-3))
+        (folder / name).write_text("".join(f"{a:.5f} {b:.1f}\n" for a, b in zip(t, n, strict=True)))
+    return folder
+
+
+def test_compare_reference_on_another_plant(capsys, tmp_path):
+    """--plant takes the model to another machine (as identify writes it): a larger ripple lowers
+    the model's SDF; a bad plant is one line."""
+    ref = str(_synthetic_reference(tmp_path))
+    base = ["compare-reference", "--spills", "8", "--reference-dir", ref, "--json"]
+    code, out, _ = run(capsys, *base)
+    nominal = json.loads(out)["model"]["mean"]["sdf"]
+    code2, out2, _ = run(capsys, *base, "--plant", "ripple_amp=2.5")
+    assert code == code2 == 0 and json.loads(out2)["model"]["mean"]["sdf"] < nominal - 0.05
+    code, _, err = run(capsys, *base, "--plant", "no_such_field=1")
+    assert code == 2 and len(err.strip().splitlines()) == 1

@@ -5,8 +5,12 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from spill_hls.errors import SpillHlsError
+
+if TYPE_CHECKING:
+    from spill_hls.sim.config import SpillConfig
 
 LABELS = {
     "sdf": "SDF (0.1 ms bins)",
@@ -35,12 +39,19 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "Pathological.txt (default: $SPILL_HLS_REFERENCE_DIR, else "
         "../shared/reference-spills)",
     )
+    p.add_argument(
+        "--plant",
+        metavar="SPEC",
+        help="the model's machine (SpillConfig FIELD=VALUE pairs or a machine.json, as `spill-hls "
+        "identify` writes from these spills) instead of the nominal one",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=run)
 
 
-def compare(spills: int, reference_dir: str | Path | None = None) -> dict:
-    """{"reference": {file: stats}, "model": {"mean": stats, "p10": ..., "p90": ...}, "spills": n}."""
+def compare(spills: int, reference_dir: str | Path | None = None, plant: SpillConfig | None = None) -> dict:
+    """{"reference": {file: stats}, "model": {"mean": stats, "p10": ..., "p90": ...}, "spills": n},
+    the model on `plant` (default the nominal machine)."""
     import numpy as np
     import torch
 
@@ -51,7 +62,7 @@ def compare(spills: int, reference_dir: str | Path | None = None) -> dict:
     from spill_hls.sim.sets import evaluation_seeds
 
     ref = reference_stats(reference_dir)
-    batch = SpillBatch.draw(evaluation_seeds(spills), SpillConfig(), dtype=torch.float64)
+    batch = SpillBatch.draw(evaluation_seeds(spills), plant or SpillConfig(), dtype=torch.float64)
     with torch.no_grad():
         trace = run_loop(OpenLoop(), batch).intensity.numpy()
     st = spill_stats(trace)
@@ -71,8 +82,11 @@ def run(args: argparse.Namespace) -> int:
         raise SpillHlsError(f"--spills must be in [1, 1000] (the evaluation set), got {args.spills}")
     if args.reference_dir and not Path(args.reference_dir).is_dir():
         raise SpillHlsError(f"--reference-dir: no folder {args.reference_dir}")
+    from spill_hls.sim.plant import parse_plant
+
+    plant = parse_plant(args.plant) if args.plant is not None else None
     try:
-        out = compare(args.spills, args.reference_dir)
+        out = compare(args.spills, args.reference_dir, plant)
     except (FileNotFoundError, ValueError) as exc:
         raise SpillHlsError(str(exc)) from exc
     if args.json:

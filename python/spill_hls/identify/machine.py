@@ -306,9 +306,10 @@ def identify_machine(
         # 4. the mains offset and the ripple scale, from the observer built for that machine
         third = replay(intensity, action, machine, params)
         mains = _mains(third.observer, machine, params, k_spills)
-        offset += mains.value
+        centre, offset = offset, offset + mains.value
         half = 0.5 * ((mains.hi or 0.0) - (mains.lo or 0.0))
-        mains = Estimate(offset, offset - half, offset + half, note=mains.note)
+        note = mains.note and f"{mains.note} around {centre:+.2f} Hz: the offset may be larger"
+        mains = Estimate(offset, offset - half, offset + half, note=note)
         scale = _ripple_scale(third.observer, machine, k_spills)  # absolute: not relative to machine's
         machine = replace(_with_mains(machine, base, offset), ripple_amp=scale.value)
     est["mains_offset"] = mains
@@ -328,6 +329,12 @@ def identify_machine(
             warnings.append(f"{name}: {est[name].note}")
     if mains.note:
         warnings.append(f"mains_offset: {mains.note}")
+    for f, a in lines:  # a line at its bound stands in for what the model's structure lacks
+        if a > 0.9 * LINE_MAX_A:
+            warnings.append(
+                f"extra line {f:g} Hz at {a:.2f} A, near the {LINE_MAX_A:g} A bound: the model may "
+                "not describe these spills (check them with compare-reference --plant)"
+            )
     order = ("latency", "f_screen", "slow_fraction", "slow_mean", "ripple_amp", "mains_offset")
     return Identification(
         machine,
