@@ -31,7 +31,7 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
 def _identified(record: dict) -> str | None:
     """The plant label the loop rebuilt the observer for (its first identified step)."""
     for step in record["steps"]:
-        if "identified" in step:
+        if "identified" in step and step.get("deployed", True):
             return str(step["controller"])
     return None
 

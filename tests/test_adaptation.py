@@ -41,3 +41,19 @@ def test_quick_adaptation_runs_identifies_and_resumes(tmp_path, capsys) -> None:
         capsys, "experiment", "adaptation", "--quick", "-o", out, "--eval-spills", "4", "--quiet"
     )
     assert code == 0 and cells[0].read_text() == before  # the cell was reused, not recomputed
+
+
+def test_the_pid_runs_on_until_the_latency_is_identified() -> None:
+    """A latency posterior below `confident` keeps the PID, and its spill joins the next
+    identification (here nothing is ever confident enough: posterior <= 1 < 1.01)."""
+    from spill_hls.training.adaptation import AdaptationCell, machine_dict, run_machine
+
+    cell = AdaptationCell(
+        "unsure", machine_dict(SpillConfig(latency=3)), 901, schedule=(1, 2, 3), safe_spills=1, confident=1.01
+    )
+    rec = run_machine(cell, eval_spills=1)
+    steps = rec["steps"]
+    assert [s.get("deployed") for s in steps] == [None, False, False]
+    assert [s.get("identified_from") for s in steps] == [None, 1, 2]
+    assert all(s["sdf_mean"] == rec["baselines"]["pid"]["sdf_mean"] for s in steps)
+    assert steps[2]["controller"].startswith("PID (latency")

@@ -2,17 +2,20 @@
 spills, spill after spill, beside the controllers that do not adapt.
 
 For each machine (the robustness study's listed mismatch cases, and machines drawn from a
-stated prior): the first `safe_spills` spills run under the PID; before each later spill of the
-schedule the machine is identified from the PID's spills logged so far (at most the last
-`window`), the fixed observer is rebuilt for it with the tuned constants of builtin:observer, and
-it runs the spills until the next identification. Spills the adapted observer ran are logged but
-not identified from: on them the latency scan goes wrong (measured on the nominal machine: from
-spills 1-4, three of them the observer's, latency 1 instead of 2 and an SDF of 0.12), since its
-actions follow the disturbance it predicts; bench/results/adaptation.md. At each spill index of
-the schedule, the controller in use is scored on the machine's evaluation spills, beside the
-PID, the nominal observer, the in-spill adaptive observer (builtin:observer-adaptive-lines, not
-deployable) and the observer built for the true machine (the matched ceiling). One machine is
-one cell of the cache.
+stated prior): the first `safe_spills` spills run under the PID; before each later spill the
+machine is identified from the PID's spills logged so far (at most the last `window`) whenever
+there is a new one. Where the latency's posterior reaches `confident`, the fixed observer is
+rebuilt for the machine with the tuned constants of builtin:observer and runs from then on;
+otherwise the PID runs one more spill, which joins the identification (a latency one cycle off
+costs more than the PID: on the slow-share x1.3 machine, latency 1 at posterior 0.78 gave 0.14
+against the PID's 0.77). Spills the adapted observer ran are logged but not identified from: on
+them the latency scan goes wrong (measured on the nominal machine: from spills 1-4, three of them
+the observer's, latency 1 instead of 2 and an SDF of 0.12), since its actions follow the
+disturbance it predicts; bench/results/adaptation.md. At each spill index of the schedule, the
+controller in use is scored on the machine's evaluation spills, beside the PID, the nominal
+observer, the in-spill adaptive observer (builtin:observer-adaptive-lines, not deployable) and
+the observer built for the true machine (the matched ceiling). One machine is one cell of the
+cache.
 """
 
 from __future__ import annotations
@@ -96,6 +99,7 @@ class AdaptationCell:
     safe_spills: int = 3
     window: int = 10
     max_lines: int = 2
+    confident: float = 0.9  #: the latency posterior at which the rebuilt observer replaces the PID
 
     @property
     def name(self) -> str:
@@ -164,30 +168,37 @@ def run_machine(
     seeds = adaptation_seeds(cell.index, last)
     logged_s: list[np.ndarray] = []
     logged_a: list[np.ndarray] = []
-    controller, built_for = _controller(PID), "PID (safe start)"
+    pid = _controller(PID)
+    controller, built_for = pid, "PID (safe start)"
     steps: list[dict[str, Any]] = []
     id_wall = 0.0
-    identified_from = 0  # PID spills behind the controller in use
+    identified_from = 0  # PID spills behind the last identification
+    found: dict[str, float] = {}
+    posterior = 0.0
     scored: dict[str, list[float]] = {}  # the same controller is scored once
     for i in range(1, last + 1):
-        usable = min(len(logged_s), cell.window)
-        if i > cell.safe_spills and i in cell.schedule and usable != identified_from:
+        if i > cell.safe_spills and controller is pid and len(logged_s) != identified_from:
             s, a = np.stack(logged_s[-cell.window :]), np.stack(logged_a[-cell.window :])
             t_id = time.perf_counter()
             ident = identify_machine(s, a, SpillConfig(), params, max_lines=cell.max_lines)
             id_wall += time.perf_counter() - t_id
-            controller, built_for = _observer_for(ident.machine), plant_label(ident.machine)
             found = {k: round(v.value, 6) for k, v in ident.estimates.items()}
-            identified_from = usable
+            posterior = ident.latency_posterior[ident.machine.latency]
+            identified_from = len(logged_s)
+            if posterior >= cell.confident:
+                controller, built_for = _observer_for(ident.machine), plant_label(ident.machine)
+            else:
+                built_for = f"PID (latency {ident.machine.latency} at posterior {posterior:.2f} only)"
         with torch.no_grad():
             res = run_loop(controller, draw([seeds[i - 1]], true, device=device))
-        if i <= cell.safe_spills:  # the PID's spills are the ones identified from
+        if controller is pid:  # the PID's spills are the ones identified from
             logged_s.append(res.intensity[0].double().cpu().numpy())
             logged_a.append(res.action[0].double().cpu().numpy())
         if i in cell.schedule:
-            if built_for not in scored:
-                scored[built_for] = score(controller)
-            sdf = scored[built_for]
+            key = "PID" if controller is pid else built_for
+            if key not in scored:
+                scored[key] = score(controller)
+            sdf = scored[key]
             step: dict[str, Any] = {
                 "spill": i,
                 "controller": built_for,
@@ -195,16 +206,18 @@ def run_machine(
                 "sdf_std": round(float(np.std(sdf)), 6),
                 "delivered_sdf": round(float(res.sdf[0]), 6),
             }
-            if i > cell.safe_spills:
-                step["identified_from"] = identified_from
+            if found:
+                step["identified_from"] = min(identified_from, cell.window)
                 step["identified"] = found
+                step["latency_posterior"] = round(posterior, 4)
                 step["latency_correct"] = int(found["latency"]) == true.latency
+                step["deployed"] = controller is not pid
             steps.append(step)
             if progress:
-                what = "PID" if i <= cell.safe_spills else f"observer for latency {int(found['latency'])}"
+                what = "PID" if controller is pid else f"observer for latency {int(found['latency'])}"
                 print(f"  {cell.label} spill {i}: SDF {step['sdf_mean']:.3f} ({what})", flush=True)
     baselines = {
-        "pid": score(_controller(PID)),
+        "pid": scored.get("PID") or score(pid),
         "nominal_observer": score(_controller(NOMINAL)),
         "adaptive_observer": score(_controller(ADAPTIVE)),
         "matched_observer": score(_observer_for(true)),
