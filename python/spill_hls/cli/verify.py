@@ -57,6 +57,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="with --constants: the machine they were written for, whose rebuilt observer is the "
         "float reference (default the --plant): identified constants run on the true plant",
     )
+    p.add_argument(
+        "--stress",
+        type=int,
+        nargs="?",
+        const=200,
+        default=0,
+        metavar="N",
+        help="also the stress sequences (gaps, lost beam, no beam, floor, zero and ceiling samples) "
+        "against the csim, and N evaluation spills with a random 1-10 ms gap (default 200)",
+    )
     p.set_defaults(run=run)
 
 
@@ -66,6 +76,8 @@ def run(args: argparse.Namespace) -> int:
 
     if not 1 <= args.spills <= 1000:
         raise SpillHlsError(f"--spills must be in [1, 1000] (the evaluation set), got {args.spills}")
+    if not 0 <= args.stress <= 1000:
+        raise SpillHlsError(f"--stress takes 0-1000 gap spills, got {args.stress}")
     if args.csim_spills < 0:
         raise SpillHlsError(f"--csim-spills must be >= 0, got {args.csim_spills}")
     if not 0 <= args.tolerance < math.inf:
@@ -89,6 +101,7 @@ def run(args: argparse.Namespace) -> int:
         constants=args.constants,
         plant=args.plant,
         machine=args.machine,
+        stress=args.stress,
     )
     files = write_report(result)
     if args.json:

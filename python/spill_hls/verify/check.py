@@ -22,11 +22,13 @@ from spill_hls.hls.project import MODEL_FILE
 from spill_hls.ir import IR, load_ir
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillBatch, summarize
+from spill_hls.sim.gaps import STRESS
 from spill_hls.sim.sets import evaluation_seeds
 from spill_hls.verify.conversion import check_conversion, check_target_files
-from spill_hls.verify.csim import BitAccuracy, check_bit_accuracy, refuse_links
+from spill_hls.verify.csim import BitAccuracy, check_bit_accuracy_sets, refuse_links
 from spill_hls.verify.emulator import EmulatedController
 from spill_hls.verify.reloaded import reloaded_design
+from spill_hls.verify.stress import StressResult, gap_loop, stress_words
 
 
 @dataclass
@@ -45,6 +47,7 @@ class VerifyResult:
     bit: BitAccuracy | None
     estimate: dict[str, Any] | None = None
     notes: list[str] = field(default_factory=list)
+    stress: StressResult | None = None  #: verify --stress
 
     @property
     def sdf_loss(self) -> np.ndarray:
@@ -78,6 +81,8 @@ class VerifyResult:
                 out.append(f"latency {e['latency_us']:.2f} us exceeds the {e['budget_us']:g} us budget")
             if not e.get("fits_resources", True):
                 out.append(f"resources exceed the part {e['part']}")
+        if self.stress is not None:
+            out += self.stress.failures
         return out
 
     def summary(self) -> dict[str, Any]:
@@ -124,6 +129,8 @@ class VerifyResult:
                 if k in self.estimate:
                     d[k] = self.estimate[k]
             d["layers"] = self.estimate.get("layers")
+        if self.stress is not None:
+            d["stress"] = self.stress.summary()
         d["notes"] = self.notes
         d["passed"] = not self.failures
         d["failures"] = self.failures
@@ -166,10 +173,12 @@ def verify_project(
     constants: str | Path | None = None,
     plant: str | None = None,
     machine: str | None = None,
+    stress: int = 0,
 ) -> VerifyResult:
     """Run every check of `spill-hls verify` on a project folder; with `constants` (written for
     `machine`, default the loop's machine `plant`), on the design reloaded with them
-    (verify/reloaded.py)."""
+    (verify/reloaded.py); with `stress` > 0, the stress sequences and that many gap spills too
+    (verify/stress.py)."""
     project = Path(project)
     refuse_links(project)
     ir = load_ir(project)
@@ -189,16 +198,27 @@ def verify_project(
         ref = run_loop(controller, batch)
         emu = EmulatedController(ir, threads=threads)
         fix = run_loop(emu, batch)
-    bit = None
+    sets = []  # what the csim checks, in one private build
     if csim_spills > 0:
         n = min(csim_spills, spills)
-        bit = check_bit_accuracy(project, emu.inputs[:n], emu.raw[:n], constants=constants)
+        sets.append((emu.inputs[:n], emu.raw[:n]))
+    if stress > 0:
+        stress_in, stress_raw, finite = stress_words(ir, batch.config.cycles)
+        if csim_spills > 0:
+            sets.append((stress_in, stress_raw))
+    checked = check_bit_accuracy_sets(project, sets, constants=constants) if sets else []
+    bit = checked[0] if csim_spills > 0 else None
     est = None
     if estimate:
         from spill_hls.estimate.estimate import estimate as _estimate
         from spill_hls.estimate.estimate import estimate_to_dict
 
         est = estimate_to_dict(_estimate(ir, budget_us=batch.config.dt * 1e6))  # the loop's tick
+    stressed = None
+    if stress > 0:
+        gap_float, gap_fixed = gap_loop(ir, controller, batch.config, stress, threads)
+        stress_bit = checked[-1] if csim_spills > 0 else None
+        stressed = StressResult(STRESS, finite, stress_bit, stress, gap_float, gap_fixed)
     return VerifyResult(
         project=str(project),
         name=ir.name,
@@ -214,4 +234,5 @@ def verify_project(
         bit=bit,
         estimate=est,
         notes=notes + list(ir.warnings),
+        stress=stressed,
     )

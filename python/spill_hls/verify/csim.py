@@ -231,5 +231,15 @@ def check_bit_accuracy(
     constants: str | Path | None = None,
 ) -> BitAccuracy:
     """Link the project's csim privately, run it on `intensity`, compare with the emulator's words."""
+    return check_bit_accuracy_sets(project, [(intensity, emulator_raw)], build_type, constants)[0]
+
+
+def check_bit_accuracy_sets(
+    project: str | Path,
+    sets: list[tuple[np.ndarray, np.ndarray]],
+    build_type: str = "Release",
+    constants: str | Path | None = None,
+) -> list[BitAccuracy]:
+    """`check_bit_accuracy` for several (intensity, emulator words) sets, with one private build."""
     with private_csim(project, build_type) as exe:
-        return compare(emulator_raw, run_csim(exe, intensity, constants))
+        return [compare(raw, run_csim(exe, intensity, constants)) for intensity, raw in sets]

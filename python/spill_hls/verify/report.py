@@ -67,6 +67,8 @@ def summary_lines(r: VerifyResult) -> list[str]:
             )
         for k, unit in (("dsp", u["dsp"]), ("lut", u["lut"]), ("ff", "FF"), ("bram", u["bram"])):
             lines.append(f"    {unit:<8} {e[k]:>8} ({100 * e['share'][k]:4.1f} %)  {band(k)}")
+    if r.stress is not None:
+        lines += r.stress.lines()
     if r.failures:
         lines.append("  FAIL: " + "; ".join(r.failures))
     else:  # a skipped csim is no evidence of bit accuracy: say so on the verdict line too
