@@ -57,3 +57,20 @@ def test_the_pid_runs_on_until_the_latency_is_identified() -> None:
     assert [s.get("identified_from") for s in steps] == [None, 1, 2]
     assert all(s["sdf_mean"] == rec["baselines"]["pid"]["sdf_mean"] for s in steps)
     assert steps[2]["controller"].startswith("PID (latency")
+
+
+def test_an_observer_that_fails_on_a_spill_is_withdrawn_and_its_latency_left_out() -> None:
+    """Deployed at once (confident 0) and withdrawn after every spill it runs (a margin of -10):
+    the PID runs the next spill, and the identification after it scans without that latency."""
+    from spill_hls.training.adaptation import AdaptationCell, machine_dict, run_machine
+
+    cell = AdaptationCell(
+        "withdrawn", machine_dict(SpillConfig(latency=3)), 902, schedule=(1, 2, 3, 4), safe_spills=1,
+        confident=0.0, revert_margin=-10.0,
+    )  # fmt: skip
+    rec = run_machine(cell, eval_spills=1)
+    steps = rec["steps"]
+    assert [s.get("deployed") for s in steps] == [None, True, False, True]
+    assert rec["withdrawn_after_spills"] == [2, 4] and len(set(rec["withdrawn_latencies"])) == 2
+    assert steps[1]["identified"]["latency"] != steps[3]["identified"]["latency"]
+    assert steps[2]["controller"].startswith("PID (the observer for latency")

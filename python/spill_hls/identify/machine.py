@@ -235,6 +235,7 @@ def identify_machine(
     spill_ids: list[int] | None = None,
     max_lines: int = 2,
     rounds: int = 2,
+    exclude_latencies: tuple[int, ...] = (),
 ) -> Identification:
     """The posterior over the mismatch parameters of the machine behind logged spills (K, T).
 
@@ -242,7 +243,8 @@ def identify_machine(
     screening's effective lag as a nuisance), the extra lines (first round), the slow channel,
     then the mains offset and the ripple scale from the observer built for the machine so far.
     A slow-channel or mains mismatch biases the latency scan by a cycle, so the second round
-    scans again around the first round's latency on the corrected machine.
+    scans again around the first round's latency on the corrected machine. `exclude_latencies`
+    are left out of the scan (the adaptation loop's latencies that failed on the machine).
     """
     import time
 
@@ -264,7 +266,9 @@ def identify_machine(
     offset = 0.0
     for _ in range(rounds):
         if closed:  # 1. the latency, the screening's lag a nuisance
-            latencies = LATENCIES
+            latencies = tuple(lat for lat in LATENCIES if lat not in exclude_latencies)
+            if not latencies:
+                raise SpillHlsError(f"every latency of {LATENCIES} is excluded")
             first = replay(intensity, action, machine, scan, _grid_hypotheses(machine, latencies, COARSE))
             w = _weights(first.loglik.sum(0))
             lat_post = {

@@ -8,14 +8,16 @@ there is a new one. Where the latency's posterior reaches `confident`, the fixed
 rebuilt for the machine with the tuned constants of builtin:observer and runs from then on;
 otherwise the PID runs one more spill, which joins the identification (a latency one cycle off
 costs more than the PID: on the slow-share x1.3 machine, latency 1 at posterior 0.78 gave 0.14
-against the PID's 0.77). Spills the adapted observer ran are logged but not identified from: on
-them the latency scan goes wrong (measured on the nominal machine: from spills 1-4, three of them
-the observer's, latency 1 instead of 2 and an SDF of 0.12), since its actions follow the
-disturbance it predicts; bench/results/adaptation.md. At each spill index of the schedule, the
-controller in use is scored on the machine's evaluation spills, beside the PID, the nominal
-observer, the in-spill adaptive observer (builtin:observer-adaptive-lines, not deployable) and
-the observer built for the true machine (the matched ceiling). One machine is one cell of the
-cache.
+against the PID's 0.77). A deployed observer whose spill falls `revert_margin` below the PID's
+mean spill is withdrawn: the PID runs again and the next identification leaves its latency out
+(the unmodelled 90 Hz line made the scan choose latency 6: 0.03). Spills the adapted observer
+ran are logged but not identified from: on them the latency scan goes wrong (measured on the
+nominal machine: from spills 1-4, three of them the observer's, latency 1 instead of 2 and an
+SDF of 0.12), since its actions follow the disturbance it predicts; bench/results/adaptation.md.
+At each spill index of the schedule, the controller that ran the spill is scored on the
+machine's evaluation spills, beside the PID, the nominal observer, the in-spill adaptive
+observer (builtin:observer-adaptive-lines, not deployable) and the observer built for the true
+machine (the matched ceiling). One machine is one cell of the cache.
 """
 
 from __future__ import annotations
@@ -100,6 +102,8 @@ class AdaptationCell:
     window: int = 10
     max_lines: int = 2
     confident: float = 0.9  #: the latency posterior at which the rebuilt observer replaces the PID
+    #: a deployed observer whose spill falls this far below the PID's mean spill is withdrawn
+    revert_margin: float = 0.2
 
     @property
     def name(self) -> str:
@@ -175,12 +179,17 @@ def run_machine(
     identified_from = 0  # PID spills behind the last identification
     found: dict[str, float] = {}
     posterior = 0.0
+    pid_delivered: list[float] = []
+    failed: list[int] = []  # latencies whose observer was withdrawn
+    reverted: list[int] = []  # the spills after which it was
     scored: dict[str, list[float]] = {}  # the same controller is scored once
     for i in range(1, last + 1):
         if i > cell.safe_spills and controller is pid and len(logged_s) != identified_from:
             s, a = np.stack(logged_s[-cell.window :]), np.stack(logged_a[-cell.window :])
             t_id = time.perf_counter()
-            ident = identify_machine(s, a, SpillConfig(), params, max_lines=cell.max_lines)
+            ident = identify_machine(
+                s, a, SpillConfig(), params, max_lines=cell.max_lines, exclude_latencies=tuple(failed)
+            )
             id_wall += time.perf_counter() - t_id
             found = {k: round(v.value, 6) for k, v in ident.estimates.items()}
             posterior = ident.latency_posterior[ident.machine.latency]
@@ -191,30 +200,39 @@ def run_machine(
                 built_for = f"PID (latency {ident.machine.latency} at posterior {posterior:.2f} only)"
         with torch.no_grad():
             res = run_loop(controller, draw([seeds[i - 1]], true, device=device))
+        delivered = float(res.sdf[0])
+        ran, ran_label = controller, built_for  # what ran this spill (the record's, below)
         if controller is pid:  # the PID's spills are the ones identified from
             logged_s.append(res.intensity[0].double().cpu().numpy())
             logged_a.append(res.action[0].double().cpu().numpy())
+            pid_delivered.append(delivered)
+        elif delivered < float(np.mean(pid_delivered)) - cell.revert_margin:
+            # the observer did far worse than the PID on a real spill: its latency is taken as
+            # wrong, the PID runs again and the next identification leaves that latency out
+            failed.append(int(found["latency"]))
+            reverted.append(i)
+            controller, built_for = pid, f"PID (the observer for latency {failed[-1]} withdrawn)"
         if i in cell.schedule:
-            key = "PID" if controller is pid else built_for
+            key = "PID" if ran is pid else ran_label
             if key not in scored:
-                scored[key] = score(controller)
+                scored[key] = score(ran)
             sdf = scored[key]
             step: dict[str, Any] = {
                 "spill": i,
-                "controller": built_for,
+                "controller": ran_label,
                 "sdf_mean": round(float(np.mean(sdf)), 6),
                 "sdf_std": round(float(np.std(sdf)), 6),
-                "delivered_sdf": round(float(res.sdf[0]), 6),
+                "delivered_sdf": round(delivered, 6),
             }
             if found:
                 step["identified_from"] = min(identified_from, cell.window)
                 step["identified"] = found
                 step["latency_posterior"] = round(posterior, 4)
                 step["latency_correct"] = int(found["latency"]) == true.latency
-                step["deployed"] = controller is not pid
+                step["deployed"] = ran is not pid
             steps.append(step)
             if progress:
-                what = "PID" if controller is pid else f"observer for latency {int(found['latency'])}"
+                what = "PID" if ran is pid else f"observer for latency {int(found['latency'])}"
                 print(f"  {cell.label} spill {i}: SDF {step['sdf_mean']:.3f} ({what})", flush=True)
     baselines = {
         "pid": scored.get("PID") or score(pid),
@@ -234,6 +252,8 @@ def run_machine(
         "sdf_mean": steps[-1]["sdf_mean"],
         "eval_spills": eval_spills,
         "identify_wall_s": round(id_wall, 2),
+        "withdrawn_latencies": failed,
+        "withdrawn_after_spills": reverted,
         "wall_s": round(time.perf_counter() - t0, 2),
         "machine": f"{platform.node()} {platform.machine()}",
         "threads": torch.get_num_threads(),
