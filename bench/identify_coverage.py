@@ -22,7 +22,7 @@ from spill_hls.identify.machine import identify_machine
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillConfig
 from spill_hls.sim.sets import adaptation_seeds
-from spill_hls.training.adaptation import MachinePrior
+from spill_hls.training.adaptation import AdaptationCell, MachinePrior
 from spill_hls.training.spills import draw
 
 TRUTH = {
@@ -33,6 +33,9 @@ TRUTH = {
     "ripple_amp": lambda c: c.ripple_amp,
     "mains_offset": lambda c: c.mains_freq - SpillConfig().mains_freq,
 }
+
+
+CONFIDENT = AdaptationCell.confident
 
 
 def _covers(entry: dict) -> str:
@@ -67,6 +70,7 @@ def main() -> None:
             "lines_true": list(zip(true.extra_lines, true.extra_amps, strict=True)),
         }
         row["lines_found"] = r.lines
+        row["latency_posterior"] = round(r.latency_posterior[int(r.estimates["latency"].value)], 4)
         for name, truth in TRUTH.items():
             e, t = r.estimates[name], float(truth(true))
             row[name] = {"true": t, "est": e.value, "lo": e.lo, "hi": e.hi, "identified": e.identified}
@@ -87,7 +91,14 @@ def main() -> None:
             + f"; {cpu:.1f} s",
             flush=True,
         )
-    summary = {"latency_correct": float(np.mean([r["latency"]["true"] == r["latency"]["est"] for r in rows]))}
+    right = [r["latency"]["true"] == r["latency"]["est"] for r in rows]
+    sure = [r["latency_posterior"] >= CONFIDENT for r in rows]
+    summary = {
+        "latency_correct": float(np.mean(right)),
+        # the adaptation loop deploys only at this posterior: a confident wrong latency is the harm
+        "latency_confident": float(np.mean(sure)),
+        "latency_confident_wrong": int(sum(s and not c for s, c in zip(sure, right, strict=True))),
+    }
     for name in TRUTH:
         if name == "latency":
             continue
