@@ -132,9 +132,16 @@ def _check_zip(path: Path) -> None:
         )
 
 
+#: The most elements a model's tensors hold together (MAX_MODEL_BYTES of float32).
+MAX_ELEMENTS = MAX_MODEL_BYTES // 4
+
+
 def _check_tensors(path: Path, state: dict[str, Any]) -> None:
     """Real, finite floating-point (or integer) tensors only: complex weights would lose their
-    imaginary part, NaN or inf weights make every result NaN."""
+    imaginary part, NaN or inf weights make every result NaN. Sizes are bounded before any value
+    is touched: a view with stride 0 stores one number yet claims billions of elements (M4), and a
+    tensor on the meta device has no values at all (L3)."""
+    total = 0
     for k, v in state.items():
         if not isinstance(v, torch.Tensor):
             raise SpillHlsError(f"{path}: model file's state_dict holds something other than tensors")
@@ -142,6 +149,19 @@ def _check_tensors(path: Path, state: dict[str, Any]) -> None:
             raise SpillHlsError(
                 f"{path}: tensor {str(k)[:60]!r} is {v.dtype} ({v.layout}); a model holds real dense tensors"
             )
+        if v.device.type != "cpu":
+            raise SpillHlsError(
+                f"{path}: tensor {str(k)[:60]!r} is on the {v.device.type} device; a model holds its values"
+            )
+        stored = v.untyped_storage().nbytes() // max(v.element_size(), 1)
+        if v.numel() > stored:
+            raise SpillHlsError(
+                f"{path}: tensor {str(k)[:60]!r} claims {v.numel()} elements over {stored} stored "
+                "(an overlapping view); a model's tensors are plain"
+            )
+        total += v.numel()
+        if total > MAX_ELEMENTS:
+            raise SpillHlsError(f"{path}: its tensors hold more than {MAX_ELEMENTS} elements; not a model")
         if v.is_floating_point() and not bool(torch.isfinite(v).all()):
             raise SpillHlsError(f"{path}: tensor {str(k)[:60]!r} holds NaN or infinite values")
 
