@@ -3,6 +3,7 @@ L1-L6, L8, L10, L16, L18): every test names its defect and failed before its fix
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
@@ -12,6 +13,22 @@ from _cli import one_error_line
 
 from spill_hls.artifact import builtin_models, read_artifact
 from spill_hls.errors import SpillHlsError
+from spill_hls.ir import IR, load_ir
+
+
+@pytest.fixture(scope="module")
+def projects(tmp_path_factory):
+    """Converted projects of builtin:pid and builtin:gru16."""
+    root = tmp_path_factory.mktemp("hardening")
+    from spill_hls.cli import main
+
+    for name in ("gru16", "pid"):
+        assert main(["convert", f"builtin:{name}", "-o", str(root / name)]) == 0
+    return root
+
+
+def _ir_dict(projects: Path, name: str = "gru16") -> dict:
+    return json.loads((projects / name / "ir.json").read_text())
 
 
 def _builtin(name: str) -> dict:
@@ -45,3 +62,37 @@ def test_l3_meta_device_tensor_refused(capsys, tmp_path):
     path = _saved(tmp_path, p, "meta.pt")
     assert "meta device" in one_error_line(capsys, "evaluate", path, "--spills", "1")
     assert "meta device" in one_error_line(capsys, "convert", path, "-o", tmp_path / "proj")
+
+
+# ----- ir.json
+def test_m5_total_tensor_size_bounded(projects):
+    """M5: 2,000 extra state tensors of 2^20 words each (a 291 KB ir.json) OOM-killed verify at
+    23 GB; each tensor was within its own bound, their sum was not bounded."""
+    d = _ir_dict(projects)
+    d["tensors"] += [
+        {"name": f"x{i}", "size": 2**20, "precision": "ap_fixed<16,6>", "role": "state"} for i in range(2000)
+    ]
+    with pytest.raises(SpillHlsError, match="words together"):
+        IR.from_dict(d)
+
+
+def test_m5_unused_tensor_refused(projects):
+    """M5: a tensor no layer reads or writes (within the total bound) is refused, not allocated."""
+    d = _ir_dict(projects)
+    d["tensors"].append({"name": "spare", "size": 1000, "precision": "ap_fixed<16,6>", "role": "state"})
+    with pytest.raises(SpillHlsError, match="'spare' is used by no layer"):
+        IR.from_dict(d)
+
+
+def test_m5_emulator_batch_bounded_by_memory(projects, monkeypatch):
+    """M5: the emulator's allocation (batch x words) is checked against the machine before it is
+    made, so a batch the machine cannot hold is one line, not the OOM killer."""
+    from spill_hls import memory
+    from spill_hls.verify.emulator import Emulator
+
+    ir = load_ir(projects / "gru16")
+    monkeypatch.setattr(memory, "physical_bytes", lambda: 1 << 20)
+    with pytest.raises(SpillHlsError, match="GiB"):
+        Emulator(ir, 10_000)
+    monkeypatch.undo()
+    assert Emulator(ir, 2).batch == 2

@@ -39,6 +39,11 @@ from spill_hls.ir.ops import OPS, Layer
 from spill_hls.ir.precision import MAX_LITERAL_WIDTH, Precision, common_family
 from spill_hls.ir.program import emulator
 
+#: The words all tensors of one IR hold together: the emulator keeps each tensor for every spill
+#: of a batch (8 bytes a word), so this bounds its memory per spill (16 MiB). The largest design
+#: convert makes (a TCN of 1024 channels over a whole spill) holds about 540,000.
+MAX_TOTAL_SIZE = 1 << 21
+
 IR_FORMAT = "spill-hls-ir"
 IR_VERSION = 1
 KINDS = ("gru", "tcn", "pid", "observer", "observer-gru")
@@ -194,6 +199,19 @@ def load_ir(path: str | Path) -> IR:
 
 
 # ----- validation
+def _tensor_fields(layers: list[Layer]) -> set[str]:
+    """The strings a layer's fields name directly (its inputs, output and state tensors)."""
+    named: set[str] = set()
+    for ly in layers:
+        for f in fields(ly):
+            v = getattr(ly, f.name)
+            if isinstance(v, str):
+                named.add(v)
+            elif isinstance(v, (list, tuple)):
+                named.update(x for x in v if isinstance(x, str))
+    return named
+
+
 def validate(ir: IR) -> None:
     """Refuse an IR that the renderer or an interpreter could not execute as documented."""
     check(ir.kind in KINDS, f"unknown kind {ir.kind[:40]!r}")
@@ -212,6 +230,8 @@ def validate(ir: IR) -> None:
     for t in ir.tensors:
         check(t.role in ROLES, f"tensor {t.name}: role {t.role[:40]!r}")
         check(1 <= t.size <= MAX_SIZE, f"tensor {t.name}: size {t.size} outside [1, {MAX_SIZE}]")
+    total = sum(t.size for t in ir.tensors)
+    check(total <= MAX_TOTAL_SIZE, f"tensors hold {total} words together, more than {MAX_TOTAL_SIZE}")
     check("e" in names and ir.tensor("e").precision == ir.input_precision, "tensor 'e' must hold the input")
     check(len({t.name for t in ir.tables}) == len(ir.tables), "duplicate table names")
     for tb in ir.tables:
@@ -233,6 +253,9 @@ def validate(ir: IR) -> None:
         ly.check(ir, n_in)
         produced.add(ly.output)
     out = ir.output
+    named = _tensor_fields(ir.layers) | {out.source, out.feedback}
+    unused = [t.name for t in ir.tensors if t.name != "e" and t.name not in named]
+    check(not unused, f"tensor {(unused or [''])[0][:40]!r} is used by no layer nor the output")
     check(out.source in produced, f"output source {out.source!r} is not computed")
     of = out.precision
     check(

@@ -16,6 +16,10 @@ import torch
 
 from spill_hls.ir import IR, load_ir
 from spill_hls.ir.program import emulator
+from spill_hls.memory import check_memory
+
+#: Bytes the emulator keeps per tensor word and spill (int64 words).
+WORD_BYTES = 8
 
 
 class Emulator:
@@ -23,6 +27,8 @@ class Emulator:
 
     def __init__(self, ir: IR | str | Path, batch: int, threads: int = 1, misround: bool = False) -> None:
         self.ir = ir if isinstance(ir, IR) else load_ir(ir)
+        words = sum(t.size for t in self.ir.tensors)
+        check_memory(WORD_BYTES * int(batch) * words, f"the emulator of {int(batch)} spills of {words} words")
         self._em = emulator(self.ir.to_dict(), int(batch), int(threads))  # ir.json's schema
         self._em.misround = bool(misround)
 
