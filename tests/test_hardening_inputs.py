@@ -96,3 +96,49 @@ def test_m5_emulator_batch_bounded_by_memory(projects, monkeypatch):
         Emulator(ir, 10_000)
     monkeypatch.undo()
     assert Emulator(ir, 2).batch == 2
+
+
+def _copy_project(projects: Path, tmp_path: Path, name: str = "pid") -> Path:
+    import shutil
+
+    dest = tmp_path / name
+    shutil.copytree(projects / name, dest, symlinks=True)
+    return dest
+
+
+#: artifact.MAX_MODEL_FILE_BYTES and ir.MAX_IR_BYTES, spelled out so the tests ran before the fix.
+MODEL_FILE_LIMIT = (256 + 16) << 20
+IR_LIMIT = 256 << 20
+
+
+def test_m6_limits_are_the_modules():
+    from spill_hls.artifact import MAX_MODEL_FILE_BYTES
+    from spill_hls.ir.ir import MAX_IR_BYTES
+
+    assert (MAX_MODEL_FILE_BYTES, MAX_IR_BYTES) == (MODEL_FILE_LIMIT, IR_LIMIT)
+
+
+def test_m6_sparse_model_file_refused_by_size(capsys, projects, tmp_path):
+    """M6: verify hashed the whole model.pt before any bound (a 2 GB sparse file: 2.33 GB RSS, then
+    "sha256 differs"); now its size is checked with stat and the hash is read in chunks."""
+    p = _copy_project(projects, tmp_path)
+    (p / "model.pt").unlink()
+    with open(p / "model.pt", "wb") as f:
+        f.truncate(MODEL_FILE_LIMIT + 1)
+    line = one_error_line(capsys, "verify", p, "--spills", "1", "--csim-spills", "0")
+    assert "more than a model file holds" in line
+
+
+def test_m6_ir_json_dev_zero_and_oversized_refused(capsys, projects, tmp_path):
+    """M6: ir.json as a link to /dev/zero was read until memory ran out; a huge ir.json was read
+    whole. Both are refused before reading: not a regular file / larger than MAX_IR_BYTES."""
+    p = _copy_project(projects, tmp_path)
+    (p / "ir.json").unlink()
+    (p / "ir.json").symlink_to("/dev/zero")
+    assert "not a regular file" in one_error_line(capsys, "verify", p, "--spills", "1", "--csim-spills", "0")
+    (p / "ir.json").unlink()
+    with open(p / "ir.json", "wb") as f:
+        f.write(b"{")
+        f.truncate(IR_LIMIT + 1)
+    with pytest.raises(SpillHlsError, match="more than an IR file holds"):
+        load_ir(p)

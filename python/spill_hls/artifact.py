@@ -21,6 +21,7 @@ import torch
 from spill_hls import __version__
 from spill_hls.controllers import KINDS, TorchController
 from spill_hls.errors import SpillHlsError
+from spill_hls.inputs import open_bounded, read_bounded, sha256_file
 
 FORMAT = "spill-hls-model"
 FORMAT_VERSION = 1
@@ -103,12 +104,26 @@ def save_model(
 MAX_MODEL_BYTES = 256 << 20
 MAX_PICKLE_BYTES = 16 << 20
 MAX_MEMBERS = 10_000
+#: A model file: its members' data and the zip's headers (checked with stat, before any read).
+MAX_MODEL_FILE_BYTES = MAX_MODEL_BYTES + MAX_PICKLE_BYTES
+
+
+def model_bytes(path: str | Path) -> bytes:
+    """The bytes of a model file, read within MAX_MODEL_FILE_BYTES (a 2 GB sparse file is one line)."""
+    return read_bounded(path, MAX_MODEL_FILE_BYTES, "a model file")
+
+
+def model_sha256(path: str | Path) -> str:
+    """The SHA-256 of a model file, hashed in chunks within MAX_MODEL_FILE_BYTES (M6)."""
+    return sha256_file(path, MAX_MODEL_FILE_BYTES, "a model file")
 
 
 def _check_zip(path: Path) -> None:
     """Refuse a zip torch.load could not read within bounded memory: compressed members (torch.save
     stores them; deflate lets a small file expand a thousandfold), or members, a pickle or a total
-    beyond the bounds above."""
+    beyond the bounds above. The file itself is a regular file within MAX_MODEL_FILE_BYTES."""
+    with open_bounded(path, MAX_MODEL_FILE_BYTES, "a model file"):
+        pass
     if not zipfile.is_zipfile(path):
         raise SpillHlsError(f"{path}: not a model file (corrupt or truncated, or not written by torch.save)")
     try:

@@ -6,7 +6,6 @@ cell, head, conv0.., pid), so `LayerName:` overrides use the names a user sees i
 
 from __future__ import annotations
 
-import hashlib
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -15,7 +14,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from spill_hls.artifact import controller_from_artifact, read_artifact, resolve_model_path
+from spill_hls.artifact import controller_from_artifact, model_sha256, read_artifact, resolve_model_path
 from spill_hls.controllers import (
     KINDS,
     GRUController,
@@ -458,7 +457,7 @@ def load_for_convert(spec: str | Path) -> tuple[TorchController, dict[str, Any],
     controller = controller_from_artifact(payload)
     source = {
         "model": str(spec),
-        "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+        "sha256": model_sha256(path),
         "kind": payload["kind"],
         "hyperparameters": payload["hyperparameters"],
         "clip": payload.get("clip"),

@@ -7,7 +7,7 @@ import hashlib
 import shutil
 from pathlib import Path
 
-from spill_hls.artifact import resolve_model_path
+from spill_hls.artifact import model_bytes, resolve_model_path
 from spill_hls.controllers import TorchController
 from spill_hls.errors import SpillHlsError
 from spill_hls.hls.backends import backend_unit
@@ -45,7 +45,7 @@ def _source_bytes(ir: IR) -> bytes | None:
     """The source model's bytes, read before anything is written, checked against ir.json's hash."""
     if not ir.source.get("model"):
         return None
-    data = resolve_model_path(ir.source["model"]).read_bytes()
+    data = model_bytes(resolve_model_path(ir.source["model"]))
     if ir.source.get("sha256") and hashlib.sha256(data).hexdigest() != ir.source["sha256"]:
         raise SpillHlsError(f"{ir.source['model']} changed while it was being converted; convert it again")
     return data

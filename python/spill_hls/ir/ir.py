@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from spill_hls.errors import SpillHlsError
+from spill_hls.inputs import read_bounded
 from spill_hls.ir.core import (
     BACKENDS,
     CLOCK_MAX_NS,
@@ -43,6 +44,9 @@ from spill_hls.ir.program import emulator
 #: of a batch (8 bytes a word), so this bounds its memory per spill (16 MiB). The largest design
 #: convert makes (a TCN of 1024 channels over a whole spill) holds about 540,000.
 MAX_TOTAL_SIZE = 1 << 21
+#: An ir.json file: a GRU of 1024 units (the largest convert builds) writes about 100 MB. The file
+#: is checked with stat before it is read (a link to /dev/zero or a FIFO is refused, M6).
+MAX_IR_BYTES = 256 << 20
 
 IR_FORMAT = "spill-hls-ir"
 IR_VERSION = 1
@@ -190,7 +194,8 @@ def load_ir(path: str | Path) -> IR:
     if p.is_dir():
         p = p / "ir.json"
     try:
-        d = json.loads(p.read_bytes().decode("utf-8"), parse_constant=_no_constant)
+        data = read_bounded(p, MAX_IR_BYTES, "an IR file")
+        d = json.loads(data.decode("utf-8"), parse_constant=_no_constant)
     except FileNotFoundError:
         raise SpillHlsError(f"{p}: no such IR file") from None
     except (OSError, ValueError, RecursionError) as exc:  # JSONDecodeError, UnicodeDecodeError, int digits
@@ -203,7 +208,7 @@ def _tensor_fields(layers: list[Layer]) -> set[str]:
     """The strings a layer's fields name directly (its inputs, output and state tensors)."""
     named: set[str] = set()
     for ly in layers:
-        for f in fields(ly):
+        for f in fields(ly):  # type: ignore[arg-type]  # every op is a dataclass
             v = getattr(ly, f.name)
             if isinstance(v, str):
                 named.add(v)

@@ -27,7 +27,7 @@ from typing import Any
 import torch
 
 from spill_hls import __version__
-from spill_hls.artifact import resolve_model_path, save_model
+from spill_hls.artifact import model_sha256, resolve_model_path, save_model
 from spill_hls.errors import SpillHlsError
 from spill_hls.outputs import atomic_path, write_text_atomic
 from spill_hls.sim import SpillConfig, summarize
@@ -229,8 +229,8 @@ def cell_key(cell: Cell, budget: Budget) -> str:
     }
     if cell.method in DISTILLED:  # the recipe's defaults and the teacher's bytes decide it too
         recipe = distill_config(cell, budget)
-        teacher = resolve_model_path(recipe.teacher).read_bytes()
-        what["recipe"] = {**asdict(recipe), "teacher_sha256": hashlib.sha256(teacher).hexdigest()}
+        teacher = model_sha256(resolve_model_path(recipe.teacher))
+        what["recipe"] = {**asdict(recipe), "teacher_sha256": teacher}
     blob = json.dumps(what, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:12]
 

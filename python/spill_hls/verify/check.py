@@ -5,7 +5,6 @@ latency and resources; one result object that the report and the CLI print.
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -13,7 +12,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from spill_hls.artifact import resolve_model_path
+from spill_hls.artifact import model_sha256, resolve_model_path
 from spill_hls.controllers import TorchController
 from spill_hls.controllers.base import spill_config_of
 from spill_hls.convert.frontend import load_for_convert
@@ -145,7 +144,7 @@ def float_model(ir: IR, project: Path) -> tuple[TorchController, dict[str, Any],
             path = resolve_model_path(c)
         except SpillHlsError:
             continue
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        digest = model_sha256(path)
         if ir.source.get("sha256") and digest != ir.source["sha256"]:
             raise SpillHlsError(
                 f"{path} has changed since the project was converted (sha256 differs); convert it again"
