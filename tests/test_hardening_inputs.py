@@ -142,3 +142,36 @@ def test_m6_ir_json_dev_zero_and_oversized_refused(capsys, projects, tmp_path):
         f.truncate(IR_LIMIT + 1)
     with pytest.raises(SpillHlsError, match="more than an IR file holds"):
         load_ir(p)
+
+
+# ----- bounded runs
+def test_m15_simulate_runs_large_spill_counts_in_chunks(capsys, monkeypatch, tmp_path):
+    """M15: `simulate --spills 100000` ran every spill at once (0.97 MB a spill for
+    observer-adaptive-lines: about 97 GB, the OOM killer). Spills now run CHUNK at a time; the
+    summary and the spill log cover all of them."""
+    from _cli import run_cli
+
+    import spill_hls.loop
+    from spill_hls.cli import simulate
+    from spill_hls.spill_log import read_log
+
+    code, whole, _ = run_cli(capsys, "simulate", "--spills", "7", "--controller", "builtin:pid", "--json")
+    assert code == 0
+    batches = []
+    real = spill_hls.loop.run_loop
+
+    def spy(controller, spills, model, *a, **k):
+        batches.append(len(spills.seeds))
+        return real(controller, spills, model, *a, **k)
+
+    monkeypatch.setattr(simulate, "CHUNK", 3, raising=False)
+    monkeypatch.setattr(spill_hls.loop, "run_loop", spy)
+    log = tmp_path / "s.h5"
+    code, chunked, _ = run_cli(
+        capsys, "simulate", "--spills", "7", "--controller", "builtin:pid", "--json", "--record", log
+    )
+    assert code == 0 and batches and max(batches) <= 3 and sum(batches) == 7
+    a, b = json.loads(whole), json.loads(chunked)
+    assert a["sdf_mean"] == pytest.approx(b["sdf_mean"], abs=1e-5)
+    assert (a["sdf_min"], a["sdf_max"]) == pytest.approx((b["sdf_min"], b["sdf_max"]), abs=1e-5)
+    assert len(read_log(log).spills) == 7

@@ -11,6 +11,9 @@ from pathlib import Path
 from spill_hls.errors import SpillHlsError
 
 CONTROLLERS = ("none", "oracle")
+#: Spills run at once: --spills beyond it run in chunks, so memory stays that of CHUNK spills
+#: (about 1 GB for the largest controller) up to the 100,000 allowed (M15: 97 GB projected).
+CHUNK = 1000
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -94,9 +97,6 @@ def run(args: argparse.Namespace) -> int:
 
     dtype = getattr(torch, args.dtype)
     t0 = time.perf_counter()
-    seeds = range(args.seed, args.seed + args.spills)
-    spills = SpillBatch.draw(seeds, args.plant_config, device=args.device, dtype=dtype)
-    model = SpillModel.for_spills(spills)
     controller: Controller
     assumed = args.plant_config  # what the controller knows of the machine
     if args.controller in CONTROLLERS:
@@ -109,21 +109,41 @@ def run(args: argparse.Namespace) -> int:
         # machine it was built for, whatever the spills are
         controller = lift_strict(load_model_with_payload(args.controller)[0])
         assumed = assumed_machine(controller)
-    with torch.no_grad():
-        result = run_loop(controller, spills, model)
-        raw = run_loop(OpenLoop(), spills, model) if args.plot and args.controller != "none" else result
-    mean, std = summarize(result.sdf)
-    if args.record:
-        from spill_hls.spill_log import spills_from_loop, write_spills
+    sdfs = []
+    for start in range(0, args.spills, CHUNK):
+        seeds = range(args.seed + start, args.seed + min(start + CHUNK, args.spills))
+        spills = SpillBatch.draw(seeds, args.plant_config, device=args.device, dtype=dtype)
+        model = SpillModel.for_spills(spills)
+        with torch.no_grad():
+            result = run_loop(controller, spills, model)
+        sdfs.append(result.sdf)
+        if start == 0:
+            first, first_model = result, model
+            if args.plot and args.controller != "none":
+                with torch.no_grad():
+                    first_raw = run_loop(OpenLoop(), spills, model)
+            else:
+                first_raw = result
+        if args.record:
+            from spill_hls.spill_log import spills_from_loop, write_spills
 
-        logged = spills_from_loop(result, seeds, args.controller, assumed, args.controller == "none")
-        write_spills(args.record, logged, append=args.append, force=args.force)
+            logged = spills_from_loop(result, seeds, args.controller, assumed, args.controller == "none")
+            write_spills(
+                args.record, logged, append=args.append or start > 0, force=args.force and start == 0
+            )
+        del result, spills, model
+    sdf = torch.cat(sdfs)
+    mean, std = summarize(sdf)
     seconds = time.perf_counter() - t0
     if args.plot:
         from spill_hls.figure_spill import plot_spill
 
         plot_spill(
-            raw, result, model, args.plot, title=f"spill seed {args.seed}, controller {args.controller}"
+            first_raw,
+            first,
+            first_model,
+            args.plot,
+            title=f"spill seed {args.seed}, controller {args.controller}",
         )
     if args.json:
         print(
@@ -134,8 +154,8 @@ def run(args: argparse.Namespace) -> int:
                     "controller": args.controller,
                     "sdf_mean": round(mean, 6),
                     "sdf_std": round(std, 6),
-                    "sdf_min": round(float(result.sdf.min()), 6),
-                    "sdf_max": round(float(result.sdf.max()), 6),
+                    "sdf_min": round(float(sdf.min()), 6),
+                    "sdf_max": round(float(sdf.max()), 6),
                     "device": args.device,
                     "dtype": args.dtype,
                     "seconds": round(seconds, 3),
@@ -150,7 +170,7 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"{args.spills} spills (seeds {args.seed}..{args.seed + args.spills - 1}), "
             f"{label}: SDF {mean:.3f} +- {std:.3f} "
-            f"(min {float(result.sdf.min()):.3f}, max {float(result.sdf.max()):.3f}; "
+            f"(min {float(sdf.min()):.3f}, max {float(sdf.max()):.3f}; "
             f"{seconds:.2f} s on {args.device}, {args.dtype})"
         )
         if args.plot:
