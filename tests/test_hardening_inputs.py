@@ -175,3 +175,35 @@ def test_m15_simulate_runs_large_spill_counts_in_chunks(capsys, monkeypatch, tmp
     assert a["sdf_mean"] == pytest.approx(b["sdf_mean"], abs=1e-5)
     assert (a["sdf_min"], a["sdf_max"]) == pytest.approx((b["sdf_min"], b["sdf_max"]), abs=1e-5)
     assert len(read_log(log).spills) == 7
+
+
+def _nan_head(tmp_path: Path) -> Path:
+    """gru16 with finite head weights that overflow float32: its actions are NaN."""
+    p = _builtin("gru16")
+    p["state_dict"]["head.weight"] = torch.tensor([[3e38 if i % 2 == 0 else -3e38 for i in range(16)]])
+    return _saved(tmp_path, p, "nanhead.pt")
+
+
+def test_m14_evaluate_refuses_nan_actions(capsys, tmp_path):
+    """M14: `evaluate --json` printed `"sdf_mean": NaN` (not JSON) with rc 0."""
+    line = one_error_line(capsys, "evaluate", _nan_head(tmp_path), "--spills", "3", "--json")
+    assert "not finite" in line
+
+
+def test_m14_verify_fails_nan_actions(capsys, tmp_path):
+    """M14: verify of a design whose float model's actions are NaN was a traceback (report JSON
+    with NaN), and verify_project's failures were empty (NaN > tolerance is False)."""
+    from _cli import run_cli
+
+    from spill_hls.verify.check import verify_project
+
+    proj = tmp_path / "nh"
+    code, _, err = run_cli(capsys, "convert", _nan_head(tmp_path), "-o", proj)
+    assert code == 0, err
+    failures = verify_project(proj, 3, csim_spills=0).failures
+    assert any("not finite" in f for f in failures), failures
+    code, out, err = run_cli(capsys, "verify", proj, "--spills", "3", "--csim-spills", "0", "--json")
+    assert code == 1, err[-2000:]
+    doc = json.loads(out)
+    assert doc["passed"] is False and doc["sdf_float_mean"] is None
+    assert json.loads((proj / "verify_report.json").read_text())["passed"] is False

@@ -36,6 +36,8 @@ def run(args: argparse.Namespace) -> int:
     from spill_hls.sim.plant import parse_plant
 
     plant = parse_plant(args.plant) if args.plant is not None else None
+    import torch
+
     from spill_hls.artifact import load_model_with_payload
     from spill_hls.controllers.observer import lift_strict
     from spill_hls.training.common import resolve_device, tune_threads
@@ -46,6 +48,12 @@ def run(args: argparse.Namespace) -> int:
         lift_strict(controller)
     tune_threads()
     result = evaluate(controller, args.spills, plant, device=resolve_device(args.device))
+    bad = int((~torch.isfinite(result.sdf)).sum())
+    if bad:  # finite weights can still overflow float32: no SDF, and no NaN in --json (M14)
+        raise SpillHlsError(
+            f"{args.model}: its actions are not finite (NaN or infinite) on {bad} of {args.spills} "
+            "spills; the model's arithmetic overflows float32"
+        )
     summary = dict(
         result.summary(), model=str(args.model), kind=payload["kind"], parameters=controller.parameter_count()
     )
@@ -62,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
         )
         summary["plot"] = str(args.plot)
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(json.dumps(summary, indent=2, allow_nan=False))
         return 0
     print(controller.summary())
     print(

@@ -56,7 +56,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from spill_hls.verify.check import verify_project
-    from spill_hls.verify.report import summary_lines, write_report
+    from spill_hls.verify.report import json_safe, summary_lines, write_report
 
     if not 1 <= args.spills <= 1000:
         raise SpillHlsError(f"--spills must be in [1, 1000] (the evaluation set), got {args.spills}")
@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     )
     files = write_report(result)
     if args.json:
-        sys.stdout.write(json.dumps(result.summary(), indent=1, allow_nan=False) + "\n")
+        sys.stdout.write(json.dumps(json_safe(result.summary()), indent=1, allow_nan=False) + "\n")
     else:
         sys.stdout.write("\n".join(summary_lines(result)) + "\n")
         sys.stdout.write(f"  report: {files[0]}\n")

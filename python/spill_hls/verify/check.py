@@ -61,6 +61,12 @@ class VerifyResult:
     @property
     def failures(self) -> list[str]:
         out = []
+        bad_float, bad_fixed = (int((~np.isfinite(v)).sum()) for v in (self.sdf_float, self.sdf_fixed))
+        if bad_float or bad_fixed:  # NaN compares false with the tolerance: it must fail here (M14)
+            out.append(
+                f"SDF not finite (NaN or infinite actions) on {bad_float} spills of the float model "
+                f"and {bad_fixed} of the fixed design"
+            )
         if self.bit is not None and not self.bit.bit_exact:
             out.append(self.bit.summary())
         loss = float(self.sdf_loss.mean())

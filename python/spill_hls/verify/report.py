@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -146,6 +147,17 @@ def _plots(r: VerifyResult, root: Path) -> None:
     plt.close(fig)
 
 
+def json_safe(o: Any) -> Any:
+    """`o` with every non-finite float as null: JSON has no NaN (M14)."""
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, dict):
+        return {k: json_safe(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [json_safe(v) for v in o]
+    return o
+
+
 def write_report(r: VerifyResult, root: str | Path | None = None) -> list[Path]:
     """Write the report files into the project folder (or `root`); returns their paths."""
     root = Path(root or r.project)
@@ -153,7 +165,8 @@ def write_report(r: VerifyResult, root: str | Path | None = None) -> list[Path]:
     summary["sdf_float_per_spill"] = r.sdf_float.tolist()
     summary["sdf_fixed_per_spill"] = r.sdf_fixed.tolist()
     # Through a temporary file and a rename: never through a symbolic link planted in the folder.
-    write_text_atomic(root / "verify_report.json", json.dumps(summary, indent=1, allow_nan=False) + "\n")
+    text = json.dumps(json_safe(summary), indent=1, allow_nan=False)
+    write_text_atomic(root / "verify_report.json", text + "\n")
     write_text_atomic(root / "verify_report.md", _markdown(r))
     _plots(r, root)
     return [root / f for f in FILES]
