@@ -207,3 +207,73 @@ def test_m14_verify_fails_nan_actions(capsys, tmp_path):
     doc = json.loads(out)
     assert doc["passed"] is False and doc["sdf_float_mean"] is None
     assert json.loads((proj / "verify_report.json").read_text())["passed"] is False
+
+
+# ----- YAML configurations
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        (
+            "Model:\n  Precision: ap_fixed<24,8,AP_RND,AP_SAT>\nModel:\n  ReuseFactor: 4\n",
+            "'Model', at line 3",
+        ),
+        (
+            "Model:\n  Precision: ap_fixed<24,8,AP_RND,AP_SAT>\n  Precision: ap_fixed<8,4>\n",
+            "'Precision', at line 3",
+        ),
+        ("LayerName:\n  gru:\n    ReuseFactor: 2\n    ReuseFactor: 4\n", "'ReuseFactor', at line 4"),
+    ],
+)
+def test_m13_duplicate_yaml_keys_refused_with_line(capsys, tmp_path, text, needle):
+    """M13: a repeated key was taken silently (the last one won: a whole precision block vanished)."""
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(text)
+    line = one_error_line(capsys, "convert", "builtin:pid", "--config", cfg, "-o", tmp_path / "p")
+    assert "duplicate key" in line and needle in line
+    assert not (tmp_path / "p").exists()
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "ClockPeriod: 4:10\n",  # base 60: 250 ns
+        "Model:\n  ReuseFactor: 010\n",  # octal: 8
+        "Model:\n  ReuseFactor: 0x10\n",
+        "Model:\n  ReuseFactor: 0b11\n",
+        "Model:\n  ReuseFactor: 1_000\n",
+        "ClockPeriod: 1_0.5\n",
+    ],
+)
+def test_l5_yaml11_number_coercions_refused(tmp_path, text):
+    """L5: YAML 1.1 read 4:10 as 250, 010 as 8, 0x10 as 16, 0b11 as 3 and 1_000 as 1000."""
+    from spill_hls.convert.yaml_input import read_yaml
+
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(text)
+    with pytest.raises(SpillHlsError, match="not plain decimal .* at line"):
+        read_yaml(cfg)
+
+
+@pytest.mark.parametrize(
+    "text", ["Model: 0\n", "Model: false\n", "Model: []\n", "LayerName: 0\n", "Model:\n  Tables: 0\n"]
+)
+def test_l5_falsy_sections_are_not_mappings(tmp_path, text):
+    """L5: `Model: 0`, `false`, `[]` and `LayerName: 0` were read as empty sections."""
+    from spill_hls.convert.precision import config_from_dict
+    from spill_hls.convert.yaml_input import read_yaml
+
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(text)
+    with pytest.raises(SpillHlsError, match="must be a mapping"):
+        config_from_dict(read_yaml(cfg))
+
+
+def test_l5_plain_numbers_and_empty_sections_still_read(tmp_path):
+    """L5's fix keeps decimal numbers, signs, exponents and `Model:` left empty."""
+    from spill_hls.convert.precision import config_from_dict
+    from spill_hls.convert.yaml_input import read_yaml
+
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("Model:\n  ReuseFactor: +4\nClockPeriod: 2.5e+0\nLayerName:\n")
+    c = config_from_dict(read_yaml(cfg))
+    assert (c.reuse_factor, c.clock_period_ns, c.layers) == (4, 2.5, {})

@@ -217,6 +217,13 @@ def _precisions(v: Any, where: str, allowed: tuple[str, ...]) -> dict[str, str]:
     return out
 
 
+def _section(d: dict[Any, Any], key: str, prefix: str = "") -> dict[Any, Any]:
+    """The mapping under `key` ({} when absent or empty, `Key:` alone); `Key: 0`, `false` or `[]`
+    were read as empty (L5) and are refused as not a mapping."""
+    v = d.get(key)
+    return {} if v is None else _mapping(v, prefix + key)
+
+
 def config_from_dict(d: Any, where: str = "config") -> HLSConfig:
     """Validate an hls4ml-shaped mapping into an HLSConfig."""
     cfg = HLSConfig()
@@ -224,7 +231,7 @@ def config_from_dict(d: Any, where: str = "config") -> HLSConfig:
         return cfg
     d = _mapping(d, where)
     _keys(d, _TOP_KEYS, "top level")
-    model = _mapping(d.get("Model", {}) or {}, "Model")
+    model = _section(d, "Model")
     _keys(model, _MODEL_KEYS, "Model")
     if "Precision" in model:
         cfg.model = _precisions(model["Precision"], "Model.Precision", CLASSES)
@@ -234,7 +241,7 @@ def config_from_dict(d: Any, where: str = "config") -> HLSConfig:
         cfg.latency_target_us = _latency_target(model["LatencyTargetUs"], "Model.LatencyTargetUs")
     if "RecurrentReuseFactor" in model:
         cfg.recurrent_reuse_factor = _posint(model["RecurrentReuseFactor"], "Model.RecurrentReuseFactor")
-    for fn, td in _mapping(model.get("Tables", {}) or {}, "Model.Tables").items():
+    for fn, td in _section(model, "Tables", "Model.").items():
         if fn not in DEFAULT_TABLES:
             raise SpillHlsError(f"config: Model.Tables: unknown table {shown(fn)} (known: sigmoid, tanh)")
         td = _mapping(td, f"Model.Tables.{fn}")
@@ -250,7 +257,7 @@ def config_from_dict(d: Any, where: str = "config") -> HLSConfig:
                     f"config: Model.Tables.{fn}.Indexing must be one of {', '.join(INDEXING)}"
                 )
             t.indexing = td["Indexing"]
-    for name, ld in _mapping(d.get("LayerName", {}) or {}, "LayerName").items():
+    for name, ld in _section(d, "LayerName").items():
         ld = _mapping(ld, f"LayerName.{name}")
         _keys(ld, _LAYER_KEYS, f"LayerName.{name}")
         lc = LayerConfig()
