@@ -277,3 +277,33 @@ def test_l5_plain_numbers_and_empty_sections_still_read(tmp_path):
     cfg.write_text("Model:\n  ReuseFactor: +4\nClockPeriod: 2.5e+0\nLayerName:\n")
     c = config_from_dict(read_yaml(cfg))
     assert (c.reuse_factor, c.clock_period_ns, c.layers) == (4, 2.5, {})
+
+
+# ----- train arguments
+def test_l16_hypotheses_repeated_field_refused(capsys, tmp_path):
+    """L16: `--hypotheses "latency=0 latency=1"` saved latency [1] (the last one won)."""
+    out = tmp_path / "a.pt"
+    line = one_error_line(
+        capsys, "train", "observer", "--hypotheses", "latency=0 latency=1", "--rounds", "0",
+        "--train-spills", "2", "-o", out,
+    )  # fmt: skip
+    assert "'latency' given twice" in line and not out.exists()
+
+
+def test_l1_randomize_invalid_machine_refused_before_training(capsys, tmp_path):
+    """L1: `--randomize 'latency=0|1'` was a ValueError traceback once training built the machines."""
+    t0 = time.perf_counter()
+    line = one_error_line(
+        capsys, "train", "gru", "--randomize", "latency=0|1", "--train-spills", "8", "--steps", "1",
+        "-o", tmp_path / "b.pt",
+    )  # fmt: skip
+    assert "--randomize" in line and "latency" in line and time.perf_counter() - t0 < 10
+
+
+@pytest.mark.parametrize("lr", ["1e300", "11"])
+def test_l2_train_lr_bounded(capsys, tmp_path, lr):
+    """L2: `train gru --lr 1e300` was a RuntimeError traceback after the first Adam step."""
+    line = one_error_line(
+        capsys, "train", "gru", "--lr", lr, "--train-spills", "2", "--steps", "1", "-o", tmp_path / "x.pt"
+    )
+    assert "--lr must be in (0, 10]" in line

@@ -18,6 +18,8 @@ if TYPE_CHECKING:
 MAX_ROUNDS = 40
 #: The most passes of the observer's coordinate search (ObserverTuneConfig's limit).
 MAX_SEARCH_ROUNDS = 20
+#: The largest --lr: Adam's state overflows float32 far below 1e300 (L2: a traceback after a step).
+MAX_LR = 10.0
 METHODS = ("pid-grid", "pid-gd", "gru", "tcn", "lru", "observer", "observer-gru")
 
 
@@ -349,8 +351,8 @@ def _check(args: argparse.Namespace) -> None:
     high = MAX_SEARCH_ROUNDS if args.method == "observer" else MAX_ROUNDS
     if args.rounds is not None and not low <= args.rounds <= high:
         raise SpillHlsError(f"--rounds must be in [{low}, {high}], got {args.rounds}")
-    if args.lr is not None and not 0 < args.lr < math.inf:
-        raise SpillHlsError(f"--lr must be finite and > 0, got {args.lr:g}")
+    if args.lr is not None and not 0 < args.lr <= MAX_LR:
+        raise SpillHlsError(f"--lr must be in (0, {MAX_LR:g}], got {args.lr:g}")
     if args.truncate is not None:
         if args.truncate < 1:
             raise SpillHlsError(f"--truncate must be >= 1 cycles, got {args.truncate}")
@@ -380,11 +382,13 @@ def _check(args: argparse.Namespace) -> None:
 
 
 def _spec_items(spec: str, flag: str) -> list[tuple[str, str]]:
-    items = []
+    items: list[tuple[str, str]] = []
     for token in spec.replace(";", " ").split():
         name, eq, value = token.partition("=")
         if not eq or not name or not value:
-            raise SpillHlsError(f"{flag}: expected FIELD=VALUES, got {token!r}")
+            raise SpillHlsError(f"{flag}: expected FIELD=VALUES, got {token[:40]!r}")
+        if any(name == seen for seen, _ in items):  # the last one silently won (L16)
+            raise SpillHlsError(f"{flag}: field {name[:40]!r} given twice; list its values once (A,B,...)")
         items.append((name, value))
     if not items:
         raise SpillHlsError(f"{flag}: empty specification")
@@ -451,6 +455,7 @@ def _line_grid(value: str) -> tuple[float, ...]:
 
 def parse_randomize(spec: str | None, machines: int, train_spills: int):  # -> Randomization
     """--randomize 'latency=2|3 slow_fraction=0.7:1.3'."""
+    from spill_hls.sim import SpillConfig
     from spill_hls.training.observer_tune import Randomization
 
     if spec is None:
@@ -473,9 +478,13 @@ def parse_randomize(spec: str | None, machines: int, train_spills: int):  # -> R
     if machines > train_spills:
         raise SpillHlsError(f"--machines {machines} is more than --train-spills {train_spills}")
     try:
-        return Randomization(factors=tuple(factors), choices=tuple(choices), configs=machines, line=line)
+        randomization = Randomization(
+            factors=tuple(factors), choices=tuple(choices), configs=machines, line=line
+        )
+        randomization.check(SpillConfig())  # every machine it can draw (L1: latency=0 at training time)
     except ValueError as exc:
         raise SpillHlsError(f"--randomize: {exc}") from None
+    return randomization
 
 
 def _check_models(args: argparse.Namespace) -> None:

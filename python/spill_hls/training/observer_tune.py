@@ -94,6 +94,17 @@ class Randomization:
     def empty(self) -> bool:
         return not self.factors and not self.choices and self.line is None
 
+    def check(self, nominal: SpillConfig) -> None:
+        """Raise ValueError unless every machine `draw` can make from `nominal` is a valid
+        SpillConfig: each choice, and both ends of each factor's range, on its own."""
+        for name, (lo, hi) in self.factors:
+            for f in (lo, hi):
+                _set(nominal, name, getattr(nominal, name) * f)
+        for name, values in self.choices:
+            for v in values:
+                _set(nominal, name, v)
+        self.draw(nominal)
+
     def draw(self, nominal: SpillConfig) -> list[SpillConfig]:
         """The `configs` machines (valid SpillConfigs), the same for the same seed."""
         rng = np.random.default_rng(self.seed)
