@@ -307,3 +307,24 @@ def test_l2_train_lr_bounded(capsys, tmp_path, lr):
         capsys, "train", "gru", "--lr", lr, "--train-spills", "2", "--steps", "1", "-o", tmp_path / "x.pt"
     )
     assert "--lr must be in (0, 10]" in line
+
+
+# ----- environment
+def test_l4_thread_variables_parsed_and_clamped(capsys, monkeypatch, tmp_path):
+    """L4: SPILL_HLS_THREADS=abc was a ValueError traceback, =100000 a segfault (libgomp), and
+    SPILL_HLS_KERNEL_THREADS=-3x a traceback: now one line, or clamped to the CPUs available."""
+    from spill_hls.training.common import available_cpus, kernel_threads, tune_threads
+
+    monkeypatch.setenv("SPILL_HLS_THREADS", "abc")
+    line = one_error_line(capsys, "train", "pid-grid", "--train-spills", "2", "-o", tmp_path / "a.pt")
+    assert "SPILL_HLS_THREADS" in line and "'abc'" in line
+    try:
+        monkeypatch.setenv("SPILL_HLS_THREADS", "100000")
+        assert tune_threads() <= available_cpus()
+    finally:
+        torch.set_num_threads(1)
+    monkeypatch.setenv("SPILL_HLS_KERNEL_THREADS", "-3x")
+    with pytest.raises(SpillHlsError, match="SPILL_HLS_KERNEL_THREADS"):
+        kernel_threads()
+    monkeypatch.setenv("SPILL_HLS_KERNEL_THREADS", "100000")
+    assert kernel_threads() == available_cpus()

@@ -43,25 +43,41 @@ def resolve_device(name: str | None) -> torch.device:
     return torch.device(name)
 
 
+def available_cpus() -> int:
+    """The CPUs this process may use."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def env_threads(name: str) -> int | None:
+    """A thread count from the environment variable `name` (None if unset or empty): a positive
+    integer, clamped to the CPUs available (L4: 'abc' was a traceback, 20000 a libgomp failure,
+    100000 a segfault)."""
+    text = os.environ.get(name, "").strip()
+    if not text:
+        return None
+    try:
+        n = int(text)
+    except ValueError:
+        raise SpillHlsError(f"{name} must be a whole number of threads, got {text[:40]!r}") from None
+    if n < 1:
+        raise SpillHlsError(f"{name} must be at least 1, got {n}")
+    return min(n, available_cpus())
+
+
 def tune_threads() -> int:
-    """Intra-op threads: SPILL_HLS_THREADS if set, else 1.
+    """Intra-op threads: SPILL_HLS_THREADS if set (at most the CPUs available), else 1.
 
     The loop is about a dozen small ops per cycle, so intra-op threading only adds
     synchronisation: measured on 2 shared cores, a GRU16 Adam step at batch 32 took 0.65 s
     with 1 thread and 9 s with 2 (bench/bench_training.py). Set the variable to override.
     """
-    n = os.environ.get("SPILL_HLS_THREADS")
-    torch.set_num_threads(max(1, int(n)) if n else 1)
+    torch.set_num_threads(env_threads("SPILL_HLS_THREADS") or 1)
     return torch.get_num_threads()
 
 
 def kernel_threads() -> int:
-    """Threads of the C++ training kernels: SPILL_HLS_KERNEL_THREADS if set, else the CPUs this
-    process may use (at most 8). Unlike the loop's small ops, they split whole sequences between
-    threads, so a second core nearly halves a teacher-forced step (bench/results/training_speed.md).
+    """Threads of the C++ training kernels: SPILL_HLS_KERNEL_THREADS if set (at most the CPUs
+    available), else the CPUs this process may use (at most 8). Unlike the loop's small ops, they
+    split whole sequences between threads, so a second core nearly halves a teacher-forced step (bench/results/training_speed.md).
     """
-    n = os.environ.get("SPILL_HLS_KERNEL_THREADS")
-    if n:
-        return max(1, int(n))
-    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-    return max(1, min(8, cpus))
+    return env_threads("SPILL_HLS_KERNEL_THREADS") or max(1, min(8, available_cpus()))
