@@ -78,6 +78,7 @@ def tune_threads() -> int:
 def kernel_threads() -> int:
     """Threads of the C++ training kernels: SPILL_HLS_KERNEL_THREADS if set (at most the CPUs
     available), else the CPUs this process may use (at most 8). Unlike the loop's small ops, they
-    split whole sequences between threads, so a second core nearly halves a teacher-forced step (bench/results/training_speed.md).
+    split whole sequences between threads, so a second core nearly halves a teacher-forced step
+    (bench/results/training_speed.md).
     """
     return env_threads("SPILL_HLS_KERNEL_THREADS") or max(1, min(8, available_cpus()))
