@@ -313,11 +313,11 @@ def test_l2_train_lr_bounded(capsys, tmp_path, lr):
 def test_l4_thread_variables_parsed_and_clamped(capsys, monkeypatch, tmp_path):
     """L4: SPILL_HLS_THREADS=abc was a ValueError traceback, =100000 a segfault (libgomp), and
     SPILL_HLS_KERNEL_THREADS=-3x a traceback: now one line, or clamped to the CPUs available."""
-    from spill_hls.training.common import available_cpus, kernel_threads, tune_threads
-
     monkeypatch.setenv("SPILL_HLS_THREADS", "abc")
     line = one_error_line(capsys, "train", "pid-grid", "--train-spills", "2", "-o", tmp_path / "a.pt")
     assert "SPILL_HLS_THREADS" in line and "'abc'" in line
+    from spill_hls.training.common import available_cpus, kernel_threads, tune_threads
+
     try:
         monkeypatch.setenv("SPILL_HLS_THREADS", "100000")
         assert tune_threads() <= available_cpus()
