@@ -328,3 +328,26 @@ def test_l4_thread_variables_parsed_and_clamped(capsys, monkeypatch, tmp_path):
         kernel_threads()
     monkeypatch.setenv("SPILL_HLS_KERNEL_THREADS", "100000")
     assert kernel_threads() == available_cpus()
+
+
+# ----- parts
+@pytest.mark.parametrize(
+    "part", ["xcu50-fsvh2104-2-e-garbage", "xcu50", "xcvu9p-flga2104-1-e", "xczu9eg-ffvb1156-2-e;x"]
+)
+def test_l6_part_is_a_known_full_part_number(capsys, tmp_path, part):
+    """L6: `--part` matched by prefix: any suffix went into build_prj.tcl and was estimated as
+    another part (`xcu50` alone, a -1 speed grade as -2)."""
+    line = one_error_line(capsys, "convert", "builtin:pid", "--part", part, "-o", tmp_path / "p")
+    assert "part" in line and not (tmp_path / "p").exists()
+
+
+def test_l6_part_written_as_the_vendor_spells_it(capsys, tmp_path):
+    """L6: a known part in another case is accepted and written in its canonical spelling."""
+    from _cli import run_cli
+
+    code, _, err = run_cli(
+        capsys, "convert", "builtin:pid", "--part", "XCVU9P-FLGA2104-2L-E", "-o", tmp_path / "p"
+    )
+    assert code == 0, err
+    assert "set part {xcvu9p-flga2104-2L-e}" in (tmp_path / "p" / "build_prj.tcl").read_text()
+    assert load_ir(tmp_path / "p").target.part == "xcvu9p-flga2104-2L-e"

@@ -185,9 +185,11 @@ def test_m1_the_budget_is_the_loops_tick(capsys, projects, tmp_path):
     ir = load_ir(projects["pid"])
     forged = replace(ir, target=replace(ir.target, tick_us=1e300))  # past the loader's check
     assert estimate(forged).budget_us == 100.0
-    p = _edit_ir(projects["pid"], tmp_path / "part", lambda d: d["target"].update(part="xcvu9p-flga2104-2-e"))
+    p = _edit_ir(
+        projects["pid"], tmp_path / "part", lambda d: d["target"].update(part="xcvu9p-flga2104-2L-e")
+    )
     line = one_error_line(capsys, "verify", p, "--spills", "2")
-    assert "target.part is 'xcvu9p-flga2104-2-e', converting the model gives 'xcu50-fsvh2104-2-e'" in line
+    assert "target.part is 'xcvu9p-flga2104-2L-e', converting the model gives 'xcu50-fsvh2104-2-e'" in line
 
 
 @needs_csim
@@ -206,7 +208,7 @@ def test_m12_a_failed_configure_does_not_stick(capsys, projects, tmp_path, monke
 def test_m1_the_synthesis_target_is_the_one_verified(capsys, projects, tmp_path):
     """M1: with ir.json's target part (and its recorded configuration) swapped, verify estimated
     resources on a part other than the one build_prj.tcl synthesises for."""
-    part = "xcvu9p-flga2104-2-e"
+    part = "xcvu9p-flga2104-2L-e"
 
     def swap(d):
         d["target"]["part"] = part

@@ -9,7 +9,7 @@ from spill_hls.convert.frontend import build_ir, load_for_convert
 from spill_hls.convert.precision import HLSConfig, load_config
 from spill_hls.convert.rules import DEFAULT_PARTS
 from spill_hls.errors import SpillHlsError
-from spill_hls.estimate.parts import checked_part_name, lookup_part
+from spill_hls.estimate.parts import lookup_part
 from spill_hls.hls.destination import check_destination
 from spill_hls.hls.project import write_project
 from spill_hls.ir import IR
@@ -46,7 +46,7 @@ def check_target(config: HLSConfig) -> None:
             f"{'an Intel' if vendor == 'intel' else 'an AMD/Xilinx'} part "
             f"(default {DEFAULT_PARTS[config.backend]})"
         )
-    config.part = checked_part_name(config.part_name)
+    config.part = part.name  # the vendor's spelling, whatever the case given
 
 
 def convert(model: str | Path, out: str | Path, config: HLSConfig | None = None, force: bool = False) -> IR:

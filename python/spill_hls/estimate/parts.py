@@ -185,11 +185,13 @@ def checked_part_name(name: object) -> str:
 
 
 def lookup_part(name: str) -> Part:
-    """The part whose device name `name` starts with (case-insensitive); one-line refusal otherwise."""
+    """The part whose full part number is `name` (case-insensitive); one-line refusal otherwise.
+    A prefix match took any suffix (L6: `xcu50-...-2-e-garbage` went into the Tcl, estimated as
+    xcu50, and a -1 speed grade as -2): the name a project is built for is a known one, written
+    as the vendor spells it (`Part.name`)."""
     key = checked_part_name(name).lower()
-    # longest prefix first, so that e.g. xcu250 never matches a shorter device name
-    for p in sorted(PARTS, key=lambda p: -len(p.prefix)):
-        if key.startswith(p.prefix):
+    for p in PARTS:
+        if key == p.name.lower():
             return p
     known = ", ".join(p.name for p in PARTS)
-    raise SpillHlsError(f"unknown part {name!r} for the resource estimate (known: {known})")
+    raise SpillHlsError(f"unknown part {reprlib.repr(name)} for the resource estimate (known: {known})")
