@@ -351,3 +351,29 @@ def test_l6_part_written_as_the_vendor_spells_it(capsys, tmp_path):
     assert code == 0, err
     assert "set part {xcvu9p-flga2104-2L-e}" in (tmp_path / "p" / "build_prj.tcl").read_text()
     assert load_ir(tmp_path / "p").target.part == "xcvu9p-flga2104-2L-e"
+
+
+# ----- messages
+def test_l8_error_lines_do_not_echo_unbounded_input(capsys, tmp_path):
+    """L8: a 900 KB precision in a YAML config gave a 900,112-byte error line, a 70 KB mode list
+    70,061 characters, and a reference spill at 1e300 ms a 300-digit bin count."""
+    from spill_hls.ir.precision import Precision
+    from spill_hls.sim.reference import load_reference
+
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("Model:\n  Precision: ap_fixed<16," + "6" * 900_000 + ">\n")
+    line = one_error_line(capsys, "convert", "builtin:pid", "--config", cfg, "-o", tmp_path / "p")
+    assert len(line) < 400, len(line)
+    for text in (
+        "ap_fixed<16,6," + "AP_RND" * 12_000 + ">",
+        "x" * 100_000,
+        "ap_fixed<16,6,AP_RND,AP_SAT," + "9" * 10**4 + ">",
+    ):
+        with pytest.raises(SpillHlsError) as e:
+            Precision.parse(text)
+        assert len(str(e.value)) < 400, len(str(e.value))
+    ref = tmp_path / "ref.txt"
+    ref.write_text("0 1\n1e300 2\n")
+    with pytest.raises(ValueError) as e:
+        load_reference(ref)
+    assert len(str(e.value)) < 200 + len(str(ref)) and "bins" in str(e.value)

@@ -44,6 +44,13 @@ class FixedFormatError(SpillHlsError, ValueError):
     """A fixed-point format string that is malformed or unsupported."""
 
 
+def _shown(text: str, limit: int = 60) -> str:
+    """`text` quoted for a message, cut at `limit` characters (L8: a 900 KB precision string made
+    a 900 KB error line)."""
+    text = str(text)
+    return repr(text) if len(text) <= limit else f"{text[:limit]!r}... ({len(text)} characters)"
+
+
 @dataclass(frozen=True)
 class Format:
     """An ap_fixed / ap_ufixed format (value = raw * 2**-(W - I), then modes q, o and n), or an
@@ -60,18 +67,18 @@ class Format:
     def __post_init__(self) -> None:
         if self.family == "ac":
             if self.q not in AC_Q_MODES:
-                raise FixedFormatError(f"unknown ac_fixed quantisation mode {self.q!r}")
+                raise FixedFormatError(f"unknown ac_fixed quantisation mode {_shown(self.q, 20)}")
             if self.o not in AC_O_MODES:
-                raise FixedFormatError(f"unknown ac_fixed overflow mode {self.o!r}")
+                raise FixedFormatError(f"unknown ac_fixed overflow mode {_shown(self.o, 20)}")
             if self.n != 0:
                 raise FixedFormatError("ac_fixed has no saturation-bits parameter N")
         elif self.family != "ap":
-            raise FixedFormatError(f"unknown type family {self.family!r} (ap or ac)")
+            raise FixedFormatError(f"unknown type family {_shown(self.family, 20)} (ap or ac)")
         else:
             if self.q not in Q_MODES:
-                raise FixedFormatError(f"unknown quantisation mode {self.q!r}")
+                raise FixedFormatError(f"unknown quantisation mode {_shown(self.q, 20)}")
             if self.o not in O_MODES:
-                raise FixedFormatError(f"unknown overflow mode {self.o!r}")
+                raise FixedFormatError(f"unknown overflow mode {_shown(self.o, 20)}")
         why = _fx.format_error(self.spec)
         if why is not None:
             raise FixedFormatError(f"{self}: {why}")
@@ -141,18 +148,18 @@ def _parse(text: str) -> Format:
     m = _TYPE.match(text)
     if not m:
         raise FixedFormatError(
-            f"not a fixed-point type: {text!r} (expected e.g. 'ap_fixed<16,6,AP_RND,AP_SAT>')"
+            f"not a fixed-point type: {_shown(text)} (expected e.g. 'ap_fixed<16,6,AP_RND,AP_SAT>')"
         )
     kind, params = m.group(1), [p.strip() for p in m.group(2).split(",")]
     if kind in ("ac_fixed", "ac_int"):
         return _parse_ac(text, kind, params)
     if kind in ("ap_int", "ap_uint"):
         if len(params) != 1:
-            raise FixedFormatError(f"{text!r}: {kind} takes one integer parameter, the width")
+            raise FixedFormatError(f"{_shown(text)}: {kind} takes one integer parameter, the width")
         w = _literal(text, "W", params[0])
         return _make(text, w, w, kind == "ap_int", "AP_TRN_ZERO", "AP_WRAP", 0)
     if not 2 <= len(params) <= 5:
-        raise FixedFormatError(f"{text!r}: {kind} takes 2 to 5 parameters, got {len(params)}")
+        raise FixedFormatError(f"{_shown(text)}: {kind} takes 2 to 5 parameters, got {len(params)}")
     w, i = (_literal(text, name, p) for name, p in zip(("W", "I"), params[:2], strict=True))
     q = params[2] if len(params) > 2 else "AP_TRN"
     o = params[3] if len(params) > 3 else "AP_WRAP"
@@ -168,7 +175,7 @@ def _parse_ac(text: str, kind: str, params: list[str]) -> Format:
     top = 2 if kind == "ac_int" else 5
     low = 1 if kind == "ac_int" else 2
     if not low <= len(params) <= top:
-        raise FixedFormatError(f"{text!r}: {kind} takes {low} to {top} parameters, got {len(params)}")
+        raise FixedFormatError(f"{_shown(text)}: {kind} takes {low} to {top} parameters, got {len(params)}")
     w = _literal(text, "W", params[0])
     if kind == "ac_int":
         signed = _bool(text, params[1]) if len(params) > 1 else True
@@ -185,12 +192,14 @@ def _check_modes(text: str, q: str, o: str, q_modes: Collection[str], o_modes: C
     """Refuse, in one line, a quantisation or overflow mode the family does not have."""
     for kind, mode, known in (("quantisation", q, q_modes), ("overflow", o, o_modes)):
         if mode not in known:
-            raise FixedFormatError(f"{text!r}: unknown {kind} mode {mode!r} (one of {', '.join(known)})")
+            raise FixedFormatError(
+                f"{_shown(text)}: unknown {kind} mode {_shown(mode, 20)} (one of {', '.join(known)})"
+            )
 
 
 def _bool(text: str, p: str) -> bool:
     if p not in _BOOLS:
-        raise FixedFormatError(f"{text[:60]!r}: the signedness S must be true or false, got {p[:20]!r}")
+        raise FixedFormatError(f"{_shown(text)}: the signedness S must be true or false, got {p[:20]!r}")
     return _BOOLS[p]
 
 
@@ -205,7 +214,7 @@ def _literal(text: str, name: str, p: str) -> int:
         why = "out of range"
     else:
         why = "ASCII decimal digits only"
-    raise FixedFormatError(f"{text[:60]!r}: {name} must be an integer literal, got {shown!r} ({why})")
+    raise FixedFormatError(f"{_shown(text)}: {name} must be an integer literal, got {shown!r} ({why})")
 
 
 def _make(text: str, w: int, i: int, signed: bool, q: str, o: str, n: int, family: str = "ap") -> Format:
@@ -215,7 +224,7 @@ def _make(text: str, w: int, i: int, signed: bool, q: str, o: str, n: int, famil
         spec = (w, i, signed, Q_MODES.index(q), O_MODES.index(o), n)
     why = _fx.format_error(spec)
     if why is not None:
-        raise FixedFormatError(f"{text!r}: {why}")
+        raise FixedFormatError(f"{_shown(text)}: {why}")
     return Format(w, i, signed, q, o, n, family)
 
 

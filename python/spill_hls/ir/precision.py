@@ -142,7 +142,7 @@ class Precision:
         """The precision of these fields, checked as a parsed one is; the modes may be spelled in
         either family (AP_RND or AC_RND) and are spelled in `family`'s."""
         if family not in FAMILIES:
-            raise SpillHlsError(f"unknown precision family {family!r} (ap or ac)")
+            raise SpillHlsError(f"unknown precision family {str(family)[:20]!r} (ap or ac)")
         q, o = (_mode(m, family) for m in (quant, overflow))
         try:
             return _checked(Format(width, integer, signed, q, o, 0, family), "")
@@ -174,7 +174,7 @@ def _mode(mode: str, family: str) -> str:
     """A quantisation or overflow mode spelled in `family` (AP_RND <-> AC_RND); refuses one it lacks."""
     want = f"{FAMILIES[family]}{mode[3:]}"
     if mode[:3] not in FAMILIES.values() or want not in _MODES[family]:
-        raise SpillHlsError(f"precision: {mode} has no counterpart in the {family}_fixed types")
+        raise SpillHlsError(f"precision: {mode[:20]!r} has no counterpart in the {family}_fixed types")
     return want
 
 

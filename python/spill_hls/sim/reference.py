@@ -35,9 +35,10 @@ def load_reference(path: str | Path, *, bin_s: float = 1e-4) -> np.ndarray:
         raise ValueError(f"{path}: expected two columns (time in ms, protons) on at least two lines")
     if not np.isfinite(data).all() or (data[:, 0] < 0).any() or (data[:, 1] < 0).any():
         raise ValueError(f"{path}: times and proton counts must be finite and non-negative")
-    bins = int(np.floor(data[:, 0].max() * 1e-3 / bin_s + 1e-9))
-    if not 2 <= bins <= 10**7:
-        raise ValueError(f"{path}: the spill spans {bins} bins of {bin_s:g} s; expected 2 to 10^7")
+    span = float(data[:, 0].max()) * 1e-3 / bin_s + 1e-9
+    if not 2 <= span < 10**7 + 1:  # checked before int(): 1e300 ms printed a 300-digit count (L8)
+        raise ValueError(f"{path}: the spill spans {span:.4g} bins of {bin_s:g} s; expected 2 to 10^7")
+    bins = int(np.floor(span))
     idx = np.floor(data[:, 0] * 1e-3 / bin_s + 1e-9).astype(np.int64)
     keep = (idx >= 0) & (idx < bins)
     out = np.bincount(idx[keep], weights=data[keep, 1], minlength=bins)[:bins]
