@@ -4,6 +4,7 @@ L1-L6, L8, L10, L16, L18): every test names its defect and failed before its fix
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
 
@@ -377,3 +378,41 @@ def test_l8_error_lines_do_not_echo_unbounded_input(capsys, tmp_path):
     with pytest.raises(ValueError) as e:
         load_reference(ref)
     assert len(str(e.value)) < 200 + len(str(ref)) and "bins" in str(e.value)
+
+
+# ----- the Python API with non-finite values
+def test_l10_envs_refuse_nan_actions():
+    """L10: `env.step([nan])` made every later observation, reward and info["sdf"] NaN (np.clip
+    keeps NaN); inf is still clipped (held)."""
+    import gymnasium as gym
+    import numpy as np
+
+    from spill_hls.envs.vector_env import SpillVectorEnv
+
+    env = gym.make("spill_hls/Spill-v0")
+    env.reset(seed=1)
+    with pytest.raises(ValueError, match="NaN"):
+        env.step(np.array([np.nan], dtype=np.float32))
+    obs, reward, *_ = env.step(np.array([np.inf], dtype=np.float32))
+    assert np.isfinite(obs).all() and np.isfinite(reward)
+    venv = SpillVectorEnv(num_envs=2)
+    venv.reset(seed=[1, 2])
+    with pytest.raises(ValueError, match="NaN"):
+        venv.step(np.array([0.0, np.nan]))
+
+
+@pytest.mark.parametrize("name", ["gru16", "tcn16", "observer"])
+def test_l10_one_nonfinite_sample_does_not_poison_a_torch_controller(name):
+    """L10: one inf (or NaN) sample made the action of gru16, tcn16 and the observers NaN for all
+    380 following ticks; the PID recovered after one."""
+    from spill_hls.artifact import load_model
+
+    c = load_model(f"builtin:{name}")
+    for bad in (float("inf"), float("nan"), float("-inf")):
+        with torch.no_grad():
+            c.reset_state(1, torch.device("cpu"), torch.float32)
+            actions = []
+            for t in range(60):
+                s = torch.full((1,), bad if t == 20 else 1.0)
+                actions.append(float(c.step(s)))
+        assert all(map(math.isfinite, actions[21:])), (name, bad, actions[21:25])

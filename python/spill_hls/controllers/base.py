@@ -25,6 +25,10 @@ class Controller(Protocol):
     def step(self, s: torch.Tensor) -> torch.Tensor: ...
 
 
+#: What an infinite intensity sample reads as (the error s - 1), far beyond any real spill's.
+ERROR_LIMIT = 1e6
+
+
 def limit_action(a: torch.Tensor, clip: float | None) -> torch.Tensor:
     """Clip to the action limit (if any) and the 80 A rail, as the hardware output stage does."""
     bound = RAIL_AMPS if clip is None else min(float(clip), RAIL_AMPS)
@@ -63,7 +67,11 @@ class TorchController(nn.Module):
         self.reset_state(int(spills.size), torch.device(device), dtype)
 
     def step(self, s: torch.Tensor) -> torch.Tensor:
-        return limit_action(self.step_error(s - 1.0), self.clip)
+        # A non-finite sample (a broken monitor) would make the recurrent state NaN for the rest
+        # of the spill (L10): NaN reads as no error, +-inf as a large finite one, as the FPGA's
+        # saturating input does.
+        e = torch.nan_to_num(s - 1.0, nan=0.0, posinf=ERROR_LIMIT, neginf=-ERROR_LIMIT)
+        return limit_action(self.step_error(e), self.clip)
 
     def reset_state(self, batch: int, device: torch.device, dtype: torch.dtype) -> None:
         raise NotImplementedError

@@ -17,6 +17,15 @@ from spill_hls.sim import SpillBatch, SpillConfig, SpillModel
 from spill_hls.sim.sdf import sdf
 
 
+def finite_actions(actions: object, n: int) -> np.ndarray:
+    """`actions` as n float64 values; NaN refused (ValueError), since np.clip keeps it and it would
+    poison the rest of the spill (L10). +-inf is kept: the env clips it to the bound."""
+    a = np.asarray(actions, dtype=np.float64).reshape(n)
+    if np.isnan(a).any():
+        raise ValueError(f"actions must be numbers, got NaN in {np.isnan(a).sum()} of {n}")
+    return a
+
+
 class SpillEpisodes:
     """The state of B spills in progress and their sample history."""
 

@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 from spill_hls.controllers.base import RAIL_AMPS
-from spill_hls.envs.episodes import SpillEpisodes
+from spill_hls.envs.episodes import SpillEpisodes, finite_actions
 from spill_hls.sim import SpillConfig
 from spill_hls.sim.sets import TRAINING_CAPACITY, TRAINING_START
 
@@ -54,7 +54,7 @@ class SpillEnv(gym.Env):
     def step(self, action):
         if self.spill is None or self._episodes.done:
             raise RuntimeError("call reset() before step(), and again after the spill ends")
-        a = np.clip(np.asarray(action, dtype=np.float64).reshape(1), -self.bound, self.bound)
+        a = np.clip(finite_actions(action, 1), -self.bound, self.bound)
         obs, s = self._episodes.advance(a)
         terminated = self._episodes.done
         info: dict[str, Any] = {"spill": self.spill, "intensity": float(s[0])}

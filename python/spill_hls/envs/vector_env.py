@@ -13,7 +13,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from spill_hls.envs.episodes import SpillEpisodes
+from spill_hls.envs.episodes import SpillEpisodes, finite_actions
 from spill_hls.envs.spill_env import action_bound, draw_spill
 from spill_hls.sim import SpillConfig
 
@@ -67,7 +67,7 @@ class SpillVectorEnv(VectorEnv):
             obs = self._start()
             zeros = np.zeros(n, dtype=bool)
             return obs, np.zeros(n), zeros, zeros.copy(), {"spill": np.asarray(self.spills)}
-        a = np.clip(np.asarray(actions, dtype=np.float64).reshape(n), -self.bound, self.bound)
+        a = np.clip(finite_actions(actions, n), -self.bound, self.bound)
         obs, s = self._episodes.advance(a)
         done = self._episodes.done
         info: dict[str, Any] = {"spill": np.asarray(self.spills), "intensity": s}
