@@ -416,3 +416,16 @@ def test_l10_one_nonfinite_sample_does_not_poison_a_torch_controller(name):
                 s = torch.full((1,), bad if t == 20 else 1.0)
                 actions.append(float(c.step(s)))
         assert all(map(math.isfinite, actions[21:])), (name, bad, actions[21:25])
+
+
+# ----- a model's own machine
+def test_l18_observer_cycles_bounded_in_convert(capsys, tmp_path):
+    """L18: an observer whose SpillConfig has 1,000,000 cycles (a valid SpillConfig) made convert
+    compute test vectors over the whole spill: killed at 60 s, about 2,300x a normal convert."""
+    p = _builtin("observer")
+    p["hyperparameters"]["config"]["cycles"] = 1_000_000
+    path = _saved(tmp_path, p, "obs_cycles1e6.pt")
+    t0 = time.perf_counter()
+    line = one_error_line(capsys, "convert", path, "-o", tmp_path / "x")
+    assert "1000000 control cycles" in line and time.perf_counter() - t0 < 30
+    assert not (tmp_path / "x").exists()

@@ -336,11 +336,22 @@ def _linear(weight: torch.Tensor) -> torch.nn.Linear:
     return lin
 
 
+#: The longest spill (control cycles) an observer design is built for: its programmed ramp, its
+#: test vectors and verify's closed loop all grow with it; a model's own SpillConfig may say up to
+#: 10^6 (L18: a convert of hours). The Mu2e spill is 430 cycles.
+MAX_CYCLES = 1000
+
+
 def _observer_op(c: HarmonicObserver, b: _Builder) -> Observer:
     """The observer's op, its output (the action) and its `prev_action` state tensor: the design's
     sizes (a latency queue of HLSConfig.max_latency, max_extra_lines line slots beyond the
     harmonics) with the model's machine's constants (convert/observer_values.py)."""
     cfg = c.config
+    if cfg.cycles > MAX_CYCLES:  # the test vectors and the ramp grow with it (L18: hours)
+        raise SpillHlsError(
+            f"observer: its machine's spill has {cfg.cycles} control cycles; convert builds designs "
+            f"for spills of at most {MAX_CYCLES} (the Mu2e spill has 430)"
+        )
     if cfg.latency > b.cfg.max_latency:
         raise SpillHlsError(
             f"observer: latency {cfg.latency} above --max-latency {b.cfg.max_latency}; convert with "
