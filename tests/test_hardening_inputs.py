@@ -429,3 +429,17 @@ def test_l18_observer_cycles_bounded_in_convert(capsys, tmp_path):
     line = one_error_line(capsys, "convert", path, "-o", tmp_path / "x")
     assert "1000000 control cycles" in line and time.perf_counter() - t0 < 30
     assert not (tmp_path / "x").exists()
+
+
+# ----- reproducible figures
+def test_verify_says_what_is_reproducible_and_a_rerun_is_bit_identical(projects):
+    """Issue 31 (reproducible figures): verify's output says what is bit-identical (emulator vs
+    csim, a rerun on one machine) and what varies across CPUs; a rerun here repeats every figure."""
+    from spill_hls.verify.check import verify_project
+    from spill_hls.verify.report import summary_lines
+
+    a, b = (verify_project(projects / "pid", 3, csim_spills=0) for _ in range(2))
+    assert a.summary() == b.summary()
+    assert a.sdf_float.tobytes() == b.sdf_float.tobytes() and a.sdf_fixed.tobytes() == b.sdf_fixed.tobytes()
+    line = next(ln for ln in summary_lines(a) if ln.strip().startswith("reproducible:"))
+    assert "emulator vs csim" in line and "rerun" in line and "across CPUs" in line

@@ -15,6 +15,12 @@ from spill_hls.verify.check import VerifyResult
 
 FILES = ("verify_report.md", "verify_report.json", "verify_sdf.png", "verify_worst_spill.png")
 NOT_CHECKED = "not checked against the csim (--csim-spills 0)"
+#: What a reader can expect to see again (issue 31): the words are integer arithmetic; the float
+#: model runs on the float32 kernels torch picks for the CPU (AVX2 / AVX-512), which round apart.
+REPRODUCIBLE = (
+    "  reproducible: bit for bit, emulator vs csim and a rerun on this machine; SDF float and "
+    "SDF loss vary slightly across CPUs (the float model's float32 kernels differ)"
+)
 
 
 def summary_lines(r: VerifyResult) -> list[str]:
@@ -39,6 +45,7 @@ def summary_lines(r: VerifyResult) -> list[str]:
             else ""
         ),
         "  bit accuracy vs csim: " + (NOT_CHECKED if r.bit is None else r.bit.summary()),
+        REPRODUCIBLE,
     ]
     if r.estimate is not None:
         from spill_hls.estimate.bands import ERROR_BANDS
