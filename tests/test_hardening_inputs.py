@@ -109,7 +109,7 @@ def _copy_project(projects: Path, tmp_path: Path, name: str = "pid") -> Path:
 
 #: artifact.MAX_MODEL_FILE_BYTES and ir.MAX_IR_BYTES, spelled out so the tests ran before the fix.
 MODEL_FILE_LIMIT = (256 + 16) << 20
-IR_LIMIT = 256 << 20
+IR_LIMIT = 512 << 20
 
 
 def test_m6_limits_are_the_modules():

@@ -3,7 +3,8 @@
 A project folder or a model may come from someone else, so a read never takes more than its
 bound in memory or time: the file is opened without blocking (a FIFO cannot hang the command),
 must be a regular file (not /dev/zero, a folder or a socket), and is refused in one line when its
-size exceeds the bound, before anything is read. `sha256_file` hashes in chunks.
+size exceeds the bound, before anything is read. `sha256_file` hashes in chunks; `read_regular`
+is the same open for a caller that words its own size refusal.
 """
 
 from __future__ import annotations
@@ -19,6 +20,11 @@ from typing import BinaryIO
 from spill_hls.errors import SpillHlsError
 
 _CHUNK = 1 << 20
+_KINDS = {stat.S_IFDIR: "a folder", stat.S_IFIFO: "a FIFO"}
+
+
+def _kind(mode: int) -> str:
+    return _KINDS.get(stat.S_IFMT(mode), "a device or socket")
 
 
 def _mib(n: int) -> str:
@@ -40,7 +46,7 @@ def open_bounded(path: str | Path, limit: int, what: str = "a file") -> Iterator
     try:
         st = os.fstat(fd)
         if not stat.S_ISREG(st.st_mode):
-            raise SpillHlsError(f"{p}: not a regular file; {what} is a plain file")
+            raise SpillHlsError(f"{p}: {_kind(st.st_mode)}, not a regular file; {what} is a plain file")
         if st.st_size > limit:
             raise SpillHlsError(f"{p}: {_mib(st.st_size)}, more than {what} holds (at most {_mib(limit)})")
         yield f
@@ -69,3 +75,14 @@ def sha256_file(path: str | Path, limit: int, what: str = "a file") -> str:
                 raise SpillHlsError(f"{path}: more than {what} holds (at most {_mib(limit)})")
             h.update(chunk)
     return h.hexdigest()
+
+
+def read_regular(path: str | Path, limit: int, what: str = "file") -> bytes:
+    """At most `limit` + 1 bytes of the plain file `path` (the caller refuses more than `limit`).
+    FileNotFoundError passes through; a folder, FIFO, socket or device is one SpillHlsError."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    with os.fdopen(fd, "rb") as f:
+        mode = os.fstat(f.fileno()).st_mode
+        if not stat.S_ISREG(mode):
+            raise SpillHlsError(f"{what} {path} is {_kind(mode)}, not a plain file")
+        return f.read(limit + 1)

@@ -44,9 +44,11 @@ from spill_hls.ir.program import emulator
 #: of a batch (8 bytes a word), so this bounds its memory per spill (16 MiB). The largest design
 #: convert makes (a TCN of 1024 channels over a whole spill) holds about 540,000.
 MAX_TOTAL_SIZE = 1 << 21
-#: An ir.json file: a GRU of 1024 units (the largest convert builds) writes about 100 MB. The file
-#: is checked with stat before it is read (a link to /dev/zero or a FIFO is refused, M6).
-MAX_IR_BYTES = 256 << 20
+#: An ir.json file: each weight is written as its float source and its raw word (about 28 bytes;
+#: builtin:gru64's is 1.6 MB), so a GRU of 1024 units (the largest convert builds) writes about
+#: 270 MB. The file is checked with stat before it is read (a link to /dev/zero or a FIFO is
+#: refused, M6).
+MAX_IR_BYTES = 512 << 20
 
 IR_FORMAT = "spill-hls-ir"
 IR_VERSION = 1
