@@ -12,7 +12,9 @@ from pathlib import Path
 import numpy as np
 
 from spill_hls.loop import LoopResult
+from spill_hls.outputs import save_figure
 from spill_hls.sim.model import SpillModel
+from spill_hls.untrusted import plot_text
 
 
 def plot_spill(
@@ -24,7 +26,8 @@ def plot_spill(
     index: int = 0,
     title: str = "",
 ) -> None:
-    """Write Figure 1 for spill `index` of two runs of the same spills to a PNG at `path`."""
+    """Write Figure 1 for spill `index` of two runs of the same spills to a PNG at `path` (whole,
+    never through a link: outputs.save_figure)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -56,7 +59,6 @@ def plot_spill(
     ax2b.plot(t[1:], np.diff(cur), color="C0", ls=":", lw=1.0)
     ax2b.set_ylabel("$dI_q/dt$ (A per 0.1 ms)")
     if title:
-        fig.suptitle(title)
+        fig.suptitle(plot_text(title))
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)

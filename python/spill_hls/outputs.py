@@ -14,6 +14,7 @@ import secrets
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 from spill_hls.errors import SpillHlsError
 
@@ -82,3 +83,16 @@ def write_text_atomic(path: str | Path, text: str) -> None:
     with atomic_path(path) as tmp:
         with open(tmp, "x", encoding="utf-8", errors="replace") as f:
             f.write(text)
+
+
+def save_figure(fig: Any, path: str | Path, **savefig: Any) -> Path:
+    """Write a Matplotlib figure as a PNG through `atomic_path` (whole, never through a link) and
+    close it: every figure the commands write goes through here (M7, L12)."""
+    import matplotlib.pyplot as plt
+
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, format="png", **savefig)
+    finally:
+        plt.close(fig)
+    return Path(path)

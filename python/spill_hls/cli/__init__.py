@@ -9,6 +9,7 @@ from typing import NoReturn
 
 from spill_hls import __version__
 from spill_hls.errors import SpillHlsError
+from spill_hls.untrusted import display
 
 # Each command is a module of this package with `add_parser(subparsers)` and `run(args) -> int`,
 # listed here explicitly (no folder scanning), in pipeline order. The modules import their heavy
@@ -77,8 +78,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args.run(args) or 0)
-    except SpillHlsError as exc:
-        sys.stderr.write(f"error: {exc}\n")
+    except SpillHlsError as exc:  # its names are the user's or a project's: shown, not obeyed (M16)
+        first, *rest = str(exc).split("\n")  # a tool's output below (a failed build), indented
+        sys.stderr.write("".join([f"error: {display(first)}\n", *(f"  {display(ln)}\n" for ln in rest)]))
         return 2
     except (MemoryError, RuntimeError) as exc:
         if not _is_allocation_failure(exc):

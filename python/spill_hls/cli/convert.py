@@ -69,7 +69,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         metavar="K",
         help="an observer's line slots beyond its harmonics, for ripple lines loaded at run time (default 2)",
     )
-    p.add_argument("--force", action="store_true", help="replace the contents of a non-empty output folder")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace the project in the output folder (files convert did not write are kept)",
+    )
     p.set_defaults(run=run)
 
 
@@ -114,6 +118,7 @@ def run(args: argparse.Namespace) -> int:
     from spill_hls.estimate.estimate import estimate
     from spill_hls.ir import GRU
     from spill_hls.ir.precision import Precision
+    from spill_hls.untrusted import display
 
     args.model = args.model or DEFAULT_MODEL
     side = None if args.config is not None else model_hls_config(args.model)
@@ -131,11 +136,11 @@ def run(args: argparse.Namespace) -> int:
     cfg.max_latency, cfg.max_extra_lines = _run_time_sizes(args.max_latency, args.max_extra_lines)
     ir = convert(args.model, args.output, cfg, force=args.force)
     for w in ir.warnings:
-        sys.stderr.write(f"warning: {w}\n")
+        sys.stderr.write(f"warning: {display(w)}\n")
     n_const = sum(ly.constant_count() for ly in ir.layers)
     print(
-        f"converted {args.model} ({ir.kind.upper()}, {len(ir.layers)} layers, {n_const} constants) "
-        f"-> {args.output}"
+        f"converted {display(args.model)} ({ir.kind.upper()}, {len(ir.layers)} layers, {n_const} constants) "
+        f"-> {display(args.output)}"
     )
     for ly in ir.layers:
         res = ir.tensor(ly.output)
@@ -174,8 +179,9 @@ def run(args: argparse.Namespace) -> int:
         f"  output {out}, clipped to +-{ir.output.bound_raw * out.lsb:g} A; "
         f"part {ir.target.part} at {ir.target.clock_period_ns:g} ns"
     )
+    out_dir = display(args.output)
     print(
-        f"build the csim: cmake -S {args.output} -B {args.output}/build && cmake --build {args.output}/build "
-        f"&& ctest --test-dir {args.output}/build"
+        f"build the csim: cmake -S {out_dir} -B {out_dir}/build && cmake --build {out_dir}/build "
+        f"&& ctest --test-dir {out_dir}/build"
     )
     return 0

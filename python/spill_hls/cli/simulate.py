@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 from spill_hls.errors import SpillHlsError
+from spill_hls.outputs import check_output_file
 
 CONTROLLERS = ("none", "oracle")
 
@@ -73,14 +74,8 @@ def _check(args: argparse.Namespace) -> None:
             raise SpillHlsError(f"{args.record} exists; pass --append to add spills or --force to replace it")
         if not Path(args.record).absolute().parent.is_dir():
             raise SpillHlsError(f"--record: folder {Path(args.record).absolute().parent} does not exist")
-    if args.plot:
-        path = Path(args.plot)
-        if path.suffix.lower() != ".png":
-            raise SpillHlsError(f"--plot must name a .png file, got {args.plot!r}")
-        if path.exists() and not args.force:
-            raise SpillHlsError(f"{args.plot} exists; pass --force to overwrite it")
-        if not path.parent.exists() if str(path.parent) else False:
-            raise SpillHlsError(f"--plot: folder {path.parent} does not exist")
+    if args.plot:  # a link (dangling too), a folder, an existing file without --force: refused (M7)
+        check_output_file(args.plot, args.force, (".png",), option="--plot")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -146,7 +141,9 @@ def run(args: argparse.Namespace) -> int:
             )
         )
     else:
-        label = "open loop" if args.controller == "none" else args.controller
+        from spill_hls.untrusted import display
+
+        label = "open loop" if args.controller == "none" else display(args.controller)
         print(
             f"{args.spills} spills (seeds {args.seed}..{args.seed + args.spills - 1}), "
             f"{label}: SDF {mean:.3f} +- {std:.3f} "
@@ -154,7 +151,7 @@ def run(args: argparse.Namespace) -> int:
             f"{seconds:.2f} s on {args.device}, {args.dtype})"
         )
         if args.plot:
-            print(f"wrote {args.plot}")
+            print(f"wrote {display(args.plot)}")
         if args.record:
-            print(f"{'appended to' if args.append else 'wrote'} {args.record}")
+            print(f"{'appended to' if args.append else 'wrote'} {display(args.record)}")
     return 0

@@ -467,5 +467,5 @@ def load_for_convert(spec: str | Path) -> tuple[TorchController, dict[str, Any],
         },
     }
     # The name becomes C++, CMake and Tcl identifiers: ASCII letters, digits and '_' only.
-    name = "".join(ch if ch.isascii() and ch.isalnum() else "_" for ch in path.stem) or "controller"
+    name = "".join(ch if ch.isascii() and ch.isalnum() else "_" for ch in path.stem)[:64] or "controller"
     return controller, source, name

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import unicodedata
 from pathlib import Path
 
 import jinja2
@@ -13,6 +12,7 @@ from spill_hls.hls.constants import VERSION, block_words, constants_op, design_h
 from spill_hls.hls.paths import templates_dir
 from spill_hls.ir import IR, Const, Op
 from spill_hls.ir.precision import Precision
+from spill_hls.untrusted import code_span
 
 #: The host side of an observer's run-time constants (README "Run-time constants").
 CONSTANTS_FILE = ("tb/constants.h.j2", "tb/constants.h")
@@ -61,13 +61,6 @@ def weight_precision(layer: Op) -> str:
     return str(consts[0].precision) if consts else "-"
 
 
-def display(text: object) -> str:
-    """A user's string (a model path) as printable text for a comment or the README: bytes that are
-    not UTF-8 (a file name's, kept by Python as surrogates) become U+FFFD, control characters '?'."""
-    s = str(text).encode("utf-8", "surrogateescape").decode("utf-8", "replace")
-    return "".join("?" if unicodedata.category(ch) in ("Cc", "Cs") else ch for ch in s)
-
-
 def environment(backend: Backend | None = None) -> jinja2.Environment:
     """The templates of hls_templates/, with `backend`'s own folder searched first."""
     folders = ([str(backend.folder)] if backend is not None else []) + [str(templates_dir())]
@@ -79,7 +72,7 @@ def environment(backend: Backend | None = None) -> jinja2.Environment:
         keep_trailing_newline=True,
         autoescape=False,
     )
-    env.filters["display"] = display
+    env.filters["code_span"] = code_span
     return env
 
 

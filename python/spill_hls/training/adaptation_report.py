@@ -10,7 +10,7 @@ from typing import Any
 
 import torch
 
-from spill_hls.outputs import atomic_path, write_text_atomic
+from spill_hls.outputs import save_figure, write_text_atomic
 from spill_hls.training.adaptation import AdaptationPlan, json_default, summary_rows
 
 BASELINES = (
@@ -54,9 +54,7 @@ def _plot(path: Path, schedule: list[int], summary: dict[str, Any], title: str) 
     ax.set_title(title)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)
 
 
 def write_adaptation(out: Path, cache: Any, quick: bool) -> list[Path]:

@@ -10,6 +10,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import torch  # noqa: E402
 
+from spill_hls.outputs import save_figure  # noqa: E402
+from spill_hls.untrusted import plot_text  # noqa: E402
+
 
 def sdf_scatter(
     path: str | Path, before: torch.Tensor, after: dict[str, torch.Tensor], title: str = ""
@@ -17,20 +20,18 @@ def sdf_scatter(
     """Figure 2: each spill's open-loop SDF (x) against its corrected SDF (y), diagonal drawn."""
     fig, ax = plt.subplots(figsize=(5, 5), dpi=120)
     for name, values in after.items():
-        ax.scatter(before.numpy(), values.numpy(), s=5, alpha=0.5, label=name)
+        ax.scatter(before.numpy(), values.numpy(), s=5, alpha=0.5, label=plot_text(name))
     ax.plot([0, 1], [0, 1], "k--", lw=1, label="y = x")
     ax.set(
         xlim=(0, 1),
         ylim=(0, 1),
         xlabel="SDF before correction (open loop)",
         ylabel="SDF after correction",
-        title=title,
+        title=plot_text(title),
     )
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)
 
 
 def spill_traces(
@@ -53,7 +54,7 @@ def spill_traces(
     right.plot(t, action, lw=0.8, color="C3", label="action")
     right.set_ylabel("action (A)")
     top.legend(loc="upper left", fontsize=8)
-    top.set_title(title)
+    top.set_title(plot_text(title))
     bottom.plot(t, ramp_current, color="m", lw=1, label="nominal ramp I_q")
     bottom.plot(t, current, color="C0", lw=0.8, label="corrected I_q")
     bottom.axhline(rail, color="r", ls="--", lw=1, label=f"{rail:.0f} A limit")
@@ -64,6 +65,4 @@ def spill_traces(
     slew.set_ylabel("dI_q/dt (A per 0.1 ms)")
     bottom.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)

@@ -4,12 +4,14 @@
 from __future__ import annotations
 
 import json
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from spill_hls.outputs import atomic_path, write_text_atomic
+from spill_hls.outputs import atomic_path, save_figure
+from spill_hls.untrusted import display, markdown, plot_text
 from spill_hls.verify.check import VerifyResult
 
 FILES = ("verify_report.md", "verify_report.json", "verify_sdf.png", "verify_worst_spill.png")
@@ -20,7 +22,7 @@ def summary_lines(r: VerifyResult) -> list[str]:
     """The short text the CLI prints (and the report's first section)."""
     s = r.summary()
     lines = [
-        f"spill-hls verify {r.project} ({r.name}): {r.spills} evaluation spills x "
+        f"spill-hls verify {display(r.project, '?')} ({display(r.name)}): {r.spills} evaluation spills x "
         f"{r.action_float.shape[1]} ticks",
         f"  SDF float  {s['sdf_float_mean']:.4f} +- {s['sdf_float_std']:.4f}",
         f"  SDF fixed  {s['sdf_fixed_mean']:.4f} +- {s['sdf_fixed_std']:.4f}",
@@ -106,11 +108,11 @@ def _markdown(r: VerifyResult) -> str:
         "",
     ]
     if r.notes:
-        out += ["## Notes", "", *[f"- {n}" for n in r.notes], ""]
+        out += ["## Notes", "", *[f"- {markdown(n)}" for n in r.notes], ""]
     return "\n".join(out)
 
 
-def _plots(r: VerifyResult, root: Path) -> None:
+def _plots(r: VerifyResult, sdf_png: Path, worst_png: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -123,11 +125,9 @@ def _plots(r: VerifyResult, root: Path) -> None:
     ax.plot([lo, hi], [lo, hi], "k--", lw=0.8)
     ax.set_xlabel("SDF, float model")
     ax.set_ylabel("SDF, fixed point (emulator)")
-    ax.set_title(f"{r.name}: {r.spills} evaluation spills")
+    ax.set_title(f"{plot_text(r.name)}: {r.spills} evaluation spills")
     fig.tight_layout()
-    with atomic_path(root / "verify_sdf.png") as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
+    save_figure(fig, sdf_png, dpi=110)
 
     k = r.worst_spill
     t = np.arange(r.action_float.shape[1]) * 0.1  # ms
@@ -141,9 +141,7 @@ def _plots(r: VerifyResult, root: Path) -> None:
     a2.set_xlabel("time (ms)")
     a1.set_title(f"worst spill {k}: SDF float {r.sdf_float[k]:.4f}, fixed {r.sdf_fixed[k]:.4f}")
     fig.tight_layout()
-    with atomic_path(root / "verify_worst_spill.png") as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
+    save_figure(fig, worst_png, dpi=110)
 
 
 def write_report(r: VerifyResult, root: str | Path | None = None) -> list[Path]:
@@ -152,8 +150,14 @@ def write_report(r: VerifyResult, root: str | Path | None = None) -> list[Path]:
     summary: dict[str, Any] = r.summary()
     summary["sdf_float_per_spill"] = r.sdf_float.tolist()
     summary["sdf_fixed_per_spill"] = r.sdf_fixed.tolist()
-    # Through a temporary file and a rename: never through a symbolic link planted in the folder.
-    write_text_atomic(root / "verify_report.json", json.dumps(summary, indent=1, allow_nan=False) + "\n")
-    write_text_atomic(root / "verify_report.md", _markdown(r))
-    _plots(r, root)
+    # Each file through a temporary one renamed into place (never through a symbolic link planted in
+    # the folder), and the four renamed only once all are written: a failure leaves the old report
+    # whole, not a mix of two runs (M9).
+    with ExitStack() as stack:
+        tmp = {name: stack.enter_context(atomic_path(root / name)) for name in FILES}
+        _plots(r, tmp["verify_sdf.png"], tmp["verify_worst_spill.png"])
+        tmp["verify_report.json"].write_text(
+            json.dumps(summary, indent=1, allow_nan=False) + "\n", encoding="utf-8"
+        )
+        tmp["verify_report.md"].write_text(_markdown(r), encoding="utf-8", errors="replace")
     return [root / f for f in FILES]
