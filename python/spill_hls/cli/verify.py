@@ -7,6 +7,7 @@ import argparse
 import json
 import math
 import sys
+from contextlib import nullcontext
 from pathlib import Path
 
 from spill_hls.errors import SpillHlsError
@@ -55,6 +56,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from spill_hls.hls.destination import project_lock
     from spill_hls.verify.check import verify_project
     from spill_hls.verify.report import summary_lines, write_report
 
@@ -72,16 +74,18 @@ def run(args: argparse.Namespace) -> int:
     if args.plant is not None and args.constants is None:
         raise SpillHlsError("--plant needs --constants: the design's constants for that machine")
     threads = max(1, min(args.threads, MAX_THREADS))  # the emulator uses at most one per spill anyway
-    result = verify_project(
-        project,
-        args.spills,
-        args.tolerance,
-        args.csim_spills,
-        threads,
-        constants=args.constants,
-        plant=args.plant,
-    )
-    files = write_report(result)
+    # a convert --force cannot swap the project out between the reading and the report (L17)
+    with project_lock(project, exclusive=False) if project.is_dir() else nullcontext():
+        result = verify_project(
+            project,
+            args.spills,
+            args.tolerance,
+            args.csim_spills,
+            threads,
+            constants=args.constants,
+            plant=args.plant,
+        )
+        files = write_report(result)
     if args.json:
         sys.stdout.write(json.dumps(result.summary(), indent=1, allow_nan=False) + "\n")
     else:

@@ -6,6 +6,12 @@ interrupt or an error while writing leaves the old one untouched, and the source
 live inside it, is still there while the new project is written). `--force` replaces only a
 folder that holds a spill-hls project (its ir.json starts with the IR header) or is empty;
 `/`, $HOME, a repository root and the current folder (or one holding it) are never replaced.
+
+Every project lists the files convert wrote in MANIFEST (sha256sum's format). `--force` replaces
+only those (and verify's report); anything else in the folder (Vitis results, a user's notes) is
+carried over into the new project and listed, and a listed file changed since convert wrote it is
+refused rather than lost (M8). convert and verify lock the folder, so a verify never writes the
+old design's report into the new project (L17).
 """
 
 from __future__ import annotations
@@ -13,11 +19,14 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import errno
+import fcntl
+import hashlib
 import os
 import re
 import secrets
 import shutil
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -25,6 +34,12 @@ from pathlib import Path
 
 from spill_hls.errors import SpillHlsError
 from spill_hls.ir import IR_FORMAT
+from spill_hls.untrusted import display
+
+#: The list of the files convert wrote into a project, one "SHA256  PATH" line each (sha256sum -c).
+MANIFEST = "manifest.sha256"
+#: What verify writes into a project (verify/report.py FILES): replaced by --force like the project.
+VERIFY_FILES = ("verify_report.md", "verify_report.json", "verify_sdf.png", "verify_worst_spill.png")
 
 _HEADER = re.compile(rb'^\s*\{\s*"format"\s*:\s*"' + re.escape(IR_FORMAT.encode()) + rb'"')
 
@@ -73,6 +88,9 @@ def check_destination(out: Path, force: bool) -> None:
             )
         if not force:
             raise SpillHlsError(f"{out} holds a spill-hls project; pass --force to replace it")
+        carry_plan(out)  # refuses a project whose own files were edited, before any work
+        with project_lock(out, exclusive=True):  # refuses while a verify runs on it
+            pass
     parent = resolved.parent
     existing = next((p for p in (parent, *parent.parents) if p.exists()), None)
     if existing is None or not existing.is_dir():
@@ -100,11 +118,41 @@ def staged_project(out: Path) -> Iterator[Path]:
     parent = out.absolute().parent
     parent.mkdir(parents=True, exist_ok=True)
     stage = _make_stage(parent, out.name)
+    keep_old = False
     try:
         yield stage
-        _swap_in(stage, out)
+        write_manifest(stage)
+        if not (out.is_dir() and any(out.iterdir())):
+            _swap_in(stage, out)
+            return
+        with project_lock(out, exclusive=True):
+            carried = carry_plan(out)
+            clash = [rel for rel in carried if os.path.lexists(stage / rel)]
+            if clash:
+                raise SpillHlsError(
+                    f"{out / clash[0]}: not written by convert, and the new project writes a file of that "
+                    "name; move it out of the project, then convert --force again"
+                )
+            _swap_in(stage, out)  # the old project is now at `stage`
+            keep_old = True
+            with _no_interrupt():
+                for rel in carried:
+                    (out / rel).parent.mkdir(parents=True, exist_ok=True)
+                    os.replace(stage / rel, out / rel)
+            keep_old = False
+        if carried:
+            shown = ", ".join(display(rel) for rel in carried[:10]) + (", ..." if len(carried) > 10 else "")
+            sys.stderr.write(f"kept {len(carried)} entries convert did not write in {out}: {shown}\n")
+    except OSError as exc:
+        if keep_old:  # never delete the rest of a user's files: say where they are
+            raise SpillHlsError(
+                f"{out}: the new project is in place, but carrying over the files convert did not write "
+                f"failed ({exc.strerror}); the rest are in {stage}"
+            ) from None
+        raise
     finally:
-        shutil.rmtree(stage, ignore_errors=True)  # the old project after a swap, or the partial new one
+        if not keep_old:
+            shutil.rmtree(stage, ignore_errors=True)  # the old project after a swap, or the partial new one
 
 
 _RENAME_EXCHANGE = 2
@@ -156,3 +204,89 @@ def _swap_in(stage: Path, out: Path) -> None:
         os.replace(out, old)
         os.replace(stage, out)
         os.replace(old, stage)
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def write_manifest(root: Path) -> None:
+    """List every file under `root` (a staged project) with its sha256 in root/MANIFEST."""
+    files = sorted(p for p in root.rglob("*") if p.is_file() and not p.is_symlink())
+    lines = [f"{_sha256(p)}  {p.relative_to(root).as_posix()}\n" for p in files if p.name != MANIFEST]
+    (root / MANIFEST).write_text("".join(lines), encoding="utf-8")
+
+
+def _read_manifest(project: Path) -> dict[str, str]:
+    """{path: sha256} of the files convert wrote into `project`; one line if there is no manifest."""
+    path = project / MANIFEST
+    try:
+        if path.is_symlink() or not path.is_file():
+            raise OSError
+        text = path.read_text(encoding="utf-8")
+        entries = [line.split("  ", 1) for line in text.splitlines()]
+        if any(len(e) != 2 or len(e[0]) != 64 for e in entries):
+            raise ValueError
+    except (OSError, ValueError):
+        raise SpillHlsError(
+            f"{project} has no readable {MANIFEST} (written by an older spill-hls, or copied): convert "
+            "cannot tell its own files from yours there; remove the folder, or convert into a new one"
+        ) from None
+    return {rel: digest for digest, rel in entries}
+
+
+def carry_plan(project: Path) -> list[Path]:
+    """The entries of `project` convert did not write (relative paths, files or whole folders), to
+    be carried over into the new project; one line naming a file convert wrote that has changed."""
+    wrote = _read_manifest(project)
+    folders = {p.as_posix() for rel in wrote for p in Path(rel).parents}
+    keep: list[Path] = []
+
+    def walk(rel: Path) -> None:
+        with os.scandir(project / rel) as it:
+            entries = sorted(it, key=lambda e: e.name)
+        for e in entries:
+            sub = rel / e.name
+            key = sub.as_posix()
+            if key in wrote:
+                if e.is_symlink() or not e.is_file() or _sha256(project / sub) != wrote[key]:
+                    raise SpillHlsError(
+                        f"{project / sub} was changed since convert wrote it; move it out of the "
+                        "project (or restore it), then convert --force again"
+                    )
+            elif key == MANIFEST or (rel == Path() and e.name in VERIFY_FILES):
+                continue
+            elif key in folders and e.is_dir(follow_symlinks=False):
+                walk(sub)
+            else:
+                keep.append(sub)
+
+    walk(Path())
+    return keep
+
+
+@contextmanager
+def project_lock(folder: Path, exclusive: bool) -> Iterator[None]:
+    """Hold a lock on the project folder: exclusive while convert replaces it, shared while verify
+    reads it and writes its report; one line if the other command holds it (L17)."""
+    if folder.is_symlink():
+        raise SpillHlsError(f"{folder}: the project folder is a symbolic link; spill-hls refuses links")
+    try:
+        fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW)
+    except OSError as exc:
+        raise SpillHlsError(f"{folder}: cannot open the project folder ({exc.strerror})") from None
+    try:
+        try:
+            fcntl.flock(fd, (fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH) | fcntl.LOCK_NB)
+        except BlockingIOError:
+            other = "a verify is running on it" if exclusive else "a convert --force is replacing it"
+            raise SpillHlsError(f"{folder}: {other}; try again when it has finished") from None
+        if os.fstat(fd).st_ino != os.stat(folder).st_ino:  # replaced between the open and the lock
+            raise SpillHlsError(f"{folder}: a convert --force replaced it meanwhile; try again")
+        yield
+    finally:
+        os.close(fd)
