@@ -10,6 +10,7 @@ two tables (GRU+SL H=64 is both table 1's GRU row and table 3's 37.44K row) is t
 from __future__ import annotations
 
 import datetime as _dt
+import fcntl
 import functools
 import hashlib
 import json
@@ -306,43 +307,103 @@ def train_cell(cell: Cell, budget: Budget, device: torch.device, progress: bool)
 class CellLock:
     """NAME-HASH.lock while a run trains that cell, so parallel runs on one folder share the work.
 
-    Holds "host pid"; a lock left by a process that no longer runs on this host is taken over.
+    The lock is the kernel's (flock) on that file, which it releases when its holder dies however
+    it dies: an empty lock left by a kill, or one naming a PID the system has since reused, is free
+    (M11). The file says "host pid"; one naming another host is respected (a file system may not
+    share locks between machines). The holder unlinks it before letting go, and a lock taken on a
+    file that was unlinked meanwhile is retried on the new one.
     """
 
     def __init__(self, path: Path) -> None:
-        self.path, self.held = path, False
+        self.path, self.fd = path, -1
+
+    @property
+    def held(self) -> bool:
+        return self.fd >= 0
 
     def acquire(self) -> bool:
-        for _ in range(2):
+        while True:
+            fd = os.open(self.path, os.O_CREAT | os.O_RDWR | os.O_NOFOLLOW, 0o644)
             try:
-                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            except FileExistsError:
-                if not self._stale():
-                    return False
-                self.path.unlink(missing_ok=True)
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                return False  # a live run holds it
+            try:
+                current = os.stat(self.path, follow_symlinks=False).st_ino
+            except FileNotFoundError:
+                current = -1
+            if current != os.fstat(fd).st_ino:  # its holder unlinked it after our open: again
+                os.close(fd)
                 continue
-            with os.fdopen(fd, "w") as f:
-                f.write(f"{platform.node()} {os.getpid()}\n")
-            self.held = True
+            words = os.pread(fd, 256, 0).split()
+            if len(words) == 2 and words[0] != platform.node().encode():
+                os.close(fd)  # another machine's, on a file system that may not share locks: respect it
+                return False
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{platform.node()} {os.getpid()}\n".encode())
+            self.fd = fd
             return True
-        return False
-
-    def _stale(self) -> bool:
-        try:
-            host, pid = self.path.read_text().split()
-            if host != platform.node():
-                return False  # cannot tell for another machine: respect it
-            os.kill(int(pid), 0)
-        except ProcessLookupError:
-            return True
-        except (OSError, ValueError):
-            return False
-        return False
 
     def release(self) -> None:
         if self.held:
             self.path.unlink(missing_ok=True)
-            self.held = False
+            os.close(self.fd)
+            self.fd = -1
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _record_problem(rec: Any, cell: Cell) -> str | None:
+    """What is wrong with a cell file's record for `cell` (None: nothing), so that a truncated or
+    conflicted file cannot reach the tables as a traceback (M10)."""
+    if not isinstance(rec, dict):
+        return f"a JSON {type(rec).__name__}, not an object"
+    if rec.get("cell") != json.loads(json.dumps(asdict(cell))):
+        return "it records another cell"
+    if hasattr(cell, "compute"):  # experiment adaptation's records
+        steps, base = rec.get("steps"), rec.get("baselines")
+        fine = (
+            isinstance(steps, list)
+            and all(isinstance(s, dict) and _number(s.get("sdf_mean")) for s in steps)
+            and isinstance(base, dict)
+            and all(isinstance(b, dict) and _number(b.get("sdf_mean")) for b in base.values())
+            and _number(rec.get("wall_s"))
+            and isinstance(rec.get("label"), str)
+        )
+        return None if fine else "its steps, baselines, wall_s or label are missing or of the wrong type"
+    for key in ("sdf_mean", "sdf_std", "train_wall_s"):
+        if not _number(rec.get(key)):
+            return f"{key} is not a finite number"
+    for key in ("label", "model", "device", "date"):
+        if not isinstance(rec.get(key), str):
+            return f"{key} is not a string"
+    spills = rec.get("per_spill_sdf")
+    if not (isinstance(spills, list) and all(_number(v) for v in spills)):
+        return "per_spill_sdf is not a list of numbers"
+    return None
+
+
+def read_cell(path: Path, cell: Cell) -> dict[str, Any] | None:
+    """A cached cell's record, or None for a file that does not hold one (truncated, a merge
+    conflict, another cell's): it is moved aside to NAME-HASH.json.bad, said in one line, and the
+    cell counts as not run (retrained when the run may train it)."""
+    try:
+        rec = json.loads(path.read_bytes().decode("utf-8"))
+        why = _record_problem(rec, cell)
+    except (OSError, ValueError, RecursionError) as exc:
+        rec, why = None, f"not readable JSON ({type(exc).__name__})"
+    if why is None:
+        return rec
+    bad = path.with_name(path.name + ".bad")
+    try:
+        os.replace(path, bad)
+    except OSError:
+        pass  # another run moved it first, or the folder is read-only: it is still not used
+    print(f"warning: {path}: not a cell record ({why}); moved to {bad.name}, cell not used", file=sys.stderr)
+    return None
 
 
 class CellCache:
@@ -363,7 +424,9 @@ class CellCache:
         """The cell's result: from the cache, or trained now (None once max_new is reached)."""
         path = self.path(cell)
         if path.is_file():
-            return json.loads(path.read_text())
+            record = read_cell(path, cell)
+            if record is not None:
+                return record
         if self.max_new is not None and self.new >= self.max_new:
             return None
         self.dir.mkdir(parents=True, exist_ok=True)
@@ -684,8 +747,8 @@ def figure1(out: Path, cache: CellCache, quick: bool) -> list[Path]:
         "raw_sdf": float(raw.sdf[0]),
         "corrected_sdf": float(corr.sdf[0]),
     }
-    (out / "figure1.json").write_text(json.dumps(info, indent=1))
-    (out / "figure1.md").write_text(f"# Figure 1\n\n![figure 1](figure1.png)\n\n{info}\n")
+    write_text_atomic(out / "figure1.json", json.dumps(info, indent=1))  # whole or not at all (L12)
+    write_text_atomic(out / "figure1.md", f"# Figure 1\n\n![figure 1](figure1.png)\n\n{info}\n")
     return [png, out / "figure1.json", out / "figure1.md"]
 
 
@@ -761,21 +824,25 @@ def run_experiment(
 
 
 def wait_for_locks(locks: set[Path], poll_s: float = 0.5) -> None:
-    """Until no lock is held by a live process on this host (a dead holder's lock is taken over by
-    get(); another host's cannot be judged, and its cells stay "not run" in this run's table).
+    """Until no run holds these cells' locks (the kernel's flock: a dead holder holds nothing, on
+    this host or, on a file system that shares locks, another).
 
     Says so in one line even under --quiet, so that a quiet run that waits does not look hung."""
     print(f"waiting for {len(locks)} cell(s) other runs are training", file=sys.stderr)
-    while any(_held_here(p) for p in locks):
+    while any(_held(p) for p in locks):
         time.sleep(poll_s)
 
 
-def _held_here(lock: Path) -> bool:
+def _held(lock: Path) -> bool:
+    """Whether a live process holds the cell lock at `lock`."""
     try:
-        host, pid = lock.read_text().split()
-        if host != platform.node():
-            return False
-        os.kill(int(pid), 0)
-    except (OSError, ValueError):  # gone, unreadable, or its process no longer runs
+        fd = os.open(lock, os.O_RDONLY | os.O_NOFOLLOW)
+    except OSError:  # gone: its run finished
         return False
-    return True
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    finally:
+        os.close(fd)
+    return False

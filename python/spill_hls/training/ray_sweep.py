@@ -17,7 +17,7 @@ from typing import Any
 import torch
 
 from spill_hls.errors import SpillHlsError
-from spill_hls.training.experiments import EXPERIMENTS, Budget, Cell, CellCache, compute_cell
+from spill_hls.training.experiments import EXPERIMENTS, Budget, Cell, CellCache, compute_cell, read_cell
 
 
 class _Recorder(CellCache):
@@ -29,7 +29,9 @@ class _Recorder(CellCache):
 
     def get(self, cell: Cell) -> dict[str, Any] | None:
         if self.path(cell).is_file():
-            return super().get(cell)
+            record = read_cell(self.path(cell), cell)  # a corrupt file counts as missing (M10)
+            if record is not None:
+                return record
         if cell not in self.missing:
             self.missing.append(cell)
         return None
