@@ -58,13 +58,19 @@ def save_model(
     provenance: dict[str, Any] | None = None,
     *,
     force: bool = False,
+    beside: bool = False,
 ) -> Path:
-    """Write `controller` with its provenance; refuses to overwrite unless `force`.
+    """Write `controller` with its provenance; refuses to overwrite unless `force`. Returns the
+    path written: with `beside`, a file that exists (another run's, written while this one
+    trained) is kept and the model goes to the first free STEM.N.pt beside it (L13).
 
     The file is written next to its destination and renamed into place, so an interrupted
-    save never leaves a half-written model behind.
+    save never leaves a half-written model behind; without `force` it is linked into place, so
+    that two saves racing to one name never overwrite each other.
     """
     path = Path(path)
+    if path.exists() and not force and beside and not path.is_symlink():
+        path = _free_beside(path)
     if path.exists() and not force:
         raise SpillHlsError(f"{path} exists; pass --force to overwrite it")
     if path.exists() and not path.is_file():
@@ -91,11 +97,29 @@ def save_model(
     os.close(fd)
     try:
         torch.save(payload, tmp)
-        os.replace(tmp, path)
+        if force:
+            os.replace(tmp, path)
+        else:
+            while True:
+                try:
+                    os.link(tmp, path)  # fails where a file appeared since the check: never replaced
+                    break
+                except FileExistsError:
+                    if not beside:
+                        raise SpillHlsError(f"{path} exists; pass --force to overwrite it") from None
+                    path = _free_beside(path)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
     return path
+
+
+def _free_beside(path: Path) -> Path:
+    """The first STEM.N.SUFFIX (N = 1, 2, ...) beside `path` that does not exist."""
+    n = 1
+    while (other := path.with_name(f"{path.stem}.{n}{path.suffix}")).exists() or other.is_symlink():
+        n += 1
+    return other
 
 
 #: Bounds on a model file, checked on the zip's directory before torch.load reads anything: the

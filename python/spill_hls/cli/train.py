@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import math
 import shlex
+import sys
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from spill_hls.errors import SpillHlsError
@@ -655,7 +657,10 @@ def run(args: argparse.Namespace) -> int:
         )
         result = train_supervised(cfg, device=device, progress=progress)
     prov = dict(result.provenance, command=command_line(args))
-    path = save_model(args.output, result.controller, prov, force=args.force)
+    # a file another run wrote to -o meanwhile is kept, and this run's model saved beside it (L13)
+    path = save_model(args.output, result.controller, prov, force=args.force, beside=True)
+    if path != Path(args.output):
+        print(f"warning: {args.output} was written by another run meanwhile; kept it", file=sys.stderr)
     print(result.controller.summary())
     print(
         f"validation SDF {prov['validation_sdf']:.4f} on {prov.get('validation_spills', 64)} "
