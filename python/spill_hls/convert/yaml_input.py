@@ -15,6 +15,7 @@ from typing import Any
 import yaml
 
 from spill_hls.errors import SpillHlsError
+from spill_hls.inputs import read_regular
 
 #: A configuration is a few dozen lines; anything this large is not one.
 MAX_BYTES = 1 << 20
@@ -47,8 +48,7 @@ def read_yaml(path: Path) -> Any:
     try:
         if path.is_dir():
             raise SpillHlsError(f"config {path} is a folder, not a YAML file")
-        with open(path, "rb") as f:
-            data = f.read(MAX_BYTES + 1)
+        data = read_regular(path, MAX_BYTES, "config")  # a FIFO would block open() forever (L9)
     except FileNotFoundError:
         raise SpillHlsError(f"config file not found: {path}") from None
     if len(data) > MAX_BYTES:

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from spill_hls.errors import SpillHlsError
+from spill_hls.inputs import read_regular
 from spill_hls.ir.core import (
     BACKENDS,
     CLOCK_MAX_NS,
@@ -42,6 +43,10 @@ from spill_hls.ir.program import emulator
 IR_FORMAT = "spill-hls-ir"
 IR_VERSION = 1
 KINDS = ("gru", "tcn", "pid", "observer", "observer-gru")
+#: The design's name (CMake, Tcl and README text) and the identifiers of its tensors, layers and
+#: tables (C++): nothing else reaches a terminal, a report or a generated file from these (M16).
+NAME = re.compile(r"[A-Za-z0-9_]{1,64}")
+IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
 
 
 @dataclass(kw_only=True)
@@ -179,13 +184,20 @@ def _no_constant(name: str) -> None:
     raise IRError(f"IR: {name} is not a number JSON allows")
 
 
+#: The most bytes an ir.json may hold (builtin:gru64's is about 1 MB).
+MAX_IR_BYTES = 64 << 20
+
+
 def load_ir(path: str | Path) -> IR:
     """Read and validate an ir.json (a project folder's or a file)."""
     p = Path(path)
     if p.is_dir():
         p = p / "ir.json"
     try:
-        d = json.loads(p.read_bytes().decode("utf-8"), parse_constant=_no_constant)
+        data = read_regular(p, MAX_IR_BYTES, "IR file")  # a FIFO would block open() forever (L9)
+        if len(data) > MAX_IR_BYTES:
+            raise SpillHlsError(f"{p}: larger than {MAX_IR_BYTES >> 20} MiB; not an IR")
+        d = json.loads(data.decode("utf-8"), parse_constant=_no_constant)
     except FileNotFoundError:
         raise SpillHlsError(f"{p}: no such IR file") from None
     except (OSError, ValueError, RecursionError) as exc:  # JSONDecodeError, UnicodeDecodeError, int digits
@@ -207,6 +219,16 @@ def validate(ir: IR) -> None:
         family == BACKENDS[backend],
         f"backend {backend} takes {BACKENDS[backend]}_fixed precisions, the IR's are {family}_fixed",
     )
+    check(
+        isinstance(ir.name, str) and NAME.fullmatch(ir.name) is not None,
+        "name must be 1 to 64 ASCII letters, digits or '_'",
+    )
+    for what, items in (("tensor", ir.tensors), ("layer", ir.layers), ("table", ir.tables)):
+        for item in items:
+            check(
+                isinstance(item.name, str) and IDENTIFIER.fullmatch(item.name) is not None,
+                f"a {what} name must be a C identifier of at most 64 ASCII characters",
+            )
     names = [t.name for t in ir.tensors]
     check(len(set(names)) == len(names), "duplicate tensor names")
     for t in ir.tensors:
