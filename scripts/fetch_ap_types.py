@@ -10,15 +10,18 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
 
-from spill_hls.vendor import vendor_ac_types_dir, vendor_ap_types_dir  # noqa: E402
+from spill_hls.vendor import fetch_headers, vendor_ac_types_dir, vendor_ap_types_dir  # noqa: E402
 
 
 def main() -> int:
-    for name, find in (("ap_types", vendor_ap_types_dir), ("ac_types", vendor_ac_types_dir)):
-        d = find(fetch=True)
+    for family, find in (("ap", vendor_ap_types_dir), ("ac", vendor_ac_types_dir)):
+        d = find(fetch=False)
         if d is None:
-            print(f"error: could not fetch the vendor {name} headers", file=sys.stderr)
-            return 1
+            try:
+                d = fetch_headers(family)
+            except Exception as exc:  # noqa: BLE001 - the reason, loudly: CI must not skip silently
+                print(f"error: could not fetch the vendor {family}_types headers: {exc}", file=sys.stderr)
+                return 1
         print(d)
     return 0
 
