@@ -42,6 +42,8 @@ pytestmark = pytest.mark.skipif(
 def _runtime(lib: str) -> str:
     path = subprocess.run([CXX, f"-print-file-name={lib}"], capture_output=True, text=True).stdout.strip()
     if not os.path.isabs(path):
+        if os.environ.get("SPILL_HLS_REQUIRE_SANITIZERS"):  # CI: a missing runtime fails, never skips (L15)
+            pytest.fail(f"{lib} (the sanitizer runtime) is missing; SPILL_HLS_REQUIRE_SANITIZERS is set")
         pytest.skip(f"{lib} (the sanitizer runtime) is not installed")
     return path
 
