@@ -706,3 +706,29 @@ def test_l15_ci_fails_where_the_sanitizer_runtime_is_missing(monkeypatch):
     except BaseException as exc:  # noqa: BLE001 - pytest's skip and fail are BaseExceptions
         outcome = exc
     assert isinstance(outcome, pytest.fail.Exception), outcome
+
+
+@pytest.mark.parametrize("append", [True, False])
+def test_l12_a_failed_spill_log_write_leaves_the_old_log(tmp_path, append):
+    """L12: `simulate --record` wrote the HDF5 log in place: a spill refused half-way (or an
+    interrupt) left a log with some of the new spills appended, or, with --force, a truncated one."""
+    import numpy as np
+
+    from spill_hls.sim import SpillConfig
+    from spill_hls.spill_log import LoggedSpill, write_spills
+
+    t = SpillConfig().cycles
+
+    def spill(seed, bad=False):
+        s = np.ones(t)
+        if bad:
+            s[5] = np.nan
+        return LoggedSpill(s, np.zeros(t), np.full(t, 30.0), "builtin:pid", SpillConfig(), seed=seed)
+
+    path = tmp_path / "log.h5"
+    write_spills(path, [spill(1)], append=False)
+    before = path.read_bytes()
+    with pytest.raises(SpillHlsError, match="finite"):
+        write_spills(path, [spill(2), spill(3, bad=True)], append=append, force=True)
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["log.h5"]

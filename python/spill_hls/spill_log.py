@@ -15,6 +15,7 @@ Appending adds groups and never touches those already in the file.
 from __future__ import annotations
 
 import json
+import shutil
 from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -24,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from spill_hls.errors import SpillHlsError
+from spill_hls.outputs import atomic_path
 from spill_hls.sim.config import SpillConfig
 
 LOG_FORMAT = "spill-hls spill log"
@@ -108,7 +110,18 @@ def write_spills(
             raise SpillHlsError(f"{p} exists; pass --append to add spills or --force to replace it")
         first, mode = 0, "w"
     ids = list(range(first, first + len(spills)))
-    with h5py.File(p, mode) as f:
+    with atomic_path(p) as tmp:  # a new log, or a copy of the old one with the spills added, renamed
+        if mode == "a":  # into place: an interrupt or a bad spill leaves the old log whole (L12)
+            shutil.copyfile(p, tmp)
+        _write(h5py, tmp, mode, ids, spills, t, dt)
+    return ids
+
+
+def _write(
+    h5py: Any, path: Path, mode: str, ids: list[int], spills: Sequence[LoggedSpill], t: int, dt: float
+) -> None:
+    """Write (mode "w") or add to (mode "a") the log file at `path`: the spills under `ids`."""
+    with h5py.File(path, mode) as f:
         if mode == "w":
             f.attrs.update({"format": LOG_FORMAT, "version": LOG_VERSION, "sample_period_s": dt, "cycles": t})
             for name, unit in UNITS.items():
@@ -131,7 +144,6 @@ def write_spills(
                     "assumed_config": _config_json(s.assumed),
                 }
             )
-    return ids
 
 
 def _attr(obj: Any, name: str, where: str) -> Any:
