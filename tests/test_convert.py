@@ -157,8 +157,9 @@ def test_existing_folder_refused_without_force(projects, tmp_path, capsys):
     assert main(["convert", model, "-o", str(out)]) == 0  # an empty folder is fine
     assert "--force" in _error_line(capsys, ["convert", model, "-o", str(out)])
     (out / "notes.txt").write_text("inside a project")
-    assert main(["convert", model, "-o", str(out), "--force"]) == 0  # a project is replaced whole
-    assert not (out / "notes.txt").exists() and (out / "ir.json").is_file()
+    assert main(["convert", model, "-o", str(out), "--force"]) == 0  # the project is replaced whole,
+    assert (out / "ir.json").is_file()
+    assert (out / "notes.txt").read_text() == "inside a project"  # a user's file in it is kept (M8)
 
 
 def _payload_with(path: Path, **changes) -> None:
