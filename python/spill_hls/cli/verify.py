@@ -49,8 +49,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--plant",
         metavar="SPEC",
-        help="with --constants: the machine of the loop and of the float reference (FIELD=VALUE "
-        "pairs or a machine.json; default the model's)",
+        help="with --constants: the machine of the loop (FIELD=VALUE pairs or a machine.json; "
+        "default the model's)",
+    )
+    p.add_argument(
+        "--machine",
+        metavar="SPEC",
+        help="with --constants: the machine they were written for, whose rebuilt observer is the "
+        "float reference (default the --plant): identified constants run on the true plant",
     )
     p.set_defaults(run=run)
 
@@ -73,6 +79,8 @@ def run(args: argparse.Namespace) -> int:
         probe_writable(project)
     if args.plant is not None and args.constants is None:
         raise SpillHlsError("--plant needs --constants: the design's constants for that machine")
+    if args.machine is not None and args.constants is None:
+        raise SpillHlsError("--machine needs --constants: the machine those constants were written for")
     threads = max(1, min(args.threads, MAX_THREADS))  # the emulator uses at most one per spill anyway
     # a convert --force cannot swap the project out between the reading and the report (L17)
     with project_lock(project, exclusive=False) if project.is_dir() else nullcontext():
@@ -84,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
             threads,
             constants=args.constants,
             plant=args.plant,
+            machine=args.machine,
         )
         files = write_report(result)
     if args.json:
