@@ -175,6 +175,20 @@ def test_m7_simulate_plot_refuses_links(capsys, tmp_path):
     assert "cannot write" in one_error_line(capsys, "simulate", "--spills", "1", "--plot", "/proc/x.png")
 
 
+def test_m7_simulate_record_link_refused_before_the_run(capsys, tmp_path, monkeypatch):
+    """M7: a --record link was refused only after the whole simulation."""
+    import spill_hls.loop
+
+    def no_run(*args, **kwargs):
+        raise AssertionError("the spills ran before the output was checked")
+
+    monkeypatch.setattr(spill_hls.loop, "run_loop", no_run)
+    link = tmp_path / "log.h5"
+    link.symlink_to(tmp_path / "elsewhere.h5")
+    line = one_error_line(capsys, "simulate", "--spills", "1", "--record", link, "--force")
+    assert "symbolic link" in line and not (tmp_path / "elsewhere.h5").exists()
+
+
 @pytest.mark.parametrize("command", ["simulate", "evaluate"])
 def test_m7_l12_an_interrupted_plot_leaves_the_old_file(capsys, tmp_path, monkeypatch, command):
     """M7, L12: simulate's and evaluate's --plot were written in place: an interrupt or a full disk

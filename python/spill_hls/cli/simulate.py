@@ -70,6 +70,8 @@ def _check(args: argparse.Namespace) -> None:
     if args.record:
         if Path(args.record).suffix.lower() not in (".h5", ".hdf5"):
             raise SpillHlsError(f"--record must name a .h5 file, got {args.record!r}")
+        if Path(args.record).is_symlink():  # refused before the run, not after it (M7)
+            raise SpillHlsError(f"{args.record} is a symbolic link; name the file itself")
         if Path(args.record).exists() and not (args.append or args.force):
             raise SpillHlsError(f"{args.record} exists; pass --append to add spills or --force to replace it")
         if not Path(args.record).absolute().parent.is_dir():
