@@ -7,6 +7,7 @@ import argparse
 import json
 import math
 import sys
+from contextlib import nullcontext
 from pathlib import Path
 
 from spill_hls.errors import SpillHlsError
@@ -48,13 +49,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--plant",
         metavar="SPEC",
-        help="with --constants: the machine of the loop and of the float reference (FIELD=VALUE "
-        "pairs or a machine.json; default the model's)",
+        help="with --constants: the machine of the loop (FIELD=VALUE pairs or a machine.json; "
+        "default the model's)",
+    )
+    p.add_argument(
+        "--machine",
+        metavar="SPEC",
+        help="with --constants: the machine they were written for, whose rebuilt observer is the "
+        "float reference (default the --plant): identified constants run on the true plant",
     )
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from spill_hls.hls.destination import project_lock
     from spill_hls.verify.check import verify_project
     from spill_hls.verify.report import json_safe, summary_lines, write_report
 
@@ -71,17 +79,22 @@ def run(args: argparse.Namespace) -> int:
         probe_writable(project)
     if args.plant is not None and args.constants is None:
         raise SpillHlsError("--plant needs --constants: the design's constants for that machine")
+    if args.machine is not None and args.constants is None:
+        raise SpillHlsError("--machine needs --constants: the machine those constants were written for")
     threads = max(1, min(args.threads, MAX_THREADS))  # the emulator uses at most one per spill anyway
-    result = verify_project(
-        project,
-        args.spills,
-        args.tolerance,
-        args.csim_spills,
-        threads,
-        constants=args.constants,
-        plant=args.plant,
-    )
-    files = write_report(result)
+    # a convert --force cannot swap the project out between the reading and the report (L17)
+    with project_lock(project, exclusive=False) if project.is_dir() else nullcontext():
+        result = verify_project(
+            project,
+            args.spills,
+            args.tolerance,
+            args.csim_spills,
+            threads,
+            constants=args.constants,
+            plant=args.plant,
+            machine=args.machine,
+        )
+        files = write_report(result)
     if args.json:
         sys.stdout.write(json.dumps(json_safe(result.summary()), indent=1, allow_nan=False) + "\n")
     else:

@@ -53,6 +53,10 @@ MAX_IR_BYTES = 512 << 20
 IR_FORMAT = "spill-hls-ir"
 IR_VERSION = 1
 KINDS = ("gru", "tcn", "pid", "observer", "observer-gru")
+#: The design's name (CMake, Tcl and README text) and the identifiers of its tensors, layers and
+#: tables (C++): nothing else reaches a terminal, a report or a generated file from these (M16).
+NAME = re.compile(r"[A-Za-z0-9_]{1,64}")
+IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
 
 
 @dataclass(kw_only=True)
@@ -196,7 +200,7 @@ def load_ir(path: str | Path) -> IR:
     if p.is_dir():
         p = p / "ir.json"
     try:
-        data = read_bounded(p, MAX_IR_BYTES, "an IR file")
+        data = read_bounded(p, MAX_IR_BYTES, "an IR file")  # a FIFO or /dev/zero is refused (M6, L9)
         d = json.loads(data.decode("utf-8"), parse_constant=_no_constant)
     except FileNotFoundError:
         raise SpillHlsError(f"{p}: no such IR file") from None
@@ -232,6 +236,16 @@ def validate(ir: IR) -> None:
         family == BACKENDS[backend],
         f"backend {backend} takes {BACKENDS[backend]}_fixed precisions, the IR's are {family}_fixed",
     )
+    check(
+        isinstance(ir.name, str) and NAME.fullmatch(ir.name) is not None,
+        "name must be 1 to 64 ASCII letters, digits or '_'",
+    )
+    for what, items in (("tensor", ir.tensors), ("layer", ir.layers), ("table", ir.tables)):
+        for item in items:
+            check(
+                isinstance(item.name, str) and IDENTIFIER.fullmatch(item.name) is not None,
+                f"a {what} name must be a C identifier of at most 64 ASCII characters",
+            )
     names = [t.name for t in ir.tensors]
     check(len(set(names)) == len(names), "duplicate tensor names")
     for t in ir.tensors:
