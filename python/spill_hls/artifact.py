@@ -21,6 +21,7 @@ import torch
 from spill_hls import __version__
 from spill_hls.controllers import KINDS, TorchController
 from spill_hls.errors import SpillHlsError
+from spill_hls.inputs import open_bounded, read_bounded, sha256_file
 
 FORMAT = "spill-hls-model"
 FORMAT_VERSION = 1
@@ -58,13 +59,19 @@ def save_model(
     provenance: dict[str, Any] | None = None,
     *,
     force: bool = False,
+    beside: bool = False,
 ) -> Path:
-    """Write `controller` with its provenance; refuses to overwrite unless `force`.
+    """Write `controller` with its provenance; refuses to overwrite unless `force`. Returns the
+    path written: with `beside`, a file that exists (another run's, written while this one
+    trained) is kept and the model goes to the first free STEM.N.pt beside it (L13).
 
     The file is written next to its destination and renamed into place, so an interrupted
-    save never leaves a half-written model behind.
+    save never leaves a half-written model behind; without `force` it is linked into place, so
+    that two saves racing to one name never overwrite each other.
     """
     path = Path(path)
+    if path.exists() and not force and beside and not path.is_symlink():
+        path = _free_beside(path)
     if path.exists() and not force:
         raise SpillHlsError(f"{path} exists; pass --force to overwrite it")
     if path.exists() and not path.is_file():
@@ -91,11 +98,29 @@ def save_model(
     os.close(fd)
     try:
         torch.save(payload, tmp)
-        os.replace(tmp, path)
+        if force:
+            os.replace(tmp, path)
+        else:
+            while True:
+                try:
+                    os.link(tmp, path)  # fails where a file appeared since the check: never replaced
+                    break
+                except FileExistsError:
+                    if not beside:
+                        raise SpillHlsError(f"{path} exists; pass --force to overwrite it") from None
+                    path = _free_beside(path)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
     return path
+
+
+def _free_beside(path: Path) -> Path:
+    """The first STEM.N.SUFFIX (N = 1, 2, ...) beside `path` that does not exist."""
+    n = 1
+    while (other := path.with_name(f"{path.stem}.{n}{path.suffix}")).exists() or other.is_symlink():
+        n += 1
+    return other
 
 
 #: Bounds on a model file, checked on the zip's directory before torch.load reads anything: the
@@ -103,12 +128,26 @@ def save_model(
 MAX_MODEL_BYTES = 256 << 20
 MAX_PICKLE_BYTES = 16 << 20
 MAX_MEMBERS = 10_000
+#: A model file: its members' data and the zip's headers (checked with stat, before any read).
+MAX_MODEL_FILE_BYTES = MAX_MODEL_BYTES + MAX_PICKLE_BYTES
+
+
+def model_bytes(path: str | Path) -> bytes:
+    """The bytes of a model file, read within MAX_MODEL_FILE_BYTES (a 2 GB sparse file is one line)."""
+    return read_bounded(path, MAX_MODEL_FILE_BYTES, "a model file")
+
+
+def model_sha256(path: str | Path) -> str:
+    """The SHA-256 of a model file, hashed in chunks within MAX_MODEL_FILE_BYTES (M6)."""
+    return sha256_file(path, MAX_MODEL_FILE_BYTES, "a model file")
 
 
 def _check_zip(path: Path) -> None:
     """Refuse a zip torch.load could not read within bounded memory: compressed members (torch.save
     stores them; deflate lets a small file expand a thousandfold), or members, a pickle or a total
-    beyond the bounds above."""
+    beyond the bounds above. The file itself is a regular file within MAX_MODEL_FILE_BYTES."""
+    with open_bounded(path, MAX_MODEL_FILE_BYTES, "a model file"):
+        pass
     if not zipfile.is_zipfile(path):
         raise SpillHlsError(f"{path}: not a model file (corrupt or truncated, or not written by torch.save)")
     try:
@@ -132,9 +171,16 @@ def _check_zip(path: Path) -> None:
         )
 
 
+#: The most elements a model's tensors hold together (MAX_MODEL_BYTES of float32).
+MAX_ELEMENTS = MAX_MODEL_BYTES // 4
+
+
 def _check_tensors(path: Path, state: dict[str, Any]) -> None:
     """Real, finite floating-point (or integer) tensors only: complex weights would lose their
-    imaginary part, NaN or inf weights make every result NaN."""
+    imaginary part, NaN or inf weights make every result NaN. Sizes are bounded before any value
+    is touched: a view with stride 0 stores one number yet claims billions of elements (M4), and a
+    tensor on the meta device has no values at all (L3)."""
+    total = 0
     for k, v in state.items():
         if not isinstance(v, torch.Tensor):
             raise SpillHlsError(f"{path}: model file's state_dict holds something other than tensors")
@@ -142,6 +188,19 @@ def _check_tensors(path: Path, state: dict[str, Any]) -> None:
             raise SpillHlsError(
                 f"{path}: tensor {str(k)[:60]!r} is {v.dtype} ({v.layout}); a model holds real dense tensors"
             )
+        if v.device.type != "cpu":
+            raise SpillHlsError(
+                f"{path}: tensor {str(k)[:60]!r} is on the {v.device.type} device; a model holds its values"
+            )
+        stored = v.untyped_storage().nbytes() // max(v.element_size(), 1)
+        if v.numel() > stored:
+            raise SpillHlsError(
+                f"{path}: tensor {str(k)[:60]!r} claims {v.numel()} elements over {stored} stored "
+                "(an overlapping view); a model's tensors are plain"
+            )
+        total += v.numel()
+        if total > MAX_ELEMENTS:
+            raise SpillHlsError(f"{path}: its tensors hold more than {MAX_ELEMENTS} elements; not a model")
         if v.is_floating_point() and not bool(torch.isfinite(v).all()):
             raise SpillHlsError(f"{path}: tensor {str(k)[:60]!r} holds NaN or infinite values")
 

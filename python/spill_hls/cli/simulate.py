@@ -9,8 +9,12 @@ import time
 from pathlib import Path
 
 from spill_hls.errors import SpillHlsError
+from spill_hls.outputs import check_output_file
 
 CONTROLLERS = ("none", "oracle")
+#: Spills run at once: --spills beyond it run in chunks, so memory stays that of CHUNK spills
+#: (about 1 GB for the largest controller) up to the 100,000 allowed (M15: 97 GB projected).
+CHUNK = 1000
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -69,18 +73,14 @@ def _check(args: argparse.Namespace) -> None:
     if args.record:
         if Path(args.record).suffix.lower() not in (".h5", ".hdf5"):
             raise SpillHlsError(f"--record must name a .h5 file, got {args.record!r}")
+        if Path(args.record).is_symlink():  # refused before the run, not after it (M7)
+            raise SpillHlsError(f"{args.record} is a symbolic link; name the file itself")
         if Path(args.record).exists() and not (args.append or args.force):
             raise SpillHlsError(f"{args.record} exists; pass --append to add spills or --force to replace it")
         if not Path(args.record).absolute().parent.is_dir():
             raise SpillHlsError(f"--record: folder {Path(args.record).absolute().parent} does not exist")
-    if args.plot:
-        path = Path(args.plot)
-        if path.suffix.lower() != ".png":
-            raise SpillHlsError(f"--plot must name a .png file, got {args.plot!r}")
-        if path.exists() and not args.force:
-            raise SpillHlsError(f"{args.plot} exists; pass --force to overwrite it")
-        if not path.parent.exists() if str(path.parent) else False:
-            raise SpillHlsError(f"--plot: folder {path.parent} does not exist")
+    if args.plot:  # a link (dangling too), a folder, an existing file without --force: refused (M7)
+        check_output_file(args.plot, args.force, (".png",), option="--plot")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -94,9 +94,6 @@ def run(args: argparse.Namespace) -> int:
 
     dtype = getattr(torch, args.dtype)
     t0 = time.perf_counter()
-    seeds = range(args.seed, args.seed + args.spills)
-    spills = SpillBatch.draw(seeds, args.plant_config, device=args.device, dtype=dtype)
-    model = SpillModel.for_spills(spills)
     controller: Controller
     assumed = args.plant_config  # what the controller knows of the machine
     if args.controller in CONTROLLERS:
@@ -109,21 +106,41 @@ def run(args: argparse.Namespace) -> int:
         # machine it was built for, whatever the spills are
         controller = lift_strict(load_model_with_payload(args.controller)[0])
         assumed = assumed_machine(controller)
-    with torch.no_grad():
-        result = run_loop(controller, spills, model)
-        raw = run_loop(OpenLoop(), spills, model) if args.plot and args.controller != "none" else result
-    mean, std = summarize(result.sdf)
-    if args.record:
-        from spill_hls.spill_log import spills_from_loop, write_spills
+    sdfs = []
+    for start in range(0, args.spills, CHUNK):
+        seeds = range(args.seed + start, args.seed + min(start + CHUNK, args.spills))
+        spills = SpillBatch.draw(seeds, args.plant_config, device=args.device, dtype=dtype)
+        model = SpillModel.for_spills(spills)
+        with torch.no_grad():
+            result = run_loop(controller, spills, model)
+        sdfs.append(result.sdf)
+        if start == 0:
+            first, first_model = result, model
+            if args.plot and args.controller != "none":
+                with torch.no_grad():
+                    first_raw = run_loop(OpenLoop(), spills, model)
+            else:
+                first_raw = result
+        if args.record:
+            from spill_hls.spill_log import spills_from_loop, write_spills
 
-        logged = spills_from_loop(result, seeds, args.controller, assumed, args.controller == "none")
-        write_spills(args.record, logged, append=args.append, force=args.force)
+            logged = spills_from_loop(result, seeds, args.controller, assumed, args.controller == "none")
+            write_spills(
+                args.record, logged, append=args.append or start > 0, force=args.force and start == 0
+            )
+        del result, spills, model
+    sdf = torch.cat(sdfs)
+    mean, std = summarize(sdf)
     seconds = time.perf_counter() - t0
     if args.plot:
         from spill_hls.figure_spill import plot_spill
 
         plot_spill(
-            raw, result, model, args.plot, title=f"spill seed {args.seed}, controller {args.controller}"
+            first_raw,
+            first,
+            first_model,
+            args.plot,
+            title=f"spill seed {args.seed}, controller {args.controller}",
         )
     if args.json:
         print(
@@ -134,8 +151,8 @@ def run(args: argparse.Namespace) -> int:
                     "controller": args.controller,
                     "sdf_mean": round(mean, 6),
                     "sdf_std": round(std, 6),
-                    "sdf_min": round(float(result.sdf.min()), 6),
-                    "sdf_max": round(float(result.sdf.max()), 6),
+                    "sdf_min": round(float(sdf.min()), 6),
+                    "sdf_max": round(float(sdf.max()), 6),
                     "device": args.device,
                     "dtype": args.dtype,
                     "seconds": round(seconds, 3),
@@ -146,15 +163,17 @@ def run(args: argparse.Namespace) -> int:
             )
         )
     else:
-        label = "open loop" if args.controller == "none" else args.controller
+        from spill_hls.untrusted import display
+
+        label = "open loop" if args.controller == "none" else display(args.controller)
         print(
             f"{args.spills} spills (seeds {args.seed}..{args.seed + args.spills - 1}), "
             f"{label}: SDF {mean:.3f} +- {std:.3f} "
-            f"(min {float(result.sdf.min()):.3f}, max {float(result.sdf.max()):.3f}; "
+            f"(min {float(sdf.min()):.3f}, max {float(sdf.max()):.3f}; "
             f"{seconds:.2f} s on {args.device}, {args.dtype})"
         )
         if args.plot:
-            print(f"wrote {args.plot}")
+            print(f"wrote {display(args.plot)}")
         if args.record:
-            print(f"{'appended to' if args.append else 'wrote'} {args.record}")
+            print(f"{'appended to' if args.append else 'wrote'} {display(args.record)}")
     return 0

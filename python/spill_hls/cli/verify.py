@@ -7,6 +7,7 @@ import argparse
 import json
 import math
 import sys
+from contextlib import nullcontext
 from pathlib import Path
 
 from spill_hls.errors import SpillHlsError
@@ -71,8 +72,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from spill_hls.hls.destination import project_lock
     from spill_hls.verify.check import verify_project
-    from spill_hls.verify.report import summary_lines, write_report
+    from spill_hls.verify.report import json_safe, summary_lines, write_report
 
     if not 1 <= args.spills <= 1000:
         raise SpillHlsError(f"--spills must be in [1, 1000] (the evaluation set), got {args.spills}")
@@ -92,20 +94,22 @@ def run(args: argparse.Namespace) -> int:
     if args.machine is not None and args.constants is None:
         raise SpillHlsError("--machine needs --constants: the machine those constants were written for")
     threads = max(1, min(args.threads, MAX_THREADS))  # the emulator uses at most one per spill anyway
-    result = verify_project(
-        project,
-        args.spills,
-        args.tolerance,
-        args.csim_spills,
-        threads,
-        constants=args.constants,
-        plant=args.plant,
-        machine=args.machine,
-        stress=args.stress,
-    )
-    files = write_report(result)
+    # a convert --force cannot swap the project out between the reading and the report (L17)
+    with project_lock(project, exclusive=False) if project.is_dir() else nullcontext():
+        result = verify_project(
+            project,
+            args.spills,
+            args.tolerance,
+            args.csim_spills,
+            threads,
+            constants=args.constants,
+            plant=args.plant,
+            machine=args.machine,
+            stress=args.stress,
+        )
+        files = write_report(result)
     if args.json:
-        sys.stdout.write(json.dumps(result.summary(), indent=1, allow_nan=False) + "\n")
+        sys.stdout.write(json.dumps(json_safe(result.summary()), indent=1, allow_nan=False) + "\n")
     else:
         sys.stdout.write("\n".join(summary_lines(result)) + "\n")
         sys.stdout.write(f"  report: {files[0]}\n")

@@ -6,7 +6,6 @@ cell, head, conv0.., pid), so `LayerName:` overrides use the names a user sees i
 
 from __future__ import annotations
 
-import hashlib
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -15,7 +14,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from spill_hls.artifact import controller_from_artifact, read_artifact, resolve_model_path
+from spill_hls.artifact import controller_from_artifact, model_sha256, read_artifact, resolve_model_path
 from spill_hls.controllers import (
     KINDS,
     GRUController,
@@ -337,11 +336,22 @@ def _linear(weight: torch.Tensor) -> torch.nn.Linear:
     return lin
 
 
+#: The longest spill (control cycles) an observer design is built for: its programmed ramp, its
+#: test vectors and verify's closed loop all grow with it; a model's own SpillConfig may say up to
+#: 10^6 (L18: a convert of hours). The Mu2e spill is 430 cycles.
+MAX_CYCLES = 1000
+
+
 def _observer_op(c: HarmonicObserver, b: _Builder) -> Observer:
     """The observer's op, its output (the action) and its `prev_action` state tensor: the design's
     sizes (a latency queue of HLSConfig.max_latency, max_extra_lines line slots beyond the
     harmonics) with the model's machine's constants (convert/observer_values.py)."""
     cfg = c.config
+    if cfg.cycles > MAX_CYCLES:  # the test vectors and the ramp grow with it (L18: hours)
+        raise SpillHlsError(
+            f"observer: its machine's spill has {cfg.cycles} control cycles; convert builds designs "
+            f"for spills of at most {MAX_CYCLES} (the Mu2e spill has 430)"
+        )
     if cfg.latency > b.cfg.max_latency:
         raise SpillHlsError(
             f"observer: latency {cfg.latency} above --max-latency {b.cfg.max_latency}; convert with "
@@ -458,7 +468,7 @@ def load_for_convert(spec: str | Path) -> tuple[TorchController, dict[str, Any],
     controller = controller_from_artifact(payload)
     source = {
         "model": str(spec),
-        "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+        "sha256": model_sha256(path),
         "kind": payload["kind"],
         "hyperparameters": payload["hyperparameters"],
         "clip": payload.get("clip"),
@@ -467,5 +477,5 @@ def load_for_convert(spec: str | Path) -> tuple[TorchController, dict[str, Any],
         },
     }
     # The name becomes C++, CMake and Tcl identifiers: ASCII letters, digits and '_' only.
-    name = "".join(ch if ch.isascii() and ch.isalnum() else "_" for ch in path.stem) or "controller"
+    name = "".join(ch if ch.isascii() and ch.isalnum() else "_" for ch in path.stem)[:64] or "controller"
     return controller, source, name

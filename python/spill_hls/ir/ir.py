@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from spill_hls.errors import SpillHlsError
+from spill_hls.inputs import read_bounded
 from spill_hls.ir.core import (
     BACKENDS,
     CLOCK_MAX_NS,
@@ -39,9 +40,23 @@ from spill_hls.ir.ops import OPS, Layer
 from spill_hls.ir.precision import MAX_LITERAL_WIDTH, Precision, common_family
 from spill_hls.ir.program import emulator
 
+#: The words all tensors of one IR hold together: the emulator keeps each tensor for every spill
+#: of a batch (8 bytes a word), so this bounds its memory per spill (16 MiB). The largest design
+#: convert makes (a TCN of 1024 channels over a whole spill) holds about 540,000.
+MAX_TOTAL_SIZE = 1 << 21
+#: An ir.json file: each weight is written as its float source and its raw word (about 28 bytes;
+#: builtin:gru64's is 1.6 MB), so a GRU of 1024 units (the largest convert builds) writes about
+#: 270 MB. The file is checked with stat before it is read (a link to /dev/zero or a FIFO is
+#: refused, M6).
+MAX_IR_BYTES = 512 << 20
+
 IR_FORMAT = "spill-hls-ir"
 IR_VERSION = 1
 KINDS = ("gru", "tcn", "pid", "observer", "observer-gru")
+#: The design's name (CMake, Tcl and README text) and the identifiers of its tensors, layers and
+#: tables (C++): nothing else reaches a terminal, a report or a generated file from these (M16).
+NAME = re.compile(r"[A-Za-z0-9_]{1,64}")
+IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
 
 
 @dataclass(kw_only=True)
@@ -185,7 +200,8 @@ def load_ir(path: str | Path) -> IR:
     if p.is_dir():
         p = p / "ir.json"
     try:
-        d = json.loads(p.read_bytes().decode("utf-8"), parse_constant=_no_constant)
+        data = read_bounded(p, MAX_IR_BYTES, "an IR file")  # a FIFO or /dev/zero is refused (M6, L9)
+        d = json.loads(data.decode("utf-8"), parse_constant=_no_constant)
     except FileNotFoundError:
         raise SpillHlsError(f"{p}: no such IR file") from None
     except (OSError, ValueError, RecursionError) as exc:  # JSONDecodeError, UnicodeDecodeError, int digits
@@ -194,6 +210,19 @@ def load_ir(path: str | Path) -> IR:
 
 
 # ----- validation
+def _tensor_fields(layers: list[Layer]) -> set[str]:
+    """The strings a layer's fields name directly (its inputs, output and state tensors)."""
+    named: set[str] = set()
+    for ly in layers:
+        for f in fields(ly):  # type: ignore[arg-type]  # every op is a dataclass
+            v = getattr(ly, f.name)
+            if isinstance(v, str):
+                named.add(v)
+            elif isinstance(v, (list, tuple)):
+                named.update(x for x in v if isinstance(x, str))
+    return named
+
+
 def validate(ir: IR) -> None:
     """Refuse an IR that the renderer or an interpreter could not execute as documented."""
     check(ir.kind in KINDS, f"unknown kind {ir.kind[:40]!r}")
@@ -207,11 +236,23 @@ def validate(ir: IR) -> None:
         family == BACKENDS[backend],
         f"backend {backend} takes {BACKENDS[backend]}_fixed precisions, the IR's are {family}_fixed",
     )
+    check(
+        isinstance(ir.name, str) and NAME.fullmatch(ir.name) is not None,
+        "name must be 1 to 64 ASCII letters, digits or '_'",
+    )
+    for what, items in (("tensor", ir.tensors), ("layer", ir.layers), ("table", ir.tables)):
+        for item in items:
+            check(
+                isinstance(item.name, str) and IDENTIFIER.fullmatch(item.name) is not None,
+                f"a {what} name must be a C identifier of at most 64 ASCII characters",
+            )
     names = [t.name for t in ir.tensors]
     check(len(set(names)) == len(names), "duplicate tensor names")
     for t in ir.tensors:
         check(t.role in ROLES, f"tensor {t.name}: role {t.role[:40]!r}")
         check(1 <= t.size <= MAX_SIZE, f"tensor {t.name}: size {t.size} outside [1, {MAX_SIZE}]")
+    total = sum(t.size for t in ir.tensors)
+    check(total <= MAX_TOTAL_SIZE, f"tensors hold {total} words together, more than {MAX_TOTAL_SIZE}")
     check("e" in names and ir.tensor("e").precision == ir.input_precision, "tensor 'e' must hold the input")
     check(len({t.name for t in ir.tables}) == len(ir.tables), "duplicate table names")
     for tb in ir.tables:
@@ -233,6 +274,9 @@ def validate(ir: IR) -> None:
         ly.check(ir, n_in)
         produced.add(ly.output)
     out = ir.output
+    named = _tensor_fields(ir.layers) | {out.source, out.feedback}
+    unused = [t.name for t in ir.tensors if t.name != "e" and t.name not in named]
+    check(not unused, f"tensor {(unused or [''])[0][:40]!r} is used by no layer nor the output")
     check(out.source in produced, f"output source {out.source!r} is not computed")
     of = out.precision
     check(

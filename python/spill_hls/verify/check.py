@@ -5,7 +5,6 @@ latency and resources; one result object that the report and the CLI print.
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -13,7 +12,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from spill_hls.artifact import resolve_model_path
+from spill_hls.artifact import model_sha256, resolve_model_path
 from spill_hls.controllers import TorchController
 from spill_hls.controllers.base import spill_config_of
 from spill_hls.convert.frontend import load_for_convert
@@ -65,6 +64,12 @@ class VerifyResult:
     @property
     def failures(self) -> list[str]:
         out = []
+        bad_float, bad_fixed = (int((~np.isfinite(v)).sum()) for v in (self.sdf_float, self.sdf_fixed))
+        if bad_float or bad_fixed:  # NaN compares false with the tolerance: it must fail here (M14)
+            out.append(
+                f"SDF not finite (NaN or infinite actions) on {bad_float} spills of the float model "
+                f"and {bad_fixed} of the fixed design"
+            )
         if self.bit is not None and not self.bit.bit_exact:
             out.append(self.bit.summary())
         loss = float(self.sdf_loss.mean())
@@ -152,7 +157,7 @@ def float_model(ir: IR, project: Path) -> tuple[TorchController, dict[str, Any],
             path = resolve_model_path(c)
         except SpillHlsError:
             continue
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        digest = model_sha256(path)
         if ir.source.get("sha256") and digest != ir.source["sha256"]:
             raise SpillHlsError(
                 f"{path} has changed since the project was converted (sha256 differs); convert it again"
