@@ -18,7 +18,9 @@ import math
 from pathlib import Path
 from typing import Any
 
-from spill_hls.ir import GRU, IR, Const, Dense, Output, Target, Tensor, validate
+from spill_hls.ir import IR, Const, Output, Target, Tensor, validate
+from spill_hls.ir.ops.dense import Dense
+from spill_hls.ir.ops.gru import GRU
 from spill_hls.ir.precision import Precision, canonical
 from spill_hls.ir.tables import build_table
 

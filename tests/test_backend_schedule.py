@@ -18,8 +18,9 @@ from spill_hls.estimate.estimate import estimate, format_estimate, layer_estimat
 from spill_hls.estimate.parts import checked_part_name
 from spill_hls.hls.backends import BACKEND_UNITS
 from spill_hls.hls.render import render_project
-from spill_hls.ir import GRU, IR
+from spill_hls.ir import IR
 from spill_hls.ir.ops import OPS, Op
+from spill_hls.ir.ops.gru import GRU
 
 #: Models that hold every op of the IR between them (checked by the first test).
 MODELS = ("builtin:gru16", "builtin:tcn16", "builtin:pid", "builtin:observer")

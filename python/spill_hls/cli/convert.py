@@ -112,7 +112,6 @@ def run(args: argparse.Namespace) -> int:
     from spill_hls.convert.api import DEFAULT_MODEL, convert, model_hls_config
     from spill_hls.convert.precision import apply_overrides, load_config
     from spill_hls.estimate.estimate import estimate
-    from spill_hls.ir import GRU
     from spill_hls.ir.precision import Precision
 
     args.model = args.model or DEFAULT_MODEL
@@ -141,12 +140,7 @@ def run(args: argparse.Namespace) -> int:
         res = ir.tensor(ly.output)
         print(
             f"  {ly.name:<13} {ly.op:<14} -> {res.name}[{res.size}] {res.precision}  {ly.datapath_text()}  "
-            + (
-                f"reuse {ly.reuse_factor}"
-                + (f" (W_hh {ly.reuse_hh})" if ly.reuse_hh != ly.reuse_factor else "")
-                if isinstance(ly, GRU)
-                else f"reuse {ly.reuse_text()}"
-            )
+            f"reuse {ly.reuse_text()}"
         )
     _print_run_time_constants(ir)
     for tb in ir.tables:

@@ -32,11 +32,14 @@ from spill_hls.convert.precision import HLSConfig, config_record, resolve_accum
 from spill_hls.convert.reuse import auto_reuse
 from spill_hls.convert.rules import difference_precision, integrator_precision
 from spill_hls.errors import SpillHlsError
-from spill_hls.ir import GRU, IR, PID, Const, Conv1DStream, Dense, Output, Target, Tensor, validate
+from spill_hls.ir import IR, Const, Output, Target, Tensor, validate
 from spill_hls.ir.ir import for_backend
 from spill_hls.ir.ops.clip import Clip
-from spill_hls.ir.ops.conv1d_stream import buffer_length
+from spill_hls.ir.ops.conv1d_stream import Conv1DStream, buffer_length
+from spill_hls.ir.ops.dense import Dense
+from spill_hls.ir.ops.gru import GRU
 from spill_hls.ir.ops.observer import Observer
+from spill_hls.ir.ops.pid import PID
 from spill_hls.ir.precision import Precision
 from spill_hls.ir.tables import build_table
 

@@ -134,18 +134,20 @@ class HLSConfig:
 
     def check_layers(self, known: dict[str, str]) -> None:
         """Refuse LayerName entries that name no layer, or classes the layer does not have."""
-        if self.recurrent_reuse_factor is not None and "gru" not in known.values():
+        recurrent = " or ".join(op for op, cls in OPS.items() if cls.RECURRENT)
+        if self.recurrent_reuse_factor is not None and not any(OPS[op].RECURRENT for op in known.values()):
             raise SpillHlsError(
                 "config: RecurrentReuseFactor (--recurrent-reuse-factor): the model has no "
-                "gru layer, so no recurrent matrix"
+                f"{recurrent} layer, so no recurrent matrix"
             )
         for name, lc in self.layers.items():
             if name not in known:
                 raise SpillHlsError(f"config: LayerName.{name}: no such layer (layers: {', '.join(known)})")
             allowed = OPS[known[name]].CLASSES  # the classes the op takes
-            if lc.recurrent_reuse_factor is not None and known[name] != "gru":
+            if lc.recurrent_reuse_factor is not None and not OPS[known[name]].RECURRENT:
                 raise SpillHlsError(
-                    f"config: LayerName.{name}.RecurrentReuseFactor: only a gru layer has a recurrent matrix"
+                    f"config: LayerName.{name}.RecurrentReuseFactor: only a {recurrent} layer has a "
+                    "recurrent matrix"
                 )
             for cls in lc.precision:
                 if cls not in allowed:

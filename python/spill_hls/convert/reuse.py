@@ -22,8 +22,6 @@ from spill_hls.ir import IR
 #: The share of the tick auto may spend (issue 13: a 0.13 us GRU on 40 % of a part's DSPs was
 #: the default before; 10 % of 100 us leaves the loop's other work its time).
 AUTO_LATENCY_SHARE = 0.10
-#: Ops auto tunes: those whose reuse factor shares fixed-point multipliers.
-TUNABLE_OPS = ("dense", "conv1d_stream", "gru", "pid")
 
 
 @dataclass
@@ -54,7 +52,7 @@ def candidates(products: int) -> list[int]:
 
 def auto_reuse(ir: IR, cfg: HLSConfig) -> ReuseChoice | None:
     """Set the reuse factor of every layer auto may tune (in place); None if there is none."""
-    tunable = [ly for ly in ir.layers if ly.op in TUNABLE_OPS and cfg.reuse_is_auto(ly.name)]
+    tunable = [ly for ly in ir.layers if ly.TUNABLE and cfg.reuse_is_auto(ly.name)]
     if not tunable:
         return None
     period = ir.target.clock_period_ns

@@ -32,9 +32,13 @@ from spill_hls.estimate.bands import ERROR_BANDS
 from spill_hls.estimate.csd import CSD_DSP_DIGITS, classify
 from spill_hls.estimate.parts import Family, Part, lookup_part
 from spill_hls.hls.backends import backend_unit
-from spill_hls.ir import GRU, IR, PID, Conv1DStream, Dense, Op, Table
+from spill_hls.ir import IR, Op, Table
 from spill_hls.ir.ops.clip import Clip
+from spill_hls.ir.ops.conv1d_stream import Conv1DStream
+from spill_hls.ir.ops.dense import Dense
+from spill_hls.ir.ops.gru import GRU
 from spill_hls.ir.ops.observer import Observer
+from spill_hls.ir.ops.pid import PID
 from spill_hls.ir.precision import Precision
 
 _F = TypeVar("_F", bound=Callable[..., Any])

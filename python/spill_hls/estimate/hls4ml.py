@@ -40,7 +40,9 @@ from spill_hls.estimate.estimate import (
     rom_cost,
     t_add,
 )
-from spill_hls.ir import GRU, Dense, Layer
+from spill_hls.ir import Layer
+from spill_hls.ir.ops.dense import Dense
+from spill_hls.ir.ops.gru import GRU
 from spill_hls.ir.precision import Precision
 
 STRATEGIES = ("Resource", "Latency")

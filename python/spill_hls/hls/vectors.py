@@ -31,7 +31,10 @@ from spill_hls.controllers.base import spill_config_of
 from spill_hls.controllers.baselines import OpenLoop
 from spill_hls.controllers.observer import HarmonicObserver
 from spill_hls.controllers.residual import ObserverResidual
-from spill_hls.ir import IR, PID, Const, Conv1DStream, Dense
+from spill_hls.ir import IR, Const
+from spill_hls.ir.ops.conv1d_stream import Conv1DStream
+from spill_hls.ir.ops.dense import Dense
+from spill_hls.ir.ops.pid import PID
 from spill_hls.ir.precision import Precision
 from spill_hls.loop import run_loop
 from spill_hls.sim import SpillBatch, SpillConfig

@@ -21,21 +21,17 @@ from spill_hls.ir.core import (
     index_precision,
 )
 from spill_hls.ir.ir import IR, IR_FORMAT, IR_VERSION, load_ir, validate
-from spill_hls.ir.ops import GRU, OPS, PID, Conv1DStream, Dense, Layer, Op
+from spill_hls.ir.ops import OPS, Layer, Op
 from spill_hls.ir.precision import Precision, canonical
 
 __all__ = [
-    "GRU",
     "INDEXING",
     "IR",
     "IR_FORMAT",
     "IR_VERSION",
     "OPS",
-    "PID",
     "TICK_US",
     "Const",
-    "Conv1DStream",
-    "Dense",
     "IRError",
     "Layer",
     "Op",

@@ -3,6 +3,8 @@ schedule it builds each op with, so that the estimator costs what the generated 
 
 from __future__ import annotations
 
+import importlib
+import pkgutil
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -61,6 +63,16 @@ class Backend:
         if fn is None:
             raise SpillHlsError(f"backend {self.name} cannot build op {op.op!r} ({op.name})")
         return fn(op)
+
+
+def op_schedules(backend_package: str) -> dict[str, Callable[[Any], Schedule]]:
+    """{op name: schedule} from a backend's `ops` package: each module, named after its op, holds
+    the op's `schedule(ly)` (so a new op adds a file to each backend, and no list is edited)."""
+    package = importlib.import_module(f"{backend_package}.ops")
+    return {
+        m.name: importlib.import_module(f"{package.__name__}.{m.name}").schedule
+        for m in sorted(pkgutil.iter_modules(package.__path__), key=lambda m: m.name)
+    }
 
 
 def divisor_at_most(n: int, limit: int) -> int:

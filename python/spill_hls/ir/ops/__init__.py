@@ -1,19 +1,14 @@
 """The ops of the IR, one module each; OPS maps the `op` field of ir.json to its class.
 
 OPS is not a list anyone edits: every module of this package but `base` is imported and its Op
-subclasses are registered under their OP name, so adding an op is adding its module.
+subclasses are registered under their OP name, so adding an op is adding its module. An op's class
+is imported from its module (`from spill_hls.ir.ops.gru import GRU`), the one way to name it.
 """
 
 import importlib
 import pkgutil
 
 from spill_hls.ir.ops.base import Op
-
-# the ops the rest of the package names; a new op needs no line here (see _discover)
-from spill_hls.ir.ops.conv1d_stream import Conv1DStream
-from spill_hls.ir.ops.dense import Dense
-from spill_hls.ir.ops.gru import GRU
-from spill_hls.ir.ops.pid import PID
 
 #: A layer of the IR: an instance of one of the ops.
 Layer = Op
@@ -36,4 +31,4 @@ def _discover() -> dict[str, type[Op]]:
 
 OPS: dict[str, type[Op]] = _discover()
 
-__all__ = ["GRU", "OPS", "PID", "Conv1DStream", "Dense", "Layer", "Op"]
+__all__ = ["OPS", "Layer", "Op"]

@@ -24,6 +24,10 @@ class Op(Part):
     OP: ClassVar[str]
     #: The precision classes a `LayerName:` entry may set for a layer of this op.
     CLASSES: ClassVar[tuple[str, ...]]
+    #: Whether `--reuse-factor auto` tunes it: its reuse factor shares fixed-point multipliers.
+    TUNABLE: ClassVar[bool] = False
+    #: Whether it has a recurrent matrix with its own reuse factor (hls4ml's RecurrentReuseFactor).
+    RECURRENT: ClassVar[bool] = False
 
     op: str  #: the op's name in ir.json, equal to OP
     name: str

@@ -23,6 +23,7 @@ def buffer_length(kernel_size: int, dilation: int) -> int:
 class Conv1DStream(Op):
     OP = "conv1d_stream"
     CLASSES = ("weight", "bias", "accum", "activation")
+    TUNABLE = True
     PRECISIONS = ("accum",)
 
     name: str

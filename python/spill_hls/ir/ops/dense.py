@@ -18,6 +18,7 @@ if TYPE_CHECKING:
 class Dense(Op):
     OP = "dense"
     CLASSES = ("weight", "bias", "accum", "activation")
+    TUNABLE = True
     PRECISIONS = ("accum",)
 
     name: str

@@ -23,6 +23,8 @@ if TYPE_CHECKING:
 class GRU(Op):
     OP = "gru"
     CLASSES = ("weight", "bias", "accum", "activation", "state", "table")
+    TUNABLE = True
+    RECURRENT = True
     PRECISIONS = ("accum", "activation", "table")
 
     name: str

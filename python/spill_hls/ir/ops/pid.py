@@ -18,6 +18,7 @@ if TYPE_CHECKING:
 class PID(Op):
     OP = "pid"
     CLASSES = ("weight", "accum", "state")
+    TUNABLE = True
     PRECISIONS = ("accum",)
 
     name: str

@@ -9,53 +9,8 @@ multipliers and adders at that many.
 
 from __future__ import annotations
 
-from spill_hls.hls.backends.base import Backend, Schedule, Unroll
-from spill_hls.hls.backends.common import COMMON_FILES, lanes_unroll
-from spill_hls.ir.ops import GRU, Conv1DStream, Dense, Op
-from spill_hls.ir.ops.observer import Observer
-
-
-def _dense(ly: Dense) -> Schedule:
-    n_out, n_in = ly.n_out, ly.n_in
-    return Schedule(
-        unrolls=(Unroll("unroll_out", n_out, "outputs"), Unroll("unroll_in", n_in, "inputs")),
-        multipliers=(ly.multipliers(),),
-    )
-
-
-def _conv1d_stream(ly: Conv1DStream) -> Schedule:
-    c_out, c_in, k = ly.c_out, ly.c_in, ly.kernel_size
-    return Schedule(
-        unrolls=(
-            Unroll("unroll_out", c_out, "output channels"),
-            Unroll("unroll_in", c_in, "input channels"),
-            Unroll("unroll_tap", k, "taps"),
-        ),
-        multipliers=(ly.multipliers(),),
-    )
-
-
-def _gru(ly: GRU) -> Schedule:
-    h, n_in = ly.hidden, ly.n_in
-    return Schedule(
-        unrolls=(
-            Unroll("unroll_gate", 3 * h, "gate rows"),
-            Unroll("unroll_ih", n_in, "W_ih x's inputs"),
-            Unroll("unroll_hh", h, "W_hh h's inputs"),
-        ),
-        multipliers=(ly.multipliers_ih(), ly.multipliers_hh()),
-    )
-
-
-def _observer(ly: Observer) -> Schedule:
-    lanes = ly.multipliers()
-    return Schedule(unrolls=(lanes_unroll(lanes),), multipliers=(lanes,))
-
-
-def _no_loops(ly: Op) -> Schedule:
-    """pid, clip: the function's PIPELINE II is the whole schedule."""
-    return Schedule()
-
+from spill_hls.hls.backends.base import Backend, op_schedules
+from spill_hls.hls.backends.common import COMMON_FILES
 
 VITIS = Backend(
     name="vitis",
@@ -68,13 +23,6 @@ VITIS = Backend(
     ),
     copied=(("spill_pragmas.h", "firmware/spill_pragmas.h"),),
     includes=("fixed", "ap_types"),
-    schedules={
-        "dense": _dense,
-        "conv1d_stream": _conv1d_stream,
-        "gru": _gru,
-        "observer": _observer,
-        "pid": _no_loops,
-        "clip": _no_loops,
-    },
+    schedules=op_schedules(__name__),
     unroll_spelling="HLS UNROLL factor = {n}",
 )
