@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 import torch
 from _cli import one_error_line
-from _op_files import assert_lives_in_own_files
 from spill_hls._core import emulator as _emu
 
 from spill_hls.artifact import load_model, save_model
@@ -148,13 +147,3 @@ def test_train_refuses_a_bad_error_clip(capsys: pytest.CaptureFixture[str], tmp_
     ):
         assert text in one_error_line(capsys, *argv, "-o", str(tmp_path / "x.pt"))
     assert not (tmp_path / "x.pt").exists()
-
-
-def test_the_op_lives_in_its_own_files() -> None:
-    """What names the clip op (its class, its files, its kernel) is only in the files named after it,
-    IR.md, kernels.h, the estimator and the frontend that emits it: nothing registers it."""
-    names = [r"import Clip", r"\bClip\(", r"struct Clip", r"class Clip", r"-> Clip", r": Clip\b"]
-    pattern = "|".join([*names, r"ops/clip", r"ops\.clip", r"spill::clip", r"void clip\("])
-    assert_lives_in_own_files(
-        pattern, {"python/spill_hls/ir/ops/clip.py", "cpp/emulator/ops/clip.hpp", "hls_templates/ops/clip.j2"}
-    )

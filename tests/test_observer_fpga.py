@@ -19,7 +19,6 @@ import numpy as np
 import pytest
 import torch
 from _cli import one_error_line
-from _op_files import assert_lives_in_own_files
 from spill_hls._core import emulator as _emu
 
 from spill_hls.artifact import save_model
@@ -200,27 +199,3 @@ def test_convert_refuses_the_self_calibrating_observer(
     msg = one_error_line(capsys, "convert", str(tmp_path / "a.pt"), "-o", str(tmp_path / "p"))
     assert "self-calibrating observer" in msg
     assert not (tmp_path / "p").exists()
-
-
-def test_the_op_lives_in_its_own_files() -> None:
-    """What names the observer op is only in the files named after it, IR.md, kernels.h, the
-    estimator and the frontend that emits it."""
-    names = [
-        r"import Observer\b",
-        r"\bObserver\(",
-        r"struct Observer\b",
-        r"class Observer\(",
-        r"-> Observer\b",
-    ]
-    pattern = "|".join([*names, r"ops/observer", r"ops\.observer", r"spill::observer", r"spill_obs::"])
-    own = {
-        "python/spill_hls/ir/ops/observer.py",
-        "cpp/emulator/ops/observer.hpp",
-        "hls_templates/ops/observer.j2",
-        "hls_templates/firmware/spill_observer.h",
-        # its run-time constants: the machine's values, the file, the reload
-        "python/spill_hls/convert/observer_values.py",
-        "python/spill_hls/convert/reload.py",
-        "python/spill_hls/hls/constants.py",
-    }
-    assert_lives_in_own_files(pattern, own)

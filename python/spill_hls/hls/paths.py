@@ -29,7 +29,7 @@ def templates_dir() -> Path:
     """The Jinja templates of a generated project."""
     candidates = [_SOURCE_ROOT / "hls_templates", *(p / "hls_templates" for p in _PACKAGES)]
     for c in candidates:
-        if (c / "firmware" / "kernels.h").is_file():
+        if (c / "firmware" / "kernels" / "begin.h").is_file():
             return c
     return _first_existing(candidates, "hls_templates")
 

@@ -10,6 +10,7 @@ import jinja2
 from spill_hls import __version__
 from spill_hls.hls.backends import Backend, backend_unit
 from spill_hls.hls.constants import VERSION, block_words, constants_op, design_hash
+from spill_hls.hls.kernels import KERNELS_FILE, kernels_header
 from spill_hls.hls.paths import templates_dir
 from spill_hls.ir import IR, Const, Op
 from spill_hls.ir.precision import Precision
@@ -19,9 +20,15 @@ CONSTANTS_FILE = ("tb/constants.h.j2", "tb/constants.h")
 
 
 def static_headers() -> list[str]:
-    """The plain C++ headers of hls_templates/firmware (no template syntax, checked by clang-format
-    as they are), copied verbatim into every project: kernels.h and the headers it includes."""
-    return sorted(f"firmware/{p.name}" for p in (templates_dir() / "firmware").glob("*.h"))
+    """The plain C++ headers of every project (no template syntax, checked by clang-format as they
+    are): kernels.h, put together from its pieces (hls/kernels.py), and the headers of
+    hls_templates/firmware it includes, copied verbatim."""
+    return sorted([KERNELS_FILE, *(f"firmware/{p.name}" for p in (templates_dir() / "firmware").glob("*.h"))])
+
+
+def static_header_text(rel: str) -> str:
+    """The text of one of `static_headers()`."""
+    return kernels_header() if rel == KERNELS_FILE else (templates_dir() / rel).read_text(encoding="utf-8")
 
 
 def literal(v: float) -> str:
@@ -125,7 +132,7 @@ def render_project(
     wanted = [(src, dst) for src, dst in todo if only is None or dst in only]
     files = {dst: env.get_template(src).render(**ctx) for src, dst in wanted}
     if only is None:
-        files.update({rel: (templates_dir() / rel).read_text(encoding="utf-8") for rel in static_headers()})
+        files.update({rel: static_header_text(rel) for rel in static_headers()})
         files.update({dst: (backend.folder / src).read_text(encoding="utf-8") for src, dst in backend.copied})
     return files
 

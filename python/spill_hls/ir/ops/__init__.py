@@ -2,7 +2,7 @@
 
 OPS is not a list anyone edits: every module of this package but `base` is imported and its Op
 subclasses are registered under their OP name, so adding an op is adding its module. An op's class
-is imported from its module (`from spill_hls.ir.ops.gru import GRU`), the one way to name it.
+is imported from its module (`from spill_hls.ir.ops.<op> import <its class>`), the one way.
 """
 
 import importlib

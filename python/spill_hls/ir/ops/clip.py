@@ -1,5 +1,5 @@
 """clip: y[i] = Y(lo if x[i] < lo else (hi if x[i] > hi else x[i])), with exact compares, for an
-element-wise clamp a controller applies inside its datapath (kernels.h `clip`, IR.md section 4)."""
+element-wise clamp a controller applies inside its datapath (firmware/ops/clip.h `clip`, IR.md section 4)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """conv1d_stream: causal dilated Conv1d, newest output only, from a line buffer of the layer's input
-(kernels.h `conv1d_stream`, IR.md section 4)."""
+(firmware/ops/conv1d_stream.h `conv1d_stream`, IR.md section 4)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """dense: y[o] = cast(act(acc)), acc = accum(bias[o]) then acc = accum(acc + w[o,j] * x[j]) for j in
-order (kernels.h `dense`, IR.md section 4)."""
+order (firmware/ops/dense.h `dense`, IR.md section 4)."""
 
 from __future__ import annotations
 

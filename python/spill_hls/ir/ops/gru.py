@@ -1,4 +1,4 @@
-"""gru: PyTorch GRUCell, gate order (r, z, n), reset-after (kernels.h `gru`, IR.md section 4).
+"""gru: PyTorch GRUCell, gate order (r, z, n), reset-after (firmware/ops/gru.h `gru`, IR.md section 4).
 
 W_ih and W_hh have their own reuse factors, as hls4ml gives them (`ReuseFactor`,
 `RecurrentReuseFactor`): `reuse_factor` is W_ih's, `recurrent_reuse_factor` W_hh's (None: the same).

@@ -1,4 +1,4 @@
-"""observer: the harmonic observer's tick in IEEE float32 (firmware/spill_observer.h, kernels.h
+"""observer: the harmonic observer's tick in IEEE float32 (firmware/spill_observer.h, ops/observer.h
 `observer`, IR.md section 4): transit Kalman filter, separatrix from the mass balance, the bank of
 censored harmonic EKFs mixed by likelihood, the action on the predicted ripple.
 

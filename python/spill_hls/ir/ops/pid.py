@@ -1,5 +1,5 @@
 """pid: PID on the error with a clamped integrator and anti-windup against the output bound
-(kernels.h `pid`, IR.md section 4)."""
+(firmware/ops/pid.h `pid`, IR.md section 4)."""
 
 from __future__ import annotations
 
