@@ -26,24 +26,19 @@ from dataclasses import dataclass
 
 from spill_hls.errors import SpillHlsError
 from spill_hls.estimate.csd import classify
-from spill_hls.estimate.estimate import (
+from spill_hls.estimate.primitives import (
     DISTRIBUTED_MAX_BITS,
     LAYER_CONTROL,
+    Acc,
+    Ctx,
+    CyclePath,
     LayerEstimate,
-    _Acc,
-    _Ctx,
-    _finish,
-    _Path,
     bram_blocks,
-    gru_widths,
+    finish,
     mult_cost,
     rom_cost,
     t_add,
 )
-from spill_hls.ir import Layer
-from spill_hls.ir.ops.dense import Dense
-from spill_hls.ir.ops.gru import GRU
-from spill_hls.ir.precision import Precision
 
 STRATEGIES = ("Resource", "Latency")
 
@@ -58,24 +53,11 @@ MUX_CORE_LUT = 273
 #: The input registers' read multiplexers (`ap_phi_mux_data_*_V_read*`, two per input): LUTs per
 #: input bit, from the Multiplexer section of the same module reports (D2: 2586 LUT for 64 inputs).
 INPUT_MUX_LUT_PER_BIT = 2.5
-#: LUTs per input bit of one table lookup (index arithmetic, clamp): 127-160 per lookup in the
-#: sigmoid and tanh module reports of G1, G2, G5-G8 (16-20-bit inputs).
-LOOKUP_LUT_PER_BIT = 8
-#: The GRU cell's own gate logic beyond its dense and table modules, per hidden unit and accumulator
-#: bit: LUT (adds, 1 - z) and registers (the gate pipeline). Read as the cell's report minus its
-#: modules' in G1, G2, G5, G6 and G8 (LUT 5.1-7.8, FF 11.6-13.6 per unit and bit).
-GRU_GLUE_LUT_PER_UNIT_BIT = 5
-GRU_GLUE_FF_PER_UNIT_BIT = 12
 #: Control of one module (FSM, loop counters): LUT and FF each.
 MODULE_CONTROL = 100
 #: Registers per DSP product of a reuse-factor-1 Resource dense (partial sums at the cycle cut):
 #: 5.3-10 in the seven published modules (D3, D4, D5, G2's and G4's two); their median.
 RF1_RESOURCE_FF_PER_DSP = 6.6
-#: Cycles of a table lookup and of a gate product by family, as the module reports give them
-#: (sigmoid/tanh instances: 1 cycle on UltraScale+, 2 on Virtex-7; the gate mixing around them,
-#: three adds and two products: 4-6 cycles on UltraScale+ in G1, G2, G4-G8, 9 on Virtex-7 in G3, G9).
-TABLE_CYCLES = {"UltraScale+": 1, "7-series": 2}
-GATE_PRODUCT_CYCLES = {"UltraScale+": 1, "7-series": 3}
 #: A reuse-factor-1 Resource dense is scheduled in one state (all seven published modules: 1 cycle).
 RF1_RESOURCE_CYCLES = 1
 #: Latency strategy: the products are registered, then the adder tree takes one cycle per this many
@@ -83,12 +65,8 @@ RF1_RESOURCE_CYCLES = 1
 LATENCY_TREE_LEVELS_PER_CYCLE = 4
 
 
-def _family_key(c: _Ctx) -> str:
-    return c.fam.name if c.fam.name in TABLE_CYCLES else "UltraScale+"
-
-
 @dataclass(frozen=True)
-class _Matvec:
+class Matvec:
     """One hls4ml dense call: sizes, reuse factor, operand and accumulator widths, raw weights."""
 
     label: str
@@ -101,10 +79,10 @@ class _Matvec:
     raw: list[int] | None
 
 
-def _dense_module(c: _Ctx, acc: _Acc, mv: _Matvec, strategy: str) -> int:
+def dense_module(c: Ctx, acc: Acc, mv: Matvec, strategy: str) -> int:
     """One hls4ml dense call (nnet::dense_resource / dense_latency) into `acc`; returns its cycles."""
     if mv.rf == 1:
-        return _dense_constant(c, acc, mv, strategy)
+        return dense_constant(c, acc, mv, strategy)
     n_in, n_out, rf, w_w, w_x, w_acc, label = mv.n_in, mv.n_out, mv.rf, mv.w_w, mv.w_x, mv.w_acc, mv.label
     products = n_in * n_out
     m = math.ceil(products / rf)
@@ -128,7 +106,7 @@ def _dense_module(c: _Ctx, acc: _Acc, mv: _Matvec, strategy: str) -> int:
         f"{label}: {products} products on {m} multipliers x {rf} cycles, weights {depth} x "
         f"{width} bit words (ARRAY_RESHAPE)"
     )
-    path = _Path(c.usable)
+    path = CyclePath(c.usable)
     path.clocked(1)  # the first weight word
     c.mult(path, w_w, w_x)
     path.clocked(rf - 1)
@@ -136,7 +114,7 @@ def _dense_module(c: _Ctx, acc: _Acc, mv: _Matvec, strategy: str) -> int:
     return path.total()
 
 
-def _dense_constant(c: _Ctx, acc: _Acc, mv: _Matvec, strategy: str) -> int:
+def dense_constant(c: Ctx, acc: Acc, mv: Matvec, strategy: str) -> int:
     """Reuse factor 1: constants by their CSD digits (every product a DSP where the weights are unknown)."""
     n_in, n_out, w_w, w_x, w_acc, raw, label = mv.n_in, mv.n_out, mv.w_w, mv.w_x, mv.w_acc, mv.raw, mv.label
     if raw is None:
@@ -162,72 +140,17 @@ def _dense_constant(c: _Ctx, acc: _Acc, mv: _Matvec, strategy: str) -> int:
     return 1 + math.ceil(levels / LATENCY_TREE_LEVELS_PER_CYCLE)
 
 
-def _dense(c: _Ctx, ly: Dense, strategy: str) -> LayerEstimate:
-    acc = _Acc()
-    x = Precision.parse(c.ir.tensor(ly.inputs[0]).precision)
-    w = Precision.parse(ly.weight.precision)
-    a = Precision.parse(ly.accum)
-    mv = _Matvec(ly.name, ly.n_in, ly.n_out, ly.reuse_factor, w.width, x.width, a.width, ly.weight.raw)
-    cycles = _dense_module(c, acc, mv, strategy)
-    return _module(ly.name, ly.op, acc, cycles)
-
-
-def _gru(c: _Ctx, ly: GRU, strategy: str) -> LayerEstimate:
-    acc = _Acc()
-    h = ly.hidden
-    x, st, w, a = gru_widths(c.ir, ly)
-    cyc_ih = _dense_module(
-        c,
-        acc,
-        _Matvec("W_ih x", ly.n_in, 3 * h, ly.reuse_factor, w.width, x.width, a.width, ly.w_ih.raw),
-        strategy,
-    )
-    cyc_hh = _dense_module(
-        c, acc, _Matvec("W_hh h", h, 3 * h, ly.reuse_hh, w.width, st.width, a.width, ly.w_hh.raw), strategy
-    )
-    # tables: sigmoid over 2H, tanh over H, a dual-port copy per two lookups
-    for tn, n in ((ly.sigmoid, 2 * h), (ly.tanh, h)):
-        t = c.ir.table(tn)
-        vf = Precision.parse(t.values.precision)
-        fi = Precision.parse(t.input_precision)
-        blocks, rom_lut = rom_cost(t.size, vf.width, c.fam)
-        acc.bram += math.ceil(n / 2) * blocks
-        acc.lut += math.ceil(n / 2) * rom_lut + LOOKUP_LUT_PER_BIT * fi.width * n
-        acc.lutram += math.ceil(n / 2) * rom_lut
-    # gate mixing: 3H products accum x accum, adds, the gate pipeline
-    gate_dsp, gate_lut = mult_cost(a.width, a.width, c.fam)
-    acc.multipliers += 3 * h
-    acc.dsp += 3 * h * gate_dsp
-    acc.lut += 3 * h * gate_lut + GRU_GLUE_LUT_PER_UNIT_BIT * h * a.width
-    acc.ff += GRU_GLUE_FF_PER_UNIT_BIT * h * a.width
-    acc.notes.append(f"gates: {3 * h} element-wise products {a.width}x{a.width} bit (r*h~, (1-z)*n, z*h)")
-    fam = _family_key(c)
-    tail = 2 * TABLE_CYCLES[fam] + 3 + 2 * GATE_PRODUCT_CYCLES[fam]
-    return _module(ly.name, ly.op, acc, max(cyc_ih, cyc_hh) + tail)
-
-
-def _module(name: str, op: str, acc: _Acc, cycles: int) -> LayerEstimate:
-    est = _finish(name, op, acc, _Path(1.0))
+def module(name: str, op: str, acc: Acc, cycles: int) -> LayerEstimate:
+    est = finish(name, op, acc, CyclePath(1.0))
     est.cycles = cycles
     est.lut -= LAYER_CONTROL  # hls4ml modules: MODULE_CONTROL is counted per dense call
     est.ff -= LAYER_CONTROL
     return est
 
 
-def layer_estimates(c: _Ctx, layers: list[Layer], strategy: str) -> list[LayerEstimate]:
-    """hls4ml-layout estimates of the IR's layers (dense and GRU: the ops hls4ml and the IR share)."""
+def check_strategy(strategy: str) -> None:
+    """Refuse a strategy hls4ml does not have."""
     if strategy not in STRATEGIES:
         raise SpillHlsError(
             f"estimate: hls4ml strategy must be one of {', '.join(STRATEGIES)}, got {strategy!r}"
         )
-    out = []
-    for ly in layers:
-        if isinstance(ly, GRU):
-            out.append(_gru(c, ly, strategy))
-        elif isinstance(ly, Dense):
-            out.append(_dense(c, ly, strategy))
-        else:
-            raise SpillHlsError(
-                f"estimate: the hls4ml layout has no kernel for the {ly.op} layer {ly.name!r}"
-            )
-    return out
