@@ -12,7 +12,6 @@ import os
 import pickle
 import tempfile
 import zipfile
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -21,35 +20,13 @@ import torch
 from spill_hls import __version__
 from spill_hls.controllers import KINDS, TorchController
 from spill_hls.errors import SpillHlsError
+from spill_hls.model_files import BUILTIN_PREFIX as BUILTIN_PREFIX
+from spill_hls.model_files import builtin_dir as builtin_dir
+from spill_hls.model_files import builtin_models as builtin_models
+from spill_hls.model_files import resolve_model_path
 
 FORMAT = "spill-hls-model"
 FORMAT_VERSION = 1
-BUILTIN_PREFIX = "builtin:"
-
-
-def builtin_dir() -> Path:
-    return Path(str(resources.files("spill_hls") / "models"))
-
-
-def builtin_models() -> dict[str, Path]:
-    """Shipped models by name (`builtin:NAME`)."""
-    return {p.stem: p for p in sorted(builtin_dir().glob("*.pt"))}
-
-
-def resolve_model_path(spec: str | Path) -> Path:
-    """A file path, or `builtin:NAME` for a shipped model; refuses what does not exist."""
-    spec = str(spec)
-    if spec.startswith(BUILTIN_PREFIX):
-        name = spec[len(BUILTIN_PREFIX) :]
-        models = builtin_models()
-        if name not in models:
-            known = ", ".join(models) or "none"
-            raise SpillHlsError(f"no built-in model {name!r} (shipped: {known})")
-        return models[name]
-    path = Path(spec)
-    if not path.is_file():
-        raise SpillHlsError(f"model file not found: {spec}")
-    return path
 
 
 def save_model(

@@ -8,6 +8,7 @@ from spill_hls.artifact import resolve_model_path
 from spill_hls.convert.frontend import build_ir, load_for_convert
 from spill_hls.convert.precision import HLSConfig, load_config
 from spill_hls.convert.rules import DEFAULT_PARTS
+from spill_hls.convert.vectors import make_vectors
 from spill_hls.errors import SpillHlsError
 from spill_hls.estimate.parts import checked_part_name, lookup_part
 from spill_hls.hls.destination import check_destination
@@ -63,5 +64,5 @@ def convert(model: str | Path, out: str | Path, config: HLSConfig | None = None,
     check_target(config)
     controller, source, name = load_for_convert(model)
     ir = build_ir(controller, config, name, source)
-    write_project(ir, controller, out, force=force)
+    write_project(ir, make_vectors(controller, ir), out, force=force)
     return ir

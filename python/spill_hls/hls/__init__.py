@@ -7,5 +7,7 @@ firmware, weights, testbench and its vectors, a CMake build of the csim, a Vitis
 - project.py: the project folder (sources, ap_types headers, test vectors, ir.json, model copy);
 - destination.py: where a project may be written, and the atomic swap of a new one into place;
 - paths.py: where the templates and headers live (source tree or installed wheel);
-- vectors.py: the testbench's inputs, the float model's actions and the csim's error bound.
+- kernels.py: the project's kernels.h, put together from each op's firmware/ops/<op>.h;
+- vectors.py: the test vectors as data (computed by convert/vectors.py): the testbench's files
+  and an exact JSON form, so a project renders from an ir.json and its vectors, without torch.
 """

@@ -1,50 +1,24 @@
-"""Test vectors of a generated project: intensity sequences, the float model's actions on them, and
-the bound within which the fixed-point csim must follow the float model.
-
-The sequences are the observed intensity of the first evaluation spills run open loop (spill_hls.sim
-through spill_hls.loop with the zero-action OpenLoop controller): the ripple, transients and
-spikes the controller meets in the real loop, unregulated, so every controller sees the same
-inputs and no controller is needed to make them (0.1 s for 20 spills). The bound follows from the
-precision: for the TCN (a finite window, no feedback) and for the PID (while it neither saturates
-nor clamps) it is a worst-case error propagation through every cast and quantised constant; for
-the GRU, whose recurrence admits no useful worst case, it is a loose sanity bound (5 % of the
-largest action plus 16 LSB), and bit accuracy is `spill-hls verify`'s job.
-
-The harmonic observer (alone or under a residual GRU) is the exception: it replays its own
-actions through its model of the machine, so open-loop samples contradict it (its gates flip and
-its estimates part from any reference). Its sequences are those of its own float closed loop,
-which it explains exactly.
+"""A project's test vectors as data, computed at conversion (convert/vectors.py) and handed to the
+backend: the testbench's files (tb_data/) and a JSON form that keeps every float exactly, so a
+project can be rendered again from its ir.json and its vectors with no model and no torch.
 """
 
 from __future__ import annotations
 
-import copy
-from collections.abc import Iterator
-from contextlib import contextmanager
+import json
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
-import torch
 
-from spill_hls.controllers import PIDController, TCNController, TorchController
-from spill_hls.controllers.base import spill_config_of
-from spill_hls.controllers.baselines import OpenLoop
-from spill_hls.controllers.observer import HarmonicObserver
-from spill_hls.controllers.residual import ObserverResidual
-from spill_hls.ir import IR, Const
-from spill_hls.ir.ops.conv1d_stream import Conv1DStream
-from spill_hls.ir.ops.dense import Dense
-from spill_hls.ir.ops.pid import PID
-from spill_hls.ir.precision import Precision
-from spill_hls.loop import run_loop
-from spill_hls.sim import SpillBatch, SpillConfig
-from spill_hls.sim.sets import evaluation_seeds
-
-SPILLS = 20
+from spill_hls.errors import SpillHlsError
 
 
 @dataclass
 class Vectors:
+    """The testbench's inputs, the float model's actions on them and the bound the csim must keep."""
+
     intensity: np.ndarray  # (spills, steps)
     expected: np.ndarray  # (spills, steps), float model's actions
     tolerance: float
@@ -52,157 +26,84 @@ class Vectors:
     seeds: list[int]  # the spill-model seeds of the rows
     loop: str = "open-loop"  # whose intensity: "open-loop", or "closed-loop" under the float model
 
+    def to_json(self) -> str:
+        """The vectors as JSON (Python's float repr: every value read back exactly)."""
+        return json.dumps(
+            {
+                "format": VECTORS_FORMAT,
+                "intensity": self.intensity.tolist(),
+                "expected": self.expected.tolist(),
+                "tolerance": self.tolerance,
+                "bound_kind": self.bound_kind,
+                "seeds": list(self.seeds),
+                "loop": self.loop,
+            }
+        )
 
-def open_loop_intensity(
-    spills: int = SPILLS, config: SpillConfig | None = None
-) -> tuple[np.ndarray, list[int]]:
-    """(spills, cycles) observed intensity of the first evaluation spills, unregulated; their seeds."""
-    seeds = evaluation_seeds(spills)
-    with _one_thread(), torch.no_grad():
-        batch = SpillBatch.draw(seeds, config or SpillConfig(), device="cpu", dtype=torch.float64)
-        return run_loop(OpenLoop(), batch).intensity.numpy().copy(), seeds
-
-
-@contextmanager
-def _one_thread() -> Iterator[None]:
-    """Small per-step tensors: extra torch threads only contend (0.1 s becomes 1 to 10 s on 2 busy cores)."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(threads)
-
-
-def float_actions(controller: TorchController, intensity: np.ndarray) -> np.ndarray:
-    """The float model's actions (float64), spill-start reset, one step per sample."""
-    c = copy.deepcopy(controller).double().eval()
-    s = torch.as_tensor(intensity, dtype=torch.float64)
-    with _one_thread(), torch.no_grad():
-        c.reset_state(s.shape[0], torch.device("cpu"), torch.float64)
-        return torch.stack([c.step(s[:, t]) for t in range(s.shape[1])], 1).numpy()
-
-
-def _cast_err(precision: Precision) -> float:
-    f = precision
-    return f.lsb / 2 if f.rounds else f.lsb
-
-
-def _const_err(c: Const) -> np.ndarray:
-    values = Precision.parse(c.precision).raw_to_float(c.raw)
-    return np.abs(np.asarray(values) - np.asarray(c.source)).reshape(c.shape)
-
-
-def _quantised(c: Const) -> np.ndarray:
-    return np.asarray(Precision.parse(c.precision).raw_to_float(c.raw)).reshape(c.shape)
-
-
-def _input_error(ir: IR, intensity: np.ndarray) -> float:
-    inp = Precision.parse(ir.input_precision)
-    q = np.asarray(inp.raw_to_float(inp.quantize_raw(intensity)))
-    return float(np.max(np.abs(q - intensity.reshape(-1))))
-
-
-def _layer_error(ly: Dense | Conv1DStream, ir: IR, eps_in: float, x_max: float, y_max: float) -> float:
-    """Worst-case error of one layer's result given its input error and input/result magnitudes."""
-    w, dw = (
-        _quantised(ly.weight).reshape(ly.weight.shape[0], -1),
-        _const_err(ly.weight).reshape(ly.weight.shape[0], -1),
-    )
-    db = _const_err(ly.bias) if ly.bias is not None else np.zeros(w.shape[0])
-    err = np.abs(w).sum(1) * eps_in + dw.sum(1) * (x_max + eps_in) + db
-    err += (w.shape[1] + 1) * _cast_err(ly.accum) * _accum_rounds(ly, ir)
-    out = ir.tensor(ly.output).precision
-    if y_max + float(err.max()) > Precision.parse(out).max_value:
-        return float("inf")  # the result can saturate: no bound
-    return float(err.max()) + _cast_err(out)
-
-
-def _accum_rounds(ly: Dense | Conv1DStream, ir: IR) -> float:
-    x = Precision.parse(ir.tensor(ly.inputs[0]).precision)
-    need = Precision.parse(ly.weight.precision).frac + x.frac
-    if ly.bias is not None:
-        need = max(need, Precision.parse(ly.bias.precision).frac)
-    return 0.0 if Precision.parse(ly.accum).frac >= need else 1.0
-
-
-def _tcn_bound(c: TCNController, ir: IR, intensity: np.ndarray) -> float:
-    x = torch.as_tensor(intensity - 1.0, dtype=torch.float64).unsqueeze(1)
-    eps = _input_error(ir, intensity)
-    with torch.no_grad():
-        for conv, ly in zip(c.convs, ir.layers[: len(c.convs)], strict=True):
-            assert (
-                isinstance(ly, Conv1DStream) and isinstance(conv, torch.nn.Conv1d) and conv.bias is not None
+    @staticmethod
+    def from_json(text: str) -> Vectors:
+        """Read `to_json`'s text back; one-line error if it is not that."""
+        try:
+            d = json.loads(text)
+            if d.get("format") != VECTORS_FORMAT:
+                raise ValueError(f"format {d.get('format')!r}, not {VECTORS_FORMAT!r}")
+            intensity = np.asarray(d["intensity"], dtype=np.float64)
+            expected = np.asarray(d["expected"], dtype=np.float64)
+            if intensity.ndim != 2 or expected.shape != intensity.shape or not intensity.size:
+                raise ValueError("intensity and expected must be the same (spills, steps) shape")
+            return Vectors(
+                intensity,
+                expected,
+                float(d["tolerance"]),
+                str(d["bound_kind"]),
+                [int(s) for s in d["seeds"]],
+                str(d["loop"]),
             )
-            pad = (conv.kernel_size[0] - 1) * conv.dilation[0]
-            y = torch.relu(
-                torch.nn.functional.conv1d(
-                    torch.nn.functional.pad(x, (pad, 0)),
-                    conv.weight.double(),
-                    conv.bias.double(),
-                    dilation=conv.dilation[0],
-                )
-            )
-            eps = _layer_error(ly, ir, eps, float(x.abs().max()), float(y.abs().max()))
-            x = y
-        head = ir.layers[-1]
-        assert isinstance(head, Dense)
-        y = torch.einsum("bct,oc->bot", x, c.head.weight.double()) + c.head.bias.double()[None, :, None]
-        eps = _layer_error(head, ir, eps, float(x.abs().max()), float(y.abs().max()))
-    return eps + Precision.parse(ir.output.precision).lsb  # the bound is truncated into the output type
+        except (ValueError, KeyError, TypeError, AttributeError) as exc:
+            raise SpillHlsError(f"vectors: not a spill-hls vectors file ({exc})") from None
+
+    def template_context(self) -> dict[str, Any]:
+        """What the project's templates say of the vectors (testbench sizes, the bound, the seeds)."""
+        return {
+            "spills": self.intensity.shape[0],
+            "steps": self.intensity.shape[1],
+            "tolerance": self.tolerance,
+            "bound_kind": self.bound_kind,
+            "loop": self.loop,
+            "seeds": f"{self.seeds[0]}..{self.seeds[-1]}",
+        }
 
 
-def _pid_bound(c: PIDController, ir: IR, intensity: np.ndarray, expected: np.ndarray) -> float:
-    """Valid while the float PID neither saturates nor clamps its integrator (else: inf)."""
-    e = intensity - 1.0
-    integral = np.cumsum(e, axis=1)
-    if np.abs(integral).max() >= c.integral_limit or np.abs(expected).max() >= ir.output.bound:
-        return float("inf")
-    ly = ir.layers[0]
-    assert isinstance(ly, PID)  # a PID controller's IR is its one PID layer
-    gq, dg = _quantised(ly.gains), _const_err(ly.gains)
-    eps_e = _input_error(ir, intensity)
-    state = ir.tensor(ly.integral).precision
-    eps_int = e.shape[1] * (eps_e + _cast_err(state))
-    mags = np.array([np.abs(e).max(), np.abs(integral).max(), 2 * np.abs(e).max()])
-    errs = np.array([eps_e, eps_int, 2 * eps_e])
-    err = float(np.sum(np.abs(gq) * errs + dg * (mags + errs)))
-    acc = Precision.parse(ly.accum)
-    err += (
-        3 * _cast_err(ly.accum)
-        if acc.frac
-        < Precision.parse(ly.gains.precision).frac
-        + max(Precision.parse(ir.input_precision).frac, Precision.parse(state).frac)
-        else 0.0
-    )
-    return err + _cast_err(ir.tensor(ly.output).precision) + Precision.parse(ir.output.precision).lsb
+#: The `format` of a vectors JSON file.
+VECTORS_FORMAT = "spill-hls-vectors"
 
 
-def make_vectors(controller: TorchController, ir: IR, spills: int = SPILLS) -> Vectors:
-    """Inputs, float expectations and the csim tolerance for a project."""
-    loop = "open-loop"
-    if isinstance(controller, (HarmonicObserver, ObserverResidual)):
-        intensity, seeds = closed_loop_intensity(controller, spills)
-        loop = "closed-loop"
-    else:
-        intensity, seeds = open_loop_intensity(spills, spill_config_of(controller))
-    expected = float_actions(controller, intensity)
-    tol, kind = float("inf"), "worst-case"
-    if isinstance(controller, TCNController) and not controller.feedback:
-        # (a feedback TCN is recurrent through its action, like a GRU: no worst-case bound)
-        tol = _tcn_bound(controller, ir, intensity)
-    elif isinstance(controller, PIDController):
-        tol = _pid_bound(controller, ir, intensity, expected)
-    if not np.isfinite(tol):
-        tol = 0.05 * float(np.abs(expected).max()) + 16 * Precision.parse(ir.output.precision).lsb
-        kind = "sanity"
-    return Vectors(intensity, expected, tol, kind, seeds, loop)
+def write_tb_data(v: Vectors, root: Path) -> None:
+    """The project's tb_data/inputs.txt and expected.txt (what the testbench reads)."""
+    d = root / "tb_data"
+    d.mkdir(exist_ok=True)
+    with open(d / "inputs.txt", "w") as f:
+        f.write(
+            f"# spill-hls testbench input: {v.intensity.shape[0]} spills x {v.intensity.shape[1]} ticks, "
+            "one spill per line, normalised intensity samples s\n"
+            f"# open-loop spills (spill_hls.sim, zero action), evaluation seeds {v.seeds[0]}..{v.seeds[-1]}\n"
+        )
+        for row in v.intensity:
+            f.write(" ".join(repr(float(x)) for x in row) + "\n")
+    with open(d / "expected.txt", "w") as f:
+        f.write("# spill-hls expected actions of the float model, one line per tick, spill after spill\n")
+        f.write("# kind float\n")
+        f.write(f"# tolerance {v.tolerance!r}\n")
+        f.write(f"# bound {v.bound_kind}\n")
+        for x in v.expected.reshape(-1):
+            f.write(repr(float(x)) + "\n")
 
 
-def closed_loop_intensity(controller: TorchController, spills: int = SPILLS) -> tuple[np.ndarray, list[int]]:
-    """(spills, cycles) observed intensity of the first evaluation spills under `controller` (float64)."""
-    seeds = evaluation_seeds(spills)
-    c = copy.deepcopy(controller).double().eval()
-    with _one_thread(), torch.no_grad():
-        batch = SpillBatch.draw(seeds, spill_config_of(c), device="cpu", dtype=torch.float64)
-        return run_loop(c, batch).intensity.numpy().copy(), seeds
+def __getattr__(name: str) -> Any:
+    """The float model's side (float_actions, make_vectors, ...) lives in convert/vectors.py; the
+    names are still found here, imported on first use, so this module itself imports no torch."""
+    if name in ("float_actions", "make_vectors", "open_loop_intensity", "closed_loop_intensity", "SPILLS"):
+        from spill_hls.convert import vectors
+
+        return getattr(vectors, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -8,14 +8,63 @@ the op instead of listing its fields.
 from __future__ import annotations
 
 import math
-from dataclasses import fields
+from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any, ClassVar, cast
+
+import numpy as np
 
 from spill_hls.ir.core import MAX_REUSE, Const, Part, check
 from spill_hls.ir.precision import Precision
 
 if TYPE_CHECKING:
     from spill_hls.ir.ir import IR
+
+
+@dataclass(frozen=True)
+class Signal:
+    """What an op's worst-case error bound starts from: the error on its input, the magnitudes its
+    input and result reach, and for an op with state the ticks run and the state's magnitude."""
+
+    eps_in: float
+    x_max: float
+    y_max: float = 0.0
+    ticks: int = 0
+    state_max: float = 0.0
+
+
+def cast_error(precision: Precision) -> float:
+    """The largest error of one cast into `precision` (half an LSB if it rounds, else one)."""
+    return precision.lsb / 2 if precision.rounds else precision.lsb
+
+
+def quantised(c: Const) -> np.ndarray:
+    """The values `c` holds, shaped."""
+    return np.asarray(c.precision.raw_to_float(c.raw)).reshape(c.shape)
+
+
+def const_error(c: Const) -> np.ndarray:
+    """|quantised - source| of each value of `c`, shaped."""
+    return np.abs(np.asarray(c.precision.raw_to_float(c.raw)) - np.asarray(c.source)).reshape(c.shape)
+
+
+def weighted_sum_error(
+    ly: Op, ir: IR, weight: Const, bias: Const | None, accum: Precision, signal: Signal
+) -> float:
+    """Worst-case error of y = act(accum(bias + sum w x)) (a dense layer, a convolution's newest
+    output) given its input's error and the input and result magnitudes; inf where it may saturate."""
+    w = quantised(weight).reshape(weight.shape[0], -1)
+    dw = const_error(weight).reshape(weight.shape[0], -1)
+    db = const_error(bias) if bias is not None else np.zeros(w.shape[0])
+    err = np.abs(w).sum(1) * signal.eps_in + dw.sum(1) * (signal.x_max + signal.eps_in) + db
+    x = ir.tensor(ly.inputs[0]).precision
+    need = weight.precision.frac + x.frac
+    if bias is not None:
+        need = max(need, bias.precision.frac)
+    err += (w.shape[1] + 1) * cast_error(accum) * (0.0 if accum.frac >= need else 1.0)
+    out = ir.tensor(ly.output).precision
+    if signal.y_max + float(err.max()) > out.max_value:
+        return float("inf")  # the result can saturate: no bound
+    return float(err.max()) + cast_error(out)
 
 
 class Op(Part):
@@ -68,6 +117,11 @@ class Op(Part):
     def check(self, ir: IR, n_in: int) -> None:
         """The op's own rules, after the common ones (names resolve, one input precision)."""
         raise NotImplementedError
+
+    def error_bound(self, ir: IR, signal: Signal) -> float:
+        """Worst-case error of the op's result against the float model's, given `signal`; inf where
+        the op has none (a recurrence, float arithmetic): the testbench then uses a sanity bound."""
+        return float("inf")
 
     def check_common(self, ir: IR) -> None:
         check(

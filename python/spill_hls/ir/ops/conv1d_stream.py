@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
 from spill_hls.ir.core import ACTIVATIONS, MAX_SIZE, Const, check
-from spill_hls.ir.ops.base import Op
+from spill_hls.ir.ops.base import Op, Signal, weighted_sum_error
 from spill_hls.ir.precision import Precision
 
 if TYPE_CHECKING:
@@ -55,6 +55,9 @@ class Conv1DStream(Op):
 
     def products(self) -> int:
         return self.c_out * self.c_in * self.kernel_size
+
+    def error_bound(self, ir: IR, signal: Signal) -> float:
+        return weighted_sum_error(self, ir, self.weight, self.bias, self.accum, signal)
 
     def check(self, ir: IR, n_in: int) -> None:
         check(self.activation in ACTIVATIONS, f"{self.name}: activation {self.activation!r}")
