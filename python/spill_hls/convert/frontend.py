@@ -31,6 +31,7 @@ from spill_hls.convert.observer_values import observer_values
 from spill_hls.convert.precision import HLSConfig, config_record, resolve_accum
 from spill_hls.convert.reuse import auto_reuse
 from spill_hls.convert.rules import difference_precision, integrator_precision
+from spill_hls.emulator import check_runs
 from spill_hls.errors import SpillHlsError
 from spill_hls.ir import IR, Const, Output, Target, Tensor, validate
 from spill_hls.ir.ir import for_backend
@@ -430,6 +431,7 @@ def build_ir(
     if choice is not None:
         ir.source["reuse"] = choice.record()
     validate(ir)
+    check_runs(ir)  # what only the emulator knows, by its own rule
     return ir
 
 

@@ -1,10 +1,10 @@
 """The IR: the contract between the converter's frontend, the HLS backend, the estimator and the
-emulator (spec: IR.md beside the converter). It imports no torch and no Jinja.
+emulator (spec: IR.md beside the converter). It imports no torch, no Jinja and none of its
+consumers (the emulator is spill_hls.emulator).
 
 - precision.py: the one typed Precision (canonical spelling, compared by value, bounded);
 - core.py: constants, tensors, tables, output, target, and the typed loader of ir.json;
 - ops/: one module per op (fields, checks, precision classes, product counts);
-- program.py: the C++ emulator of an IR's mapping (ir.json's schema), and its own check of it;
 - tables.py: the sigmoid and tanh tables, computed once;
 - ir.py: the IR container, its JSON form, `load_ir` and `validate`.
 """

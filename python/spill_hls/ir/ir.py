@@ -37,11 +37,12 @@ from spill_hls.ir.core import (
 )
 from spill_hls.ir.ops import OPS, Layer
 from spill_hls.ir.precision import MAX_LITERAL_WIDTH, Precision, common_family
-from spill_hls.ir.program import emulator
 
 IR_FORMAT = "spill-hls-ir"
 IR_VERSION = 1
-KINDS = ("gru", "tcn", "pid", "observer", "observer-gru")
+#: What `kind` may be: a label of the controller family (printed in the project's README and
+#: controller.cpp), not a list the IR keeps: any short lowercase word, so a new family needs no edit here.
+KIND_LABEL = re.compile(r"[a-z][a-z0-9-]{0,39}")
 
 
 @dataclass(kw_only=True)
@@ -196,7 +197,10 @@ def load_ir(path: str | Path) -> IR:
 # ----- validation
 def validate(ir: IR) -> None:
     """Refuse an IR that the renderer or an interpreter could not execute as documented."""
-    check(ir.kind in KINDS, f"unknown kind {ir.kind[:40]!r}")
+    check(
+        bool(KIND_LABEL.fullmatch(ir.kind)),
+        f"kind {ir.kind[:40]!r}: not a lowercase label of 1 to 40 letters",
+    )
     backend = ir.target.backend
     check(backend in BACKENDS, f"target backend {backend[:40]!r} (known: {', '.join(BACKENDS)})")
     try:
@@ -253,4 +257,3 @@ def validate(ir: IR) -> None:
         CLOCK_MIN_NS <= clock < CLOCK_MAX_NS,
         f"clock period {clock:g} ns outside [{CLOCK_MIN_NS:g}, {CLOCK_MAX_NS:g})",
     )
-    emulator(ir.to_dict(), 1)  # what only the emulator knows (its 126-bit intermediates), by its own rule

@@ -17,6 +17,7 @@ from spill_hls.artifact import resolve_model_path
 from spill_hls.controllers import TorchController
 from spill_hls.controllers.base import spill_config_of
 from spill_hls.convert.frontend import load_for_convert
+from spill_hls.emulator import check_runs
 from spill_hls.errors import SpillHlsError
 from spill_hls.hls.project import MODEL_FILE
 from spill_hls.ir import IR, load_ir
@@ -171,6 +172,7 @@ def verify_project(
     project = Path(project)
     refuse_links(project)
     ir = load_ir(project)
+    check_runs(ir)  # the emulator's own refusal first, in one line
     controller, source, notes = float_model(ir, project)
     check_conversion(ir, controller, source, project)  # ir.json is the model's conversion, or one line
     check_target_files(ir, project)  # and the synthesis scripts are ir.json's

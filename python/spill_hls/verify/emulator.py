@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from spill_hls.emulator import emulator
 from spill_hls.ir import IR, load_ir
-from spill_hls.ir.program import emulator
 
 
 class Emulator:
