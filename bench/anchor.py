@@ -77,8 +77,8 @@ def gru_layer_ir(
         Tensor(name="h", size=h, precision=p, role="state"),
     ]
     tables = [
-        build_table("sigmoid", table_size, 8.0, "round", p, tab),
-        build_table("tanh", table_size, 4.0, "round", p, tab),
+        build_table("sigmoid", table_size, 8.0, "round", Precision.parse(p), Precision.parse(tab)),
+        build_table("tanh", table_size, 4.0, "round", Precision.parse(p), Precision.parse(tab)),
     ]
     cell = GRU(
         name="cell",

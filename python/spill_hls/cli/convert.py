@@ -112,7 +112,6 @@ def run(args: argparse.Namespace) -> int:
     from spill_hls.convert.api import DEFAULT_MODEL, convert, model_hls_config
     from spill_hls.convert.precision import apply_overrides, load_config
     from spill_hls.estimate.estimate import estimate
-    from spill_hls.ir.precision import Precision
 
     args.model = args.model or DEFAULT_MODEL
     side = None if args.config is not None else model_hls_config(args.model)
@@ -163,7 +162,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"  not built as asked (estimated as built): {note}")
     if side is not None:
         print(f"  config {side.name} (shipped with the model; --config to use another)")
-    out = Precision.parse(ir.output.precision)
+    out = ir.output.precision
     print(
         f"  output {out}, clipped to +-{ir.output.bound_raw * out.lsb:g} A; "
         f"part {ir.target.part} at {ir.target.clock_period_ns:g} ns"

@@ -88,7 +88,7 @@ class HLSConfig:
         written in either family, whatever the backend (the translation is exact; a mode the other
         family lacks is refused in one line), but not in both."""
         texts = list(self.model.values()) + [p for lc in self.layers.values() for p in lc.precision.values()]
-        common_family(texts, "config: the configuration")
+        common_family([Precision.parse(t) for t in texts], "config: the configuration")
 
         def ap(d: dict[str, str]) -> dict[str, str]:
             return {k: str(Precision.parse(v).in_family("ap")) for k, v in d.items()}

@@ -63,13 +63,11 @@ def exact_accum(products: list[Product], bias: Precision | None) -> tuple[int, i
     """(width, integer bits) of a sum that holds `n` products a*b of each (a, b, n), plus a bias, exactly."""
     frac, integer, terms = 0, 1, 0
     for a, b, n in products:
-        fa, fb = Precision.parse(a), Precision.parse(b)
-        frac = max(frac, fa.frac + fb.frac)
-        integer = max(integer, fa.integer + fb.integer)
+        frac = max(frac, a.frac + b.frac)
+        integer = max(integer, a.integer + b.integer)
         terms += n
     if bias is not None:
-        fb = Precision.parse(bias)
-        frac, integer, terms = max(frac, fb.frac), max(integer, fb.integer), terms + 1
+        frac, integer, terms = max(frac, bias.frac), max(integer, bias.integer), terms + 1
     integer += math.ceil(math.log2(max(terms, 1))) if terms > 1 else 0
     return frac + integer, integer
 
@@ -100,14 +98,14 @@ def accum_precision(chosen: str | None, layer: str, sums: list[Sum], warnings: l
 
 
 # ----- the PID
-def integrator_precision(state: str | Precision, limit: float) -> Precision:
+def integrator_precision(state: Precision, limit: float) -> Precision:
     """The PID integrator: the state class's fraction bits, with the integer bits `limit` needs."""
-    f = Precision.parse(state)
+    f = state
     need = max(f.integer, math.ceil(math.log2(limit + 1.0)) + 1)
     return Precision.of(True, f.frac + need, need, f.quant, f.overflow)
 
 
-def difference_precision(input_: str | Precision) -> Precision:
+def difference_precision(input_: Precision) -> Precision:
     """The exact type of e - prev_e for two values of the input's precision."""
-    fi = Precision.parse(input_)
+    fi = input_
     return Precision.of(True, fi.width + 1, fi.integer + 1)

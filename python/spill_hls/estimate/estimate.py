@@ -41,7 +41,6 @@ from spill_hls.estimate.primitives import (
     t_add,
 )
 from spill_hls.ir import IR, Op
-from spill_hls.ir.precision import Precision
 
 BUDGET_US = 100.0
 
@@ -115,8 +114,8 @@ def uncalibrated_text(items: list[str]) -> str:
 
 def _io_stage(c: Ctx) -> LayerEstimate:
     """e = s - 1 at the input and the saturating clamp of the action at the output."""
-    e = Precision.parse(c.ir.input_precision)
-    o = Precision.parse(c.ir.output.precision)
+    e = c.ir.input_precision
+    o = c.ir.output.precision
     path = CyclePath(c.usable)
     path.comb(t_add(e.width))
     path.comb(t_add(o.width))  # clamp: two compares in parallel, then a mux

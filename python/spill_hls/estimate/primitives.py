@@ -267,8 +267,8 @@ def constant_matvec(
 
 def lookups(c: Ctx, acc: Acc, table: Table, n: int, path: CyclePath | None) -> None:
     """n parallel lookups of a table: copies for the ports, index logic per lookup, its cycles."""
-    vf = Precision.parse(table.values.precision)
-    fi = Precision.parse(table.input_precision)
+    vf = table.values.precision
+    fi = table.input_precision
     index_bits = table.size.bit_length() - 1
     copies = math.ceil(n / 2)
     acc.rom(copies, table.size, vf.width, c.fam)
@@ -302,10 +302,10 @@ def weight_layer(
 ) -> LayerEstimate:
     """A layer of weights (dense, a convolution's newest output): its matrix-vector product on the
     multipliers the backend's schedule builds, then its activation into the result register."""
-    x = Precision.parse(c.ir.tensor(ly.inputs[0]).precision)
-    w = Precision.parse(weight.precision)
-    a = Precision.parse(accum)
-    out = Precision.parse(c.ir.tensor(ly.output).precision)
+    x = c.ir.tensor(ly.inputs[0]).precision
+    w = weight.precision
+    a = accum
+    out = c.ir.tensor(ly.output).precision
     cycles = matvec(
         c,
         acc,

@@ -48,10 +48,10 @@ _C_INTS = [
 ]
 
 
-def raw_type(precision: Precision | str) -> str:
+def raw_type(precision: Precision) -> str:
     """The raw-word type of constants of `precision`: SPILL_RAW_T(C integer, ap_int<W>) for ap_fixed
     (spill_types.h), the C integer for ac_fixed."""
-    f = Precision.parse(precision)
+    f = precision
     ctype = next(s if f.signed else u for bits, s, u in _C_INTS if f.width <= bits)
     if f.family == "ac":
         return ctype
@@ -114,7 +114,7 @@ def render_project(
     """{relative path: text} of every rendered file (or of the rendered files named in `only`)."""
     backend = backend_unit(ir.target.backend)
     env = environment(backend)
-    out = Precision.parse(ir.output.precision)
+    out = ir.output.precision
     ctx = {
         "ir": ir,
         "version": __version__,

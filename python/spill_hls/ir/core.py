@@ -46,7 +46,7 @@ class Part:
     def __post_init__(self) -> None:
         for k in self.PRECISIONS:
             v = getattr(self, k)
-            if v is not None:
+            if v is not None and not isinstance(v, Precision):  # ir.json's text (or a wrong type: refused)
                 object.__setattr__(self, k, Precision.parse(v))
 
 

@@ -181,9 +181,9 @@ def _mode(mode: str, family: str) -> str:
 _MODES = {"ap": set(Q_MODES) | set(O_MODES), "ac": set(AC_Q_MODES) | set(AC_O_MODES)}
 
 
-def common_family(precisions: Sequence[Precision | str], what: str) -> str:
+def common_family(precisions: Sequence[Precision], what: str) -> str:
     """The one family of `precisions` ("ap" if empty); one-line refusal if they mix families."""
-    fams = {Precision.parse(p).family for p in precisions}
+    fams = {p.family for p in precisions}
     if len(fams) > 1:
         raise SpillHlsError(
             f"{what} mixes ap_fixed and ac_fixed precisions: one project holds one family "

@@ -36,8 +36,8 @@ def build_table(
     size: int,
     range_: float,
     indexing: str,
-    input_precision: Precision | str,
-    precision: Precision | str,
+    input_precision: Precision,
+    precision: Precision,
 ) -> Table:
     """The table for `function`, its values quantised to `precision` by the fixed-point core."""
     if function not in FUNCTIONS:
@@ -47,7 +47,7 @@ def build_table(
     if size < 2 * range_:
         raise SpillHlsError(f"{function} table: size {size} is below 2 * range ({2 * range_:g}); enlarge it")
     src = FUNCTIONS[function](sample_points(size, range_, indexing))
-    p = Precision.parse(precision)
+    p = precision
     values = Const(shape=[size], precision=p, source=[float(v) for v in src], raw=p.quantize_raw(src))
     return Table(
         name=function,
@@ -55,7 +55,7 @@ def build_table(
         size=size,
         range=float(range_),
         indexing=indexing,
-        input_precision=Precision.parse(input_precision),
+        input_precision=input_precision,
         index_precision=index_precision(size, range_, indexing),
         values=values,
     )

@@ -13,13 +13,12 @@ from spill_hls.estimate.primitives import (
     t_add,
 )
 from spill_hls.ir.ops.clip import Clip
-from spill_hls.ir.precision import Precision
 
 
 def estimate(c: Ctx, ly: Clip) -> LayerEstimate:
     acc = Acc()
-    x = Precision.parse(c.ir.tensor(ly.inputs[0]).precision)
-    y = Precision.parse(c.ir.tensor(ly.output).precision)
+    x = c.ir.tensor(ly.inputs[0]).precision
+    y = c.ir.tensor(ly.output).precision
     w = add_width(x, y)  # the compares align x and the bounds
     # per entry: two compares against lo and hi (in parallel), then a three-way mux into y
     acc.lut += ly.n_in * (2 * w + y.width)

@@ -5,11 +5,10 @@ from __future__ import annotations
 
 from spill_hls.estimate.primitives import Acc, Ctx, LayerEstimate, weight_layer
 from spill_hls.ir.ops.conv1d_stream import Conv1DStream
-from spill_hls.ir.precision import Precision
 
 
 def estimate(c: Ctx, ly: Conv1DStream) -> LayerEstimate:
     acc = Acc()
-    x = Precision.parse(c.ir.tensor(ly.inputs[0]).precision)
+    x = c.ir.tensor(ly.inputs[0]).precision
     acc.ff += ly.c_in * ly.buffer_length * x.width  # the line buffer: complete partition -> registers
     return weight_layer(c, acc, ly, ly.weight, ly.accum, ly.activation, ly.c_in * ly.kernel_size, ly.c_out)

@@ -5,7 +5,6 @@ from __future__ import annotations
 from spill_hls.estimate.hls4ml import Matvec, dense_module, module
 from spill_hls.estimate.primitives import Acc, Ctx, LayerEstimate, weight_layer
 from spill_hls.ir.ops.dense import Dense
-from spill_hls.ir.precision import Precision
 
 
 def estimate(c: Ctx, ly: Dense) -> LayerEstimate:
@@ -14,9 +13,9 @@ def estimate(c: Ctx, ly: Dense) -> LayerEstimate:
 
 def hls4ml(c: Ctx, ly: Dense, strategy: str) -> LayerEstimate:
     acc = Acc()
-    x = Precision.parse(c.ir.tensor(ly.inputs[0]).precision)
-    w = Precision.parse(ly.weight.precision)
-    a = Precision.parse(ly.accum)
+    x = c.ir.tensor(ly.inputs[0]).precision
+    w = ly.weight.precision
+    a = ly.accum
     mv = Matvec(ly.name, ly.n_in, ly.n_out, ly.reuse_factor, w.width, x.width, a.width, ly.weight.raw)
     cycles = dense_module(c, acc, mv, strategy)
     return module(ly.name, ly.op, acc, cycles)

@@ -40,17 +40,15 @@ GATE_PRODUCT_CYCLES = {"UltraScale+": 1, "7-series": 3}
 
 def gru_widths(ir: IR, ly: GRU) -> tuple[Precision, Precision, Precision, Precision]:
     """A GRU's input, state, weight and accumulator precisions."""
-    texts = (ir.tensor(ly.inputs[0]).precision, ir.tensor(ly.output).precision, ly.w_ih.precision, ly.accum)
-    x, st, w, a = (Precision.parse(t) for t in texts)
-    return x, st, w, a
+    return ir.tensor(ly.inputs[0]).precision, ir.tensor(ly.output).precision, ly.w_ih.precision, ly.accum
 
 
 def estimate(c: Ctx, ly: GRU) -> LayerEstimate:
     acc = Acc()
     h = ly.hidden
     x, st, w, a = gru_widths(c.ir, ly)
-    act = Precision.parse(ly.activation)
-    tab = Precision.parse(ly.table)
+    act = ly.activation
+    tab = ly.table
     m_ih, m_hh = c.backend.schedule(ly).multipliers
     # the two matrix-vector products run side by side (independent)
     cyc_ih = matvec(
@@ -128,8 +126,8 @@ def hls4ml(c: Ctx, ly: GRU, strategy: str) -> LayerEstimate:
     # tables: sigmoid over 2H, tanh over H, a dual-port copy per two lookups
     for tn, n in ((ly.sigmoid, 2 * h), (ly.tanh, h)):
         t = c.ir.table(tn)
-        vf = Precision.parse(t.values.precision)
-        fi = Precision.parse(t.input_precision)
+        vf = t.values.precision
+        fi = t.input_precision
         blocks, rom_lut = rom_cost(t.size, vf.width, c.fam)
         acc.bram += math.ceil(n / 2) * blocks
         acc.lut += math.ceil(n / 2) * rom_lut + LOOKUP_LUT_PER_BIT * fi.width * n

@@ -13,16 +13,15 @@ from spill_hls.estimate.primitives import (
     t_add,
 )
 from spill_hls.ir.ops.pid import PID
-from spill_hls.ir.precision import Precision
 
 
 def estimate(c: Ctx, ly: PID) -> LayerEstimate:
     acc = Acc()
-    e = Precision.parse(c.ir.tensor(ly.inputs[0]).precision)
-    st = Precision.parse(c.ir.tensor(ly.integral).precision)
-    g = Precision.parse(ly.gains.precision)
-    a = Precision.parse(ly.accum)
-    out = Precision.parse(c.ir.tensor(ly.output).precision)
+    e = c.ir.tensor(ly.inputs[0]).precision
+    st = c.ir.tensor(ly.integral).precision
+    g = ly.gains.precision
+    a = ly.accum
+    out = c.ir.tensor(ly.output).precision
     de = e.width + 1
     for wx in (e.width, st.width, de):
         acc.multipliers_of(1, g.width, wx, c.fam)
