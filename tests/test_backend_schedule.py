@@ -15,12 +15,12 @@ from spill_hls.convert.api import model_hls_config
 from spill_hls.convert.frontend import build_ir, load_for_convert
 from spill_hls.convert.precision import HLSConfig, apply_overrides, config_from_dict, load_config
 from spill_hls.estimate.estimate import estimate, format_estimate, layer_estimates
-from spill_hls.estimate.parts import checked_part_name
 from spill_hls.hls.backends import BACKEND_UNITS
 from spill_hls.hls.render import render_project
 from spill_hls.ir import IR
 from spill_hls.ir.ops import OPS, Op
 from spill_hls.ir.ops.gru import GRU
+from spill_hls.targets.parts import checked_part_name
 
 #: Models that hold every op of the IR between them (checked by the first test).
 MODELS = ("builtin:gru16", "builtin:tcn16", "builtin:pid", "builtin:observer")

@@ -16,8 +16,8 @@ from spill_hls.convert.precision import config_from_dict
 from spill_hls.errors import SpillHlsError
 from spill_hls.estimate.csd import classify, csd_digits
 from spill_hls.estimate.estimate import estimate, estimate_to_dict, format_estimate
-from spill_hls.estimate.parts import ARRIA10, SERIES7, ULTRASCALE_PLUS, lookup_part
 from spill_hls.estimate.primitives import dsp_tiles, mult_cost
+from spill_hls.targets.parts import ARRIA10, SERIES7, ULTRASCALE_PLUS, lookup_part
 
 #: Error bounds against the anchor (bench/results/estimate.md has the achieved figures).
 BOUNDS = {"dsp": 0.15, "latency_cycles": 0.10, "ff": 0.15, "lut": 0.15}

@@ -13,9 +13,9 @@ from spill_hls.convert.frontend import build_ir, load_for_convert
 from spill_hls.convert.precision import HLSConfig, apply_overrides
 from spill_hls.convert.vectors import make_vectors
 from spill_hls.errors import SpillHlsError
-from spill_hls.estimate.parts import checked_part_name
 from spill_hls.hls.project import write_project
 from spill_hls.hls.vectors import Vectors
+from spill_hls.targets.parts import checked_part_name
 
 #: Run with torch unimportable: load the IR and the vectors, write the project, say what was loaded.
 RENDER = """

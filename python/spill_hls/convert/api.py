@@ -10,11 +10,11 @@ from spill_hls.convert.precision import HLSConfig, load_config
 from spill_hls.convert.rules import DEFAULT_PARTS
 from spill_hls.convert.vectors import make_vectors
 from spill_hls.errors import SpillHlsError
-from spill_hls.estimate.parts import checked_part_name, lookup_part
 from spill_hls.hls.destination import check_destination
 from spill_hls.hls.project import write_project
 from spill_hls.ir import IR
 from spill_hls.ir.core import BACKENDS
+from spill_hls.targets.parts import checked_part_name, lookup_part
 
 #: Converted when no model is named: the shipped Tiny GRU.
 DEFAULT_MODEL = "builtin:gru16"

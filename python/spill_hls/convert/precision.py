@@ -35,10 +35,10 @@ from spill_hls.convert.rules import (
 )
 from spill_hls.convert.yaml_input import read_yaml, shown
 from spill_hls.errors import SpillHlsError
-from spill_hls.estimate.parts import checked_part_name
 from spill_hls.ir import INDEXING, OPS
 from spill_hls.ir.core import BACKENDS, CLOCK_MAX_NS, CLOCK_MIN_NS
 from spill_hls.ir.precision import Precision, canonical, common_family
+from spill_hls.targets.parts import checked_part_name
 
 
 @dataclass

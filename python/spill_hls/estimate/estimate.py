@@ -30,7 +30,6 @@ from spill_hls.errors import SpillHlsError
 from spill_hls.estimate import hls4ml
 from spill_hls.estimate.bands import ERROR_BANDS
 from spill_hls.estimate.ops import RULES
-from spill_hls.estimate.parts import lookup_part
 from spill_hls.estimate.primitives import (
     CLOCK_UNCERTAINTY,
     T_MUX_NS,
@@ -41,6 +40,7 @@ from spill_hls.estimate.primitives import (
     t_add,
 )
 from spill_hls.ir import IR, Op
+from spill_hls.targets.parts import lookup_part
 
 BUDGET_US = 100.0
 

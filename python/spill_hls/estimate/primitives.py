@@ -10,10 +10,10 @@ from dataclasses import dataclass, field
 
 from spill_hls.errors import SpillHlsError
 from spill_hls.estimate.csd import CSD_DSP_DIGITS, classify
-from spill_hls.estimate.parts import Family, Part
 from spill_hls.hls.backends import backend_unit
 from spill_hls.ir import IR, Const, Op, Table
 from spill_hls.ir.precision import Precision
+from spill_hls.targets.parts import Family, Part
 
 # ----- timing (ns); cycles come from these at the IR's clock
 #: Vitis HLS's default clock uncertainty: the scheduler fills only 73 % of each period.

@@ -1,4 +1,5 @@
-"""FPGA parts the estimator knows: resource totals and the DSP/memory primitives of their family.
+"""FPGA parts spill-hls knows (the converter and the estimator): resource totals and the DSP/memory
+primitives of their family.
 
 Totals are the public figures of each vendor's product table (AMD/Xilinx Alveo U50 and U250 data
 sheets DS965 / DS962, the UltraScale+ and 7-series product selection guides; Intel Arria 10
