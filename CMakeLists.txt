@@ -34,6 +34,14 @@ if(NOT DEFINED SKBUILD_PROJECT_VERSION)
 endif()
 target_compile_definitions(_core PRIVATE SPILL_HLS_VERSION="${SKBUILD_PROJECT_VERSION}")
 install(TARGETS _core DESTINATION spill_hls)
+# The quantiser alone, for what needs no emulator (spill_hls.fixed, and so the IR): its bindings
+# are _core's own (cpp/bindings/fixed.cpp), built a second time into a module of their own.
+pybind11_add_module(_fixed MODULE ${CMAKE_CURRENT_SOURCE_DIR}/cpp/fixed_module/module.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/cpp/bindings/fixed.cpp)
+target_include_directories(_fixed PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp)
+target_compile_options(_fixed PRIVATE -O2 -ffp-contract=off)
+target_compile_definitions(_fixed PRIVATE SPILL_HLS_VERSION="${SKBUILD_PROJECT_VERSION}")
+install(TARGETS _fixed DESTINATION spill_hls)
 
 # The header-only core and hls_templates ship inside the package, so that a
 # generated project can build its csim from an installed spill-hls.

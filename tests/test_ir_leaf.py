@@ -14,10 +14,16 @@ from spill_hls.convert.precision import HLSConfig
 from spill_hls.errors import SpillHlsError
 from spill_hls.ir import IR
 
+#: What the IR must not load: torch, the compiled emulator (spill_hls._core holds it and the training
+#: kernels; the IR's numbers come from spill_hls._fixed alone), the emulator's Python side
+#: (spill_hls.ir.program was it, inside the IR), and the IR's other consumers.
 CONSUMERS = (
     "torch",
     "jinja2",
+    "spill_hls._core",
+    "spill_hls._core.emulator",
     "spill_hls.emulator",
+    "spill_hls.ir.program",
     "spill_hls.hls",
     "spill_hls.estimate",
     "spill_hls.convert",

@@ -13,7 +13,10 @@ from functools import lru_cache
 
 import numpy as np
 
-from spill_hls._core import fixed as _fx
+try:  # the quantiser's own extension: loading it loads no emulator (CMakeLists.txt)
+    from spill_hls._fixed import fixed as _fx
+except ModuleNotFoundError:  # a build of _core alone (tests/test_sanitizers.py makes one): its copy
+    from spill_hls._core import fixed as _fx
 from spill_hls.errors import SpillHlsError
 
 Q_MODES = ("AP_RND", "AP_RND_ZERO", "AP_RND_MIN_INF", "AP_RND_INF", "AP_RND_CONV", "AP_TRN", "AP_TRN_ZERO")
