@@ -18,7 +18,9 @@ import math
 from pathlib import Path
 from typing import Any
 
-from spill_hls.ir import GRU, IR, Const, Dense, Output, Target, Tensor, validate
+from spill_hls.ir import IR, Const, Output, Target, Tensor, validate
+from spill_hls.ir.ops.dense import Dense
+from spill_hls.ir.ops.gru import GRU
 from spill_hls.ir.precision import Precision, canonical
 from spill_hls.ir.tables import build_table
 
@@ -75,8 +77,8 @@ def gru_layer_ir(
         Tensor(name="h", size=h, precision=p, role="state"),
     ]
     tables = [
-        build_table("sigmoid", table_size, 8.0, "round", p, tab),
-        build_table("tanh", table_size, 4.0, "round", p, tab),
+        build_table("sigmoid", table_size, 8.0, "round", Precision.parse(p), Precision.parse(tab)),
+        build_table("tanh", table_size, 4.0, "round", Precision.parse(p), Precision.parse(tab)),
     ]
     cell = GRU(
         name="cell",

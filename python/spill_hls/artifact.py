@@ -12,7 +12,6 @@ import os
 import pickle
 import tempfile
 import zipfile
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -21,36 +20,20 @@ import torch
 from spill_hls import __version__
 from spill_hls.controllers import KINDS, TorchController
 from spill_hls.errors import SpillHlsError
-from spill_hls.inputs import open_bounded, read_bounded, sha256_file
+from spill_hls.inputs import open_bounded
+from spill_hls.model_files import BUILTIN_PREFIX as BUILTIN_PREFIX
+from spill_hls.model_files import MAX_MEMBERS as MAX_MEMBERS
+from spill_hls.model_files import MAX_MODEL_BYTES as MAX_MODEL_BYTES
+from spill_hls.model_files import MAX_MODEL_FILE_BYTES as MAX_MODEL_FILE_BYTES
+from spill_hls.model_files import MAX_PICKLE_BYTES as MAX_PICKLE_BYTES
+from spill_hls.model_files import builtin_dir as builtin_dir
+from spill_hls.model_files import builtin_models as builtin_models
+from spill_hls.model_files import model_bytes as model_bytes
+from spill_hls.model_files import model_sha256 as model_sha256
+from spill_hls.model_files import resolve_model_path
 
 FORMAT = "spill-hls-model"
 FORMAT_VERSION = 1
-BUILTIN_PREFIX = "builtin:"
-
-
-def builtin_dir() -> Path:
-    return Path(str(resources.files("spill_hls") / "models"))
-
-
-def builtin_models() -> dict[str, Path]:
-    """Shipped models by name (`builtin:NAME`)."""
-    return {p.stem: p for p in sorted(builtin_dir().glob("*.pt"))}
-
-
-def resolve_model_path(spec: str | Path) -> Path:
-    """A file path, or `builtin:NAME` for a shipped model; refuses what does not exist."""
-    spec = str(spec)
-    if spec.startswith(BUILTIN_PREFIX):
-        name = spec[len(BUILTIN_PREFIX) :]
-        models = builtin_models()
-        if name not in models:
-            known = ", ".join(models) or "none"
-            raise SpillHlsError(f"no built-in model {name!r} (shipped: {known})")
-        return models[name]
-    path = Path(spec)
-    if not path.is_file():
-        raise SpillHlsError(f"model file not found: {spec}")
-    return path
 
 
 def save_model(
@@ -121,25 +104,6 @@ def _free_beside(path: Path) -> Path:
     while (other := path.with_name(f"{path.stem}.{n}{path.suffix}")).exists() or other.is_symlink():
         n += 1
     return other
-
-
-#: Bounds on a model file, checked on the zip's directory before torch.load reads anything: the
-#: largest model spill-hls builds (a GRU of 1024 units) is about 40 MB of tensors.
-MAX_MODEL_BYTES = 256 << 20
-MAX_PICKLE_BYTES = 16 << 20
-MAX_MEMBERS = 10_000
-#: A model file: its members' data and the zip's headers (checked with stat, before any read).
-MAX_MODEL_FILE_BYTES = MAX_MODEL_BYTES + MAX_PICKLE_BYTES
-
-
-def model_bytes(path: str | Path) -> bytes:
-    """The bytes of a model file, read within MAX_MODEL_FILE_BYTES (a 2 GB sparse file is one line)."""
-    return read_bounded(path, MAX_MODEL_FILE_BYTES, "a model file")
-
-
-def model_sha256(path: str | Path) -> str:
-    """The SHA-256 of a model file, hashed in chunks within MAX_MODEL_FILE_BYTES (M6)."""
-    return sha256_file(path, MAX_MODEL_FILE_BYTES, "a model file")
 
 
 def _check_zip(path: Path) -> None:

@@ -35,10 +35,10 @@ from spill_hls.convert.rules import (
 )
 from spill_hls.convert.yaml_input import read_yaml, shown
 from spill_hls.errors import SpillHlsError
-from spill_hls.estimate.parts import checked_part_name
 from spill_hls.ir import INDEXING, OPS
 from spill_hls.ir.core import BACKENDS, CLOCK_MAX_NS, CLOCK_MIN_NS
 from spill_hls.ir.precision import Precision, canonical, common_family
+from spill_hls.targets.parts import checked_part_name
 
 
 @dataclass
@@ -88,7 +88,7 @@ class HLSConfig:
         written in either family, whatever the backend (the translation is exact; a mode the other
         family lacks is refused in one line), but not in both."""
         texts = list(self.model.values()) + [p for lc in self.layers.values() for p in lc.precision.values()]
-        common_family(texts, "config: the configuration")
+        common_family([Precision.parse(t) for t in texts], "config: the configuration")
 
         def ap(d: dict[str, str]) -> dict[str, str]:
             return {k: str(Precision.parse(v).in_family("ap")) for k, v in d.items()}
@@ -134,18 +134,20 @@ class HLSConfig:
 
     def check_layers(self, known: dict[str, str]) -> None:
         """Refuse LayerName entries that name no layer, or classes the layer does not have."""
-        if self.recurrent_reuse_factor is not None and "gru" not in known.values():
+        recurrent = " or ".join(op for op, cls in OPS.items() if cls.RECURRENT)
+        if self.recurrent_reuse_factor is not None and not any(OPS[op].RECURRENT for op in known.values()):
             raise SpillHlsError(
                 "config: RecurrentReuseFactor (--recurrent-reuse-factor): the model has no "
-                "gru layer, so no recurrent matrix"
+                f"{recurrent} layer, so no recurrent matrix"
             )
         for name, lc in self.layers.items():
             if name not in known:
                 raise SpillHlsError(f"config: LayerName.{name}: no such layer (layers: {', '.join(known)})")
             allowed = OPS[known[name]].CLASSES  # the classes the op takes
-            if lc.recurrent_reuse_factor is not None and known[name] != "gru":
+            if lc.recurrent_reuse_factor is not None and not OPS[known[name]].RECURRENT:
                 raise SpillHlsError(
-                    f"config: LayerName.{name}.RecurrentReuseFactor: only a gru layer has a recurrent matrix"
+                    f"config: LayerName.{name}.RecurrentReuseFactor: only a {recurrent} layer has a "
+                    "recurrent matrix"
                 )
             for cls in lc.precision:
                 if cls not in allowed:

@@ -9,6 +9,7 @@ import jinja2
 from spill_hls import __version__
 from spill_hls.hls.backends import Backend, backend_unit
 from spill_hls.hls.constants import VERSION, block_words, constants_op, design_hash
+from spill_hls.hls.kernels import KERNELS_FILE, kernels_header
 from spill_hls.hls.paths import templates_dir
 from spill_hls.ir import IR, Const, Op
 from spill_hls.ir.precision import Precision
@@ -19,9 +20,15 @@ CONSTANTS_FILE = ("tb/constants.h.j2", "tb/constants.h")
 
 
 def static_headers() -> list[str]:
-    """The plain C++ headers of hls_templates/firmware (no template syntax, checked by clang-format
-    as they are), copied verbatim into every project: kernels.h and the headers it includes."""
-    return sorted(f"firmware/{p.name}" for p in (templates_dir() / "firmware").glob("*.h"))
+    """The plain C++ headers of every project (no template syntax, checked by clang-format as they
+    are): kernels.h, put together from its pieces (hls/kernels.py), and the headers of
+    hls_templates/firmware it includes, copied verbatim."""
+    return sorted([KERNELS_FILE, *(f"firmware/{p.name}" for p in (templates_dir() / "firmware").glob("*.h"))])
+
+
+def static_header_text(rel: str) -> str:
+    """The text of one of `static_headers()`."""
+    return kernels_header() if rel == KERNELS_FILE else (templates_dir() / rel).read_text(encoding="utf-8")
 
 
 def literal(v: float) -> str:
@@ -41,10 +48,10 @@ _C_INTS = [
 ]
 
 
-def raw_type(precision: Precision | str) -> str:
+def raw_type(precision: Precision) -> str:
     """The raw-word type of constants of `precision`: SPILL_RAW_T(C integer, ap_int<W>) for ap_fixed
     (spill_types.h), the C integer for ac_fixed."""
-    f = Precision.parse(precision)
+    f = precision
     ctype = next(s if f.signed else u for bits, s, u in _C_INTS if f.width <= bits)
     if f.family == "ac":
         return ctype
@@ -100,7 +107,7 @@ def render_project(
     """{relative path: text} of every rendered file (or of the rendered files named in `only`)."""
     backend = backend_unit(ir.target.backend)
     env = environment(backend)
-    out = Precision.parse(ir.output.precision)
+    out = ir.output.precision
     ctx = {
         "ir": ir,
         "version": __version__,
@@ -118,7 +125,7 @@ def render_project(
     wanted = [(src, dst) for src, dst in todo if only is None or dst in only]
     files = {dst: env.get_template(src).render(**ctx) for src, dst in wanted}
     if only is None:
-        files.update({rel: (templates_dir() / rel).read_text(encoding="utf-8") for rel in static_headers()})
+        files.update({rel: static_header_text(rel) for rel in static_headers()})
         files.update({dst: (backend.folder / src).read_text(encoding="utf-8") for src, dst in backend.copied})
     return files
 

@@ -38,7 +38,6 @@ from spill_hls.ir.core import (
 )
 from spill_hls.ir.ops import OPS, Layer
 from spill_hls.ir.precision import MAX_LITERAL_WIDTH, Precision, common_family
-from spill_hls.ir.program import emulator
 
 #: The words all tensors of one IR hold together: the emulator keeps each tensor for every spill
 #: of a batch (8 bytes a word), so this bounds its memory per spill (16 MiB). The largest design
@@ -52,7 +51,9 @@ MAX_IR_BYTES = 512 << 20
 
 IR_FORMAT = "spill-hls-ir"
 IR_VERSION = 1
-KINDS = ("gru", "tcn", "pid", "observer", "observer-gru")
+#: What `kind` may be: a label of the controller family (printed in the project's README and
+#: controller.cpp), not a list the IR keeps: any short lowercase word, so a new family needs no edit here.
+KIND_LABEL = re.compile(r"[a-z][a-z0-9-]{0,39}")
 #: The design's name (CMake, Tcl and README text) and the identifiers of its tensors, layers and
 #: tables (C++): nothing else reaches a terminal, a report or a generated file from these (M16).
 NAME = re.compile(r"[A-Za-z0-9_]{1,64}")
@@ -225,7 +226,10 @@ def _tensor_fields(layers: list[Layer]) -> set[str]:
 
 def validate(ir: IR) -> None:
     """Refuse an IR that the renderer or an interpreter could not execute as documented."""
-    check(ir.kind in KINDS, f"unknown kind {ir.kind[:40]!r}")
+    check(
+        bool(KIND_LABEL.fullmatch(ir.kind)),
+        f"kind {ir.kind[:40]!r}: not a lowercase label of 1 to 40 letters",
+    )
     backend = ir.target.backend
     check(backend in BACKENDS, f"target backend {backend[:40]!r} (known: {', '.join(BACKENDS)})")
     try:
@@ -297,4 +301,3 @@ def validate(ir: IR) -> None:
         CLOCK_MIN_NS <= clock < CLOCK_MAX_NS,
         f"clock period {clock:g} ns outside [{CLOCK_MIN_NS:g}, {CLOCK_MAX_NS:g})",
     )
-    emulator(ir.to_dict(), 1)  # what only the emulator knows (its 126-bit intermediates), by its own rule

@@ -1,5 +1,5 @@
 """conv1d_stream: causal dilated Conv1d, newest output only, from a line buffer of the layer's input
-(kernels.h `conv1d_stream`, IR.md section 4)."""
+(firmware/ops/conv1d_stream.h `conv1d_stream`, IR.md section 4)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
 from spill_hls.ir.core import ACTIVATIONS, MAX_SIZE, Const, check
-from spill_hls.ir.ops.base import Op
+from spill_hls.ir.ops.base import Op, Signal, weighted_sum_error
 from spill_hls.ir.precision import Precision
 
 if TYPE_CHECKING:
@@ -23,6 +23,7 @@ def buffer_length(kernel_size: int, dilation: int) -> int:
 class Conv1DStream(Op):
     OP = "conv1d_stream"
     CLASSES = ("weight", "bias", "accum", "activation")
+    TUNABLE = True
     PRECISIONS = ("accum",)
 
     name: str
@@ -54,6 +55,9 @@ class Conv1DStream(Op):
 
     def products(self) -> int:
         return self.c_out * self.c_in * self.kernel_size
+
+    def error_bound(self, ir: IR, signal: Signal) -> float:
+        return weighted_sum_error(self, ir, self.weight, self.bias, self.accum, signal)
 
     def check(self, ir: IR, n_in: int) -> None:
         check(self.activation in ACTIVATIONS, f"{self.name}: activation {self.activation!r}")

@@ -1,5 +1,5 @@
 """dense: y[o] = cast(act(acc)), acc = accum(bias[o]) then acc = accum(acc + w[o,j] * x[j]) for j in
-order (kernels.h `dense`, IR.md section 4)."""
+order (firmware/ops/dense.h `dense`, IR.md section 4)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
 from spill_hls.ir.core import ACTIVATIONS, Const, check
-from spill_hls.ir.ops.base import Op
+from spill_hls.ir.ops.base import Op, Signal, weighted_sum_error
 from spill_hls.ir.precision import Precision
 
 if TYPE_CHECKING:
@@ -18,6 +18,7 @@ if TYPE_CHECKING:
 class Dense(Op):
     OP = "dense"
     CLASSES = ("weight", "bias", "accum", "activation")
+    TUNABLE = True
     PRECISIONS = ("accum",)
 
     name: str
@@ -34,6 +35,9 @@ class Dense(Op):
 
     def products(self) -> int:
         return self.n_in * self.n_out
+
+    def error_bound(self, ir: IR, signal: Signal) -> float:
+        return weighted_sum_error(self, ir, self.weight, self.bias, self.accum, signal)
 
     def check(self, ir: IR, n_in: int) -> None:
         check(self.activation in ACTIVATIONS, f"{self.name}: activation {self.activation!r}")
