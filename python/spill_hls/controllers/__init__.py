@@ -1,6 +1,7 @@
 """Controllers: the interface the loop drives and the trainable PID, GRU, TCN, LRU and observer modules."""
 
 from spill_hls.controllers.base import RAIL_AMPS, Controller, TorchController, limit_action
+from spill_hls.controllers.graph import GraphController
 from spill_hls.controllers.gru import GRUController
 from spill_hls.controllers.lru import LRUController
 from spill_hls.controllers.observer import HarmonicObserver, ObserverParams
@@ -16,12 +17,14 @@ KINDS: dict[str, type[TorchController]] = {
     "observer": HarmonicObserver,
     "observer-gru": ObserverResidual,
     "lru": LRUController,
+    "graph": GraphController,
 }
 
 __all__ = [
     "KINDS",
     "RAIL_AMPS",
     "Controller",
+    "GraphController",
     "GRUController",
     "HarmonicObserver",
     "LRUController",

@@ -175,35 +175,42 @@ def _gru(c: GRUController, b: _Builder) -> tuple[list[Any], list[Any], str, str 
 
 
 def _gru_cell(
-    b: _Builder, cell: torch.nn.GRUCell, inputs: list[str], n_in: int, w_ih: torch.Tensor, where: str
+    b: _Builder,
+    cell: torch.nn.GRUCell,
+    inputs: list[str],
+    n_in: int,
+    w_ih: torch.Tensor,
+    where: str,
+    name: str = "cell",
+    state: str = "h",
 ) -> tuple[GRU, list[Any]]:
-    """The `cell` GRU layer (state tensor `h`) on `inputs` (n_in values) with input matrix `w_ih`,
-    and its sigmoid and tanh tables, at the config's precisions for "cell"."""
+    """The GRU layer `name` (state tensor `state`) on `inputs` (n_in values) with input matrix
+    `w_ih`, and its sigmoid and tanh tables, at the config's precisions for `name`."""
     cfg, h = b.cfg, cell.hidden_size
     x_p = b.tensors_by_name(inputs)
-    w_p, b_p = cfg.precision_for("cell", "weight"), cfg.precision_for("cell", "bias")
-    st_p, act_p, tab_p = (cfg.precision_for("cell", k) for k in ("state", "activation", "table"))
-    accum = resolve_accum(cfg, "cell", [([(w_p, x_p, n_in)], b_p), ([(w_p, st_p, h)], b_p)], b.warnings)
-    hid = b.tensor("h", h, st_p, "state")
+    w_p, b_p = cfg.precision_for(name, "weight"), cfg.precision_for(name, "bias")
+    st_p, act_p, tab_p = (cfg.precision_for(name, k) for k in ("state", "activation", "table"))
+    accum = resolve_accum(cfg, name, [([(w_p, x_p, n_in)], b_p), ([(w_p, st_p, h)], b_p)], b.warnings)
+    hid = b.tensor(state, h, st_p, "state")
     tables = [
         build_table(fn, cfg.tables[fn].size, cfg.tables[fn].range, cfg.tables[fn].indexing, act_p, tab_p)
         for fn in ("sigmoid", "tanh")
     ]
     gru = GRU(
-        name="cell",
+        name=name,
         inputs=inputs,
         output=hid,
         n_in=n_in,
         hidden=h,
-        reuse_factor=cfg.reuse_for("cell"),
-        recurrent_reuse_factor=cfg.recurrent_reuse_for("cell"),
+        reuse_factor=cfg.reuse_for(name),
+        recurrent_reuse_factor=cfg.recurrent_reuse_for(name),
         accum=accum,
         activation=act_p,
         table=tab_p,
         w_ih=b.const(w_ih, [3 * h, n_in], w_p, where),
-        w_hh=b.const(cell.weight_hh, [3 * h, h], w_p, "cell.weight_hh"),
-        b_ih=b.const(cell.bias_ih, [3 * h], b_p, "cell.bias_ih"),
-        b_hh=b.const(cell.bias_hh, [3 * h], b_p, "cell.bias_hh"),
+        w_hh=b.const(cell.weight_hh, [3 * h, h], w_p, f"{name}.weight_hh"),
+        b_ih=b.const(cell.bias_ih, [3 * h], b_p, f"{name}.bias_ih"),
+        b_hh=b.const(cell.bias_hh, [3 * h], b_p, f"{name}.bias_hh"),
     )
     return gru, tables
 
@@ -389,6 +396,13 @@ def _observer_reuse(cfg: HLSConfig, op: Observer) -> int:
     return math.ceil(op.products() / OBSERVER_LANES)
 
 
+def _graph(c: Any, b: _Builder) -> tuple[list[Any], list[Any], str, str | None]:
+    """A user's own network (controllers/graph.py), built in convert/graph_build.py."""
+    from spill_hls.convert.graph_build import build_graph  # (it builds on this module's parts)
+
+    return build_graph(c, b)
+
+
 #: One builder per controller kind: (layers, tables, the output's source tensor, its feedback tensor).
 _BUILDERS: dict[str, Callable[[Any, _Builder], tuple[list[Any], list[Any], str, str | None]]] = {
     "gru": _gru,
@@ -396,6 +410,7 @@ _BUILDERS: dict[str, Callable[[Any, _Builder], tuple[list[Any], list[Any], str, 
     "pid": _pid,
     "observer": _observer,
     "observer-gru": _observer_gru,
+    "graph": _graph,
 }
 
 

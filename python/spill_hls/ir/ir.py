@@ -41,7 +41,7 @@ from spill_hls.ir.program import emulator
 
 IR_FORMAT = "spill-hls-ir"
 IR_VERSION = 1
-KINDS = ("gru", "tcn", "pid", "observer", "observer-gru")
+KINDS = ("gru", "tcn", "pid", "observer", "observer-gru", "graph")
 
 
 @dataclass(kw_only=True)
