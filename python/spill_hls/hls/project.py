@@ -14,6 +14,7 @@ from spill_hls.hls.backends import backend_unit
 from spill_hls.hls.destination import check_destination, staged_project
 from spill_hls.hls.paths import include_dir
 from spill_hls.hls.render import render_project, write_rendered
+from spill_hls.hls.self_check import write_expected_raw
 from spill_hls.hls.vectors import Vectors, make_vectors
 from spill_hls.ir import IR
 
@@ -78,6 +79,7 @@ def write_project(ir: IR, controller: TorchController, out: str | Path, force: b
         for sub in backend_unit(ir.target.backend).includes:
             shutil.copytree(inc / sub, stage / "include" / sub)
         _write_vectors(vectors, stage)
+        write_expected_raw(ir, vectors.intensity, stage / "tb_data")  # the project's bit-exact ctest
         if model is not None:
             # The float reference travels with the project, so `verify` needs only the folder.
             (stage / MODEL_FILE).write_bytes(model)
