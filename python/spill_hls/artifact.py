@@ -25,6 +25,11 @@ from spill_hls.errors import SpillHlsError
 FORMAT = "spill-hls-model"
 FORMAT_VERSION = 1
 BUILTIN_PREFIX = "builtin:"
+#: The way from a network of one's own to a model file (README, "Bring your own model").
+IMPORT_HINT = (
+    "your own network: `spill-hls import torch FILE --inputs error[,prev_action] -o model.pt` "
+    "(a torch.export or TorchScript file) or spill_hls.from_torch(module, inputs=...)"
+)
 
 
 def builtin_dir() -> Path:
@@ -118,6 +123,13 @@ def _check_zip(path: Path) -> None:
         raise SpillHlsError(f"{path}: not a model file (unreadable zip directory)") from None
     if len(infos) > MAX_MEMBERS:
         raise SpillHlsError(f"{path}: not a model file ({len(infos)} zip members)")
+    names = [i.filename for i in infos]
+    for marker, what in (
+        ("/code/__torch__/", "a TorchScript module"),
+        ("/models/model.json", "a torch.export program"),
+    ):
+        if any(marker in n for n in names):
+            raise SpillHlsError(f"{path}: {what}, not a spill-hls model; {IMPORT_HINT}")
     if any(i.compress_type != zipfile.ZIP_STORED for i in infos):
         raise SpillHlsError(f"{path}: not a model file (compressed zip members; torch.save stores them)")
     total = sum(i.file_size for i in infos)
@@ -163,7 +175,7 @@ def read_artifact(spec: str | Path) -> dict[str, Any]:
     except Exception as exc:  # noqa: BLE001 - any failure to parse a user's file is the user's error
         raise SpillHlsError(f"{path}: not a readable model file ({type(exc).__name__})") from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
-        raise SpillHlsError(f"{path}: not a spill-hls model (no '{FORMAT}' header)")
+        raise SpillHlsError(f"{path}: not a spill-hls model (no '{FORMAT}' header); {IMPORT_HINT}")
     version = payload.get("format_version")
     if type(version) is not int or version != FORMAT_VERSION:
         raise SpillHlsError(

@@ -18,6 +18,7 @@ COMMANDS: tuple[str, ...] = (
     "identify",
     "compare_reference",
     "train",
+    "import_model",
     "evaluate",
     "experiment",
     "models",

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 import operator
+import warnings
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -30,6 +31,9 @@ SUPPORTED = (
     "nn.Linear, one-layer nn.GRU, causal nn.Conv1d (stride 1, dilation any), ReLU, ReLU6, Hardtanh, "
     "clamp, residual add, cat, transpose, the newest step ([:, -1]), Identity, Dropout"
 )
+#: The largest difference allowed between the module and the imported graph, A (float64 both; a
+#: graph exported in float32 is run in float32, within about 1e-6 of float64).
+CHECK_TOLERANCE = 1e-5
 LAYOUTS = ("btf", "bft", "tbf", "bf")  # (batch, time, features), (batch, features, time), ...
 _TIME = {"btf": 1, "bft": 2, "tbf": 0, "bf": None}
 _FEAT = {"btf": 2, "bft": 1, "tbf": 2, "bf": 1}
@@ -264,6 +268,8 @@ class _Walk:
             return self.aten_gru(node, args, label)
         if key == "zeros":
             return _V("zeros")
+        if key in ("aten:sym_size", "method:size"):  # a shape (of a GRU's initial zeros)
+            return _V("int")
         if key == "getitem":
             return self.getitem(args[0], args[1], label)
         if key == "select":
@@ -682,7 +688,13 @@ def _controller(walk: _Walk, clip: float | None) -> GraphController:
 def check_equal(
     module: Any, c: GraphController, layout: str, ticks: int = 24, batch: int = 3, seed: int = 0
 ) -> float:
-    """Largest |module - controller| over `ticks` ticks of random errors (float64 where the module allows)."""
+    """Largest |module - controller| over `ticks` ticks of random errors (float64 where the module
+    allows). A graph exported for one input shape (torch.export) is run at that shape."""
+    fixed = _example_shape(module)
+    if fixed is not None and layout != "bf":
+        batch, ticks = (
+            (fixed[1], fixed[0]) if layout == "tbf" else (fixed[0], fixed[2 if layout == "bft" else 1])
+        )
     gen = torch.Generator().manual_seed(seed)
     e = 0.3 * torch.randn(batch, ticks, generator=gen, dtype=torch.float64)
     ref = copy.deepcopy(c).double()
@@ -694,28 +706,44 @@ def check_equal(
             feats.append(ref.last_features)
         a = torch.stack(actions, 1)
         x = torch.stack(feats, 1)  # (B, T, F)
-        m = copy.deepcopy(module)
         try:
-            m = m.double()
-            y = _run(m, x, layout)
+            y = _run(copy.deepcopy(module).double(), x, layout, fixed)
         except Exception:  # noqa: BLE001 - a graph fixed to float32 (an exported program)
-            m = copy.deepcopy(module).float()
-            y = _run(m, x.float(), layout).double()
+            y = _run(copy.deepcopy(module).float(), x.float(), layout, fixed).double()
+    if y.shape[1] == 1:  # the newest step of a sequence of fixed length: the last tick only
+        a = a[:, -1:]
     return float((y - a).abs().max())
 
 
-def _run(m: Any, x: torch.Tensor, layout: str) -> torch.Tensor:
+def _example_shape(module: Any) -> tuple[int, ...] | None:
+    """The input shape an exported graph was specialised to, or None (a traced module takes any)."""
+    if (
+        not isinstance(module, fx.GraphModule)
+        or isinstance(module, fx.GraphModule)
+        and not any(n.op == "call_module" and str(n.target).startswith("_guards") for n in module.graph.nodes)
+    ):
+        return None
+    for n in module.graph.nodes:
+        val = n.meta.get("val") if n.op == "placeholder" else None
+        if val is not None and all(isinstance(d, int) for d in val.shape):
+            return tuple(int(d) for d in val.shape)
+    return None
+
+
+def _run(m: Any, x: torch.Tensor, layout: str, fixed: tuple[int, ...] | None) -> torch.Tensor:
     b, t, f = x.shape
     if layout == "bf":
-        return m(x.reshape(b * t, f)).reshape(b, t)
-    if layout == "btf":
-        y = m(x)
-    elif layout == "tbf":
-        y = m(x.transpose(0, 1))
-    else:
-        y = m(x.transpose(1, 2))
+        rows = x.reshape(b * t, f)
+        step = fixed[0] if fixed is not None else rows.shape[0]
+        pad = (-rows.shape[0]) % step
+        rows = torch.cat([rows, rows[:pad]]) if pad else rows
+        y = torch.cat([m(rows[i : i + step]).reshape(-1) for i in range(0, rows.shape[0], step)])
+        return y[: b * t].reshape(b, t)
+    y = m(_layout(x, layout))
     if y.numel() == b * t:
         return y.reshape(t, b).T if layout == "tbf" else y.reshape(b, t)
+    if fixed is not None:
+        return y.reshape(b, 1)
     # the newest step only: the module on every prefix
     return torch.stack([m(_layout(x[:, : i + 1], layout)).reshape(b) for i in range(t)], 1)
 
@@ -724,24 +752,34 @@ def _layout(x: torch.Tensor, layout: str) -> torch.Tensor:
     return {"btf": x, "tbf": x.transpose(0, 1), "bft": x.transpose(1, 2)}[layout]
 
 
+def import_module(
+    module: nn.Module, inputs: str | Inputs = "error", clip: float | None = None
+) -> tuple[GraphController, float]:
+    """(the controller of `module`, the largest difference between the two on random ticks)."""
+    spec = parse_inputs(inputs)
+    if not isinstance(module, fx.GraphModule):  # (an exported program's module has no eval mode)
+        module = module.eval()
+    c, layout = graph_of(module, spec, clip)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # torch's deprecation remarks on copying an exported graph
+        diff = check_equal(module, c, layout)
+    if not diff <= CHECK_TOLERANCE:
+        raise SpillHlsError(
+            f"the imported graph does not reproduce the module (largest difference {diff:.3g} over "
+            "24 random ticks); the module may use a pattern spill-hls reads wrongly: please report it"
+        )
+    return c, diff
+
+
 def from_torch(
-    module: nn.Module, inputs: str | Inputs = "error", clip: float | None = None, *, check: bool = True
+    module: nn.Module, inputs: str | Inputs = "error", clip: float | None = None
 ) -> GraphController:
     """A spill-hls controller computing `module` per tick (save it with spill_hls.artifact.save_model).
 
     `inputs`: what the module reads per tick, concatenated in this order on its feature axis:
     `error` (e = s - 1; with `history=N` the newest N errors, oldest first), then `prev_action`
     (the action applied after the previous tick, A). Its output is the action in amperes, limited
-    to `clip` (and the 80 A rail). Refuses, in one line, what the IR cannot compute.
+    to `clip` (and the 80 A rail). Refuses, in one line, what the IR cannot compute, and a graph
+    whose float forward differs from the module's by more than CHECK_TOLERANCE.
     """
-    spec = parse_inputs(inputs)
-    module = module.eval()
-    c, layout = graph_of(module, spec, clip)
-    if check:
-        diff = check_equal(module, c, layout)
-        if not diff <= 1e-5:
-            raise SpillHlsError(
-                f"the imported graph does not reproduce the module (largest difference {diff:.3g} over "
-                "24 random ticks); the module may use a pattern spill-hls reads wrongly: please report it"
-            )
-    return c
+    return import_module(module, inputs, clip)[0]
