@@ -15,13 +15,13 @@ import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
+from tests._cli import one_error_line, run_cli
 from torch import nn
 
 import spill_hls
 from spill_hls.artifact import load_model, save_model
 from spill_hls.convert.torch_import import CHECK_TOLERANCE, check_equal, graph_of, parse_inputs
 from spill_hls.errors import SpillHlsError
-from tests._cli import one_error_line, run_cli
 
 # ----- the user's modules, written as a user would
 
