@@ -330,3 +330,32 @@ def test_sb3_ppo_policy_imports_converts_and_verifies(tmp_path, capsys):
     tanh.save(tmp_path / "tanh")
     line = one_error_line(capsys, "import", "sb3", tmp_path / "tanh.zip", "-o", tmp_path / "t.pt")
     assert "activation_fn=torch.nn.ReLU" in line
+
+
+# ----- slips refused in one line (issue 33)
+
+
+def test_a_precision_that_cannot_hold_the_signal_is_refused(tmp_path, capsys):
+    """ap_fixed<6,16> (W and I swapped) converted with exit 0 and an output "clipped to +-0 A"."""
+    line = one_error_line(
+        capsys, "convert", "builtin:gru16", "--precision", "ap_fixed<6,16>", "-o", tmp_path / "p"
+    )
+    assert "cannot resolve the intensity" in line and not (tmp_path / "p").exists()
+    cfg = tmp_path / "hls.yaml"
+    cfg.write_text("Model:\n  Precision:\n    default: ap_fixed<16,6>\n    output: ap_fixed<4,12>\n")
+    line = one_error_line(capsys, "convert", "builtin:gru16", "--config", cfg, "-o", tmp_path / "p")
+    assert "output precision ap_fixed<4,12> cannot hold an action" in line
+
+
+@pytest.mark.parametrize(
+    ("argv", "why"),
+    [
+        (("pid-grid", "--hidden", "64"), "train pid-grid does not read --hidden"),
+        (("pid-grid", "--rounds", "5"), "train pid-grid does not read --rounds"),
+        (("gru", "--val-spills", "5"), "train gru does not read --val-spills (only observer does)"),
+        (("observer-gru", "--val-spills", "4"), "does not read --val-spills"),
+    ],
+)
+def test_train_refuses_an_option_its_method_does_not_read(tmp_path, capsys, argv, why):
+    line = one_error_line(capsys, "train", *argv, "--train-spills", "2", "-o", tmp_path / "m.pt")
+    assert why in line and not (tmp_path / "m.pt").exists()

@@ -375,6 +375,9 @@ def _check(args: argparse.Namespace) -> None:
     if args.method == "observer":
         parse_hypotheses(args.hypotheses)
         parse_randomize(args.randomize, args.machines, args.train_spills)
+    from spill_hls.cli.train_options import refuse_unread
+
+    refuse_unread(args)  # last: the checks above name their own options more precisely
     _check_models(args)
     check_output_file(args.output, args.force, (".pt",), parents=True)  # before the training, not after it
 

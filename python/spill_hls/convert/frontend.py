@@ -50,6 +50,11 @@ class _Builder:
         self.warnings: list[str] = []
         self.input = cfg.precision_for(None, "input")
         self.out = cfg.precision_for(None, "output")
+        if self.input.lsb >= 1.0:  # s is about 1: every sample would read as 0, 1 or 2
+            raise SpillHlsError(
+                f"input precision {self.input} has an LSB of {self.input.lsb:g}: it cannot resolve the "
+                f"intensity (about 1); give it fraction bits (W above I, e.g. ap_fixed<16,6>)"
+            )
         self.tensor("e", 1, self.input, "input")
 
     def tensor(self, name: str, size: int, precision: Precision, role: str) -> str:
@@ -153,6 +158,11 @@ class _Builder:
         if not f.signed:
             raise SpillHlsError(f"output precision {f} must be signed (actions are +- amperes)")
         raw = f.with_modes("AP_TRN", "AP_SAT").quantize_raw([bound])[0]
+        if raw == 0:  # every action would be 0 A
+            raise SpillHlsError(
+                f"output precision {f} cannot hold an action: its LSB {f.lsb:g} A is above the "
+                f"{bound:g} A bound (W={f.width} bits with I={f.integer} integer bits: swapped?)"
+            )
         if bound - raw * f.lsb > f.lsb:
             self.warnings.append(f"output: {f} reaches only {raw * f.lsb:g} A of the {bound:g} A bound")
         return Output(source=source, precision=f, bound=bound, bound_raw=int(raw), feedback=feedback)
