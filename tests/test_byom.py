@@ -359,3 +359,9 @@ def test_a_precision_that_cannot_hold_the_signal_is_refused(tmp_path, capsys):
 def test_train_refuses_an_option_its_method_does_not_read(tmp_path, capsys, argv, why):
     line = one_error_line(capsys, "train", *argv, "--train-spills", "2", "-o", tmp_path / "m.pt")
     assert why in line and not (tmp_path / "m.pt").exists()
+
+
+def test_convert_requires_its_model(tmp_path, capsys):
+    """`convert -o DIR` with the model forgotten converted builtin:gru16."""
+    line = one_error_line(capsys, "convert", "-o", tmp_path / "p")
+    assert "convert needs the model to convert" in line and not (tmp_path / "p").exists()

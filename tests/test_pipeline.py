@@ -62,7 +62,7 @@ def pipeline(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFa
     project = root / "hls"
     if TRAIN[case] is None:
         model = None
-        assert main(["convert", "-o", str(project)]) == 0
+        assert main(["convert", "builtin:gru16", "-o", str(project)]) == 0
     else:
         model = root / "model.pt"
         assert main([*TRAIN[case], "-o", str(model)]) == 0

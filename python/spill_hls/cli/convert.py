@@ -11,7 +11,7 @@ from typing import Any
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("convert", help="convert a model.pt into an HLS project", description=__doc__)
     p.add_argument(
-        "model", nargs="?", default=None, help="model file or builtin:NAME (default builtin:gru16)"
+        "model", nargs="?", default=None, help="model file or builtin:NAME (spill-hls models lists them)"
     )
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="project folder to write")
     p.add_argument(
@@ -111,11 +111,16 @@ def _print_run_time_constants(ir: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from spill_hls.convert.api import DEFAULT_MODEL, convert, model_hls_config
     from spill_hls.convert.precision import apply_overrides, load_config
+    from spill_hls.errors import SpillHlsError
     from spill_hls.estimate.estimate import estimate
     from spill_hls.ir import GRU
     from spill_hls.ir.precision import Precision
 
-    args.model = args.model or DEFAULT_MODEL
+    if args.model is None:  # (a forgotten model once converted builtin:gru16 without a word)
+        raise SpillHlsError(
+            f"convert needs the model to convert: a model.pt or builtin:NAME (spill-hls models lists "
+            f"them), e.g. spill-hls convert {DEFAULT_MODEL} -o {args.output}"
+        )
     side = None if args.config is not None else model_hls_config(args.model)
     cfg = apply_overrides(
         load_config(args.config or side),
