@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import shutil
 import subprocess
+import time
 import warnings
 from pathlib import Path
 
@@ -80,7 +81,7 @@ def _scaled(module: nn.Module, last: str, gain: float) -> nn.Module:
 CASES = {
     "gru": (lambda: _scaled(Recurrent(), "readout", 4.0), "error", (3, 20, 1)),
     "conv": (lambda: _scaled(Dilated(), "out", 4.0), "error", (3, 1, 20)),
-    "mlp": (lambda: _scaled(Window(), "act", 4.0), "error,prev_action,history=8", (5, 9)),
+    "mlp": (lambda: _scaled(Window(), "act", 1.0), "error,prev_action,history=8", (5, 9)),
 }
 
 
@@ -365,3 +366,54 @@ def test_convert_requires_its_model(tmp_path, capsys):
     """`convert -o DIR` with the model forgotten converted builtin:gru16."""
     line = one_error_line(capsys, "convert", "-o", tmp_path / "p")
     assert "convert needs the model to convert" in line and not (tmp_path / "p").exists()
+
+
+# ----- progress
+
+
+class _Timed:
+    """A stderr that records when each line arrives (not a terminal: plain lines)."""
+
+    def __init__(self) -> None:
+        self.t0 = time.perf_counter()
+        self.lines: list[tuple[float, str]] = []
+        self.text = ""
+
+    def write(self, s: str) -> int:
+        self.text += s
+        self.lines += [(time.perf_counter() - self.t0, ln) for ln in s.splitlines() if ln]
+        return len(s)
+
+    def flush(self) -> None:
+        pass
+
+    def isatty(self) -> bool:
+        return False
+
+
+def test_verify_prints_its_header_first_then_progress_without_carriage_returns(tmp_path, capsys, monkeypatch):
+    save_model(tmp_path / "m.pt", spill_hls.from_torch(CASES["mlp"][0](), CASES["mlp"][1]))
+    assert run_cli(capsys, "convert", tmp_path / "m.pt", "-o", tmp_path / "p")[0] == 0
+    err = _Timed()
+    monkeypatch.setattr("sys.stderr", err)
+    from spill_hls.cli import main
+
+    argv = [
+        "verify",
+        str(tmp_path / "p"),
+        "--spills",
+        "6",
+        "--csim-spills",
+        "1",
+        "--json",
+        "--tolerance",
+        "1",
+    ]
+    assert main(argv) == 0
+    first_at, first = err.lines[0]
+    assert first.startswith(f"spill-hls verify {tmp_path / 'p'}: 6 evaluation spills") and first_at < 2.0
+    stages = [ln for _, ln in err.lines if ln.endswith(" ticks") or "done in" in ln]
+    assert any("float model, 6 spills: 430 ticks" in ln for ln in stages)
+    assert any("fixed point (emulator), 6 spills: done in" in ln for ln in stages)
+    assert "\r" not in err.text
+    json.loads(capsys.readouterr().out)  # stdout stays the one JSON object

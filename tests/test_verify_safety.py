@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from _cli import one_error_line, run_cli
+from _cli import one_error_line, run_cli, without_progress
 
 from spill_hls.convert.api import convert
 
@@ -153,7 +153,7 @@ def test_project_folder_with_a_non_utf8_name(capsys, pid_project, tmp_path):
     shutil.rmtree(p / "build", ignore_errors=True)
     (p / "firmware" / "controller.cpp").write_text("#error broken on purpose\n")  # echo the path
     code, _, err = run_cli(capsys, "verify", p, "--spills", "2", "--csim-spills", "2")
-    assert code == 2 and err.startswith("error: csim build failed")
+    assert code == 2 and without_progress(err).startswith("error: csim build failed")
 
 
 def test_report_of_a_project_folder_with_a_non_utf8_name(capsys, pid_project, tmp_path):
@@ -161,7 +161,7 @@ def test_report_of_a_project_folder_with_a_non_utf8_name(capsys, pid_project, tm
     (exit 1, traceback) after the whole verification had run."""
     p = _copy(pid_project, tmp_path / os.fsdecode(b"bad\xffproj"))
     code, out, err = run_cli(capsys, "verify", p, "--spills", "2", "--csim-spills", "0")
-    assert code == 0 and err == "", err
+    assert code == 0 and without_progress(err) == "", err
     assert "PASS" in out and "bad?proj" in (p / "verify_report.md").read_text(encoding="utf-8")
 
 

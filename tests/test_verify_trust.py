@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _cli import one_error_line, run_cli
+from _cli import one_error_line, run_cli, without_progress
 
 from spill_hls.artifact import resolve_model_path
 from spill_hls.convert.api import convert
@@ -197,7 +197,7 @@ def test_m12_a_failed_configure_does_not_stick(capsys, projects, tmp_path, monke
     p = _copy(projects["pid"], tmp_path / "p")
     monkeypatch.setenv("CXX", str(tmp_path / "no-such-g++"))
     code, _, err = run_cli(capsys, "verify", p, "--spills", "1", "--csim-spills", "1")
-    assert code == 2 and err.startswith("error: csim build failed (cmake configure"), err
+    assert code == 2 and without_progress(err).startswith("error: csim build failed (cmake configure"), err
     monkeypatch.delenv("CXX")
     code, out, err = run_cli(capsys, "verify", p, "--spills", "1", "--csim-spills", "1")
     assert code == 0 and "bit-exact" in out, err

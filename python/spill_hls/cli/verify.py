@@ -55,6 +55,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from spill_hls.progress import Reporter
+
+    reporter = Reporter()
+    reporter.hold()  # printed once the project passes its checks (a refusal stays one line)
+    reporter.line(
+        f"spill-hls verify {args.project}: {args.spills} evaluation spills in the closed loop, float "
+        f"model then fixed point; {args.csim_spills} through the csim"
+    )
     from spill_hls.verify.check import verify_project
     from spill_hls.verify.report import summary_lines, write_report
 
@@ -80,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
         threads,
         constants=args.constants,
         plant=args.plant,
+        reporter=reporter,
     )
     files = write_report(result)
     if args.json:

@@ -21,6 +21,7 @@ from spill_hls.errors import SpillHlsError
 from spill_hls.hls.project import MODEL_FILE
 from spill_hls.ir import IR, load_ir
 from spill_hls.loop import run_loop
+from spill_hls.progress import CountingController, Reporter
 from spill_hls.sim import SpillBatch, summarize
 from spill_hls.sim.sets import evaluation_seeds
 from spill_hls.verify.conversion import check_conversion, check_target_files
@@ -165,15 +166,19 @@ def verify_project(
     estimate: bool = True,
     constants: str | Path | None = None,
     plant: str | None = None,
+    reporter: Reporter | None = None,
 ) -> VerifyResult:
     """Run every check of `spill-hls verify` on a project folder; with `constants` (and the machine
-    `plant`), on the design reloaded with them (verify/reloaded.py)."""
+    `plant`), on the design reloaded with them (verify/reloaded.py). `reporter`: where each stage's
+    progress goes (None: nowhere)."""
+    rep = reporter or Reporter(quiet=True)
     project = Path(project)
     refuse_links(project)
     ir = load_ir(project)
-    controller, source, notes = float_model(ir, project)
-    check_conversion(ir, controller, source, project)  # ir.json is the model's conversion, or one line
-    check_target_files(ir, project)  # and the synthesis scripts are ir.json's
+    with rep.stage("conversion: the model converted again and compared with ir.json"):
+        controller, source, notes = float_model(ir, project)
+        check_conversion(ir, controller, source, project)  # ir.json is the model's conversion, or one line
+        check_target_files(ir, project)  # and the synthesis scripts are ir.json's
     notes.append("conversion: ir.json equals the float model converted again with its recorded configuration")
     controller.eval()
     # a model-based controller is evaluated on the machine it was built for (the default for others)
@@ -182,15 +187,20 @@ def verify_project(
         ir, controller, machine, more = reloaded_design(ir, controller, constants, plant)
         notes += more
     controller.eval()
+    rep.release()  # the project passed its checks: the header and the checks' times now
     batch = SpillBatch.draw(evaluation_seeds(spills), machine)
+    ticks = batch.config.cycles
     with torch.no_grad():
-        ref = run_loop(controller, batch)
+        with rep.stage(f"float model, {spills} spills", ticks, "ticks") as st:
+            ref = run_loop(CountingController(controller, st), batch)
         emu = EmulatedController(ir, threads=threads)
-        fix = run_loop(emu, batch)
+        with rep.stage(f"fixed point (emulator), {spills} spills", ticks, "ticks") as st:
+            fix = run_loop(CountingController(emu, st), batch)
     bit = None
     if csim_spills > 0:
         n = min(csim_spills, spills)
-        bit = check_bit_accuracy(project, emu.inputs[:n], emu.raw[:n], constants=constants)
+        with rep.stage(f"csim: build, run {n} spills, compare every raw word"):
+            bit = check_bit_accuracy(project, emu.inputs[:n], emu.raw[:n], constants=constants)
     est = None
     if estimate:
         from spill_hls.estimate.estimate import estimate as _estimate
