@@ -15,7 +15,7 @@ from spill_hls.hls.project import write_project
 from spill_hls.ir import IR
 from spill_hls.ir.core import BACKENDS
 
-#: Converted when no model is named: the shipped Tiny GRU.
+#: The example model `convert` names when none is given: the shipped Tiny GRU.
 DEFAULT_MODEL = "builtin:gru16"
 
 
