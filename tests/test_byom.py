@@ -417,3 +417,23 @@ def test_verify_prints_its_header_first_then_progress_without_carriage_returns(t
     assert any("fixed point (emulator), 6 spills: done in" in ln for ln in stages)
     assert "\r" not in err.text
     json.loads(capsys.readouterr().out)  # stdout stays the one JSON object
+
+
+# ----- the config reference
+
+
+def test_config_reference_example_converts_and_hls4ml_keys_point_to_it(tmp_path, capsys):
+    """docs/config.md's full example is a config convert takes; hls4ml's keys are refused toward it."""
+    doc = (Path(__file__).parent.parent / "docs" / "config.md").read_text()
+    example = doc.split("```yaml\n", 1)[1].split("```", 1)[0]
+    (tmp_path / "hls.yaml").write_text(example)
+    code, out, err = run_cli(
+        capsys, "convert", "builtin:gru16", "--config", tmp_path / "hls.yaml", "-o", tmp_path / "p"
+    )
+    assert code == 0 and "warning" not in err, err
+    assert "reuse 4 (W_hh 8)" in out
+    (tmp_path / "h.yaml").write_text("Model:\n  Precision: ap_fixed<16,6>\n  Strategy: Latency\n")
+    line = one_error_line(
+        capsys, "convert", "builtin:gru16", "--config", tmp_path / "h.yaml", "-o", tmp_path / "q"
+    )
+    assert "unknown key 'Strategy'" in line and "docs/config.md" in line

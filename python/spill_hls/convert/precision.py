@@ -162,6 +162,13 @@ def resolve_accum(cfg: HLSConfig, layer: str, sums: list[Sum], warnings: list[st
 
 # ----- YAML
 _TOP_KEYS = {"Model", "LayerName", "Part", "ClockPeriod"}
+#: What an hls4ml key or class is here, for the refusal of one (docs/config.md).
+HLS4ML_HINTS = {
+    "Strategy": ": spill-hls picks each layer's reuse factor (ReuseFactor: auto) or takes yours",
+    "IOType": ": the ports are fixed, one sample in and one action word out per tick",
+    "LayerType": ": configure layers by name (LayerName)",
+    "result": ": hls4ml's result is activation here, or output for the action",
+}
 _MODEL_KEYS = {"Precision", "ReuseFactor", "RecurrentReuseFactor", "LatencyTargetUs", "Tables"}
 _LAYER_KEYS = {"Precision", "ReuseFactor", "RecurrentReuseFactor"}
 _TABLE_KEYS = {"Size", "Range", "Indexing"}
@@ -177,7 +184,10 @@ def _keys(d: dict[str, Any], allowed: set[str], where: str) -> None:
     for k in d:
         if k not in allowed:
             known = ", ".join(sorted(allowed))
-            raise SpillHlsError(f"config: {where}: unknown key {shown(k)} (known: {known})")
+            hint = HLS4ML_HINTS.get(str(k), "")
+            raise SpillHlsError(
+                f"config: {where}: unknown key {shown(k)} (known: {known}){hint}; see docs/config.md"
+            )
 
 
 def _posint(v: Any, where: str) -> int:
@@ -207,7 +217,11 @@ def _precisions(v: Any, where: str, allowed: tuple[str, ...]) -> dict[str, str]:
     out = {}
     for k, p in _mapping(v, where).items():
         if k not in allowed:
-            raise SpillHlsError(f"config: {where}: unknown class {shown(k)} (known: {', '.join(allowed)})")
+            hint = HLS4ML_HINTS.get(str(k), "")
+            known = ", ".join(allowed)
+            raise SpillHlsError(
+                f"config: {where}: unknown class {shown(k)} (known: {known}){hint}; see docs/config.md"
+            )
         if not isinstance(p, str):
             raise SpillHlsError(f"config: {where}.{k} must be a precision string, got {shown(p)}")
         try:
