@@ -437,3 +437,9 @@ def test_config_reference_example_converts_and_hls4ml_keys_point_to_it(tmp_path,
         capsys, "convert", "builtin:gru16", "--config", tmp_path / "h.yaml", "-o", tmp_path / "q"
     )
     assert "unknown key 'Strategy'" in line and "docs/config.md" in line
+
+
+def test_inputs_that_do_not_match_the_network_are_named():
+    with pytest.raises(SpillHlsError, match=r"layer 'rnn' reads 2 values per tick, but --inputs gives 1"):
+        spill_hls.from_torch(Recurrent(n_in=2), "error")
+    assert spill_hls.from_torch(Recurrent(n_in=2), "error,prev_action").prev_action

@@ -309,6 +309,19 @@ class _Walk:
         raise _refuse(f"operation {label!r} ({shown}) is not supported{hint}")
 
     # ----- layers
+    def mismatch(self, name: str, n_in: int, v: _V) -> Exception:
+        """A layer whose input width is not its value's: on the network's input, --inputs is wrong."""
+        if v.parts == ["input"]:
+            i = self.inputs
+            given = ("the newest error" if i.history == 1 else f"{i.history} errors") + (
+                " and the previous action" if i.prev_action else ""
+            )
+            return SpillHlsError(
+                f"layer {name!r} reads {n_in} values per tick, but --inputs gives {v.width} ({given}): "
+                "declare what the network reads with error[,prev_action][,history=N]"
+            )
+        return _LayoutError(f"{name}: {n_in} inputs, the value holds {v.width}")
+
     def _feat(self, v: _V, what: str) -> None:
         if v.layout == "bft" or v.pad or v.chomp:
             raise _LayoutError(f"{what} on a (batch, channels, time) tensor")
@@ -318,7 +331,7 @@ class _Walk:
         self._feat(v, name)
         n_out, n_in = w.shape
         if n_in != v.width:
-            raise _LayoutError(f"{name}: {n_in} inputs, the value holds {v.width}")
+            raise self.mismatch(name, n_in, v)
         spec = {
             "op": "linear",
             "name": name,
@@ -362,7 +375,7 @@ class _Walk:
             raise _LayoutError(f"{name}: a GRU on a {v.layout} tensor")
         h = p["weight_hh"].shape[1]
         if p["weight_ih"].shape[1] != v.width:
-            raise _LayoutError(f"{name}: {p['weight_ih'].shape[1]} inputs, the value holds {v.width}")
+            raise self.mismatch(name, int(p["weight_ih"].shape[1]), v)
         spec = {"op": "gru", "name": name, "inputs": v.parts, "n_in": v.width, "hidden": h}
         out = self.add(node, spec, v, p)
         return replace(out, kind="gru")
@@ -388,7 +401,7 @@ class _Walk:
                 f"layer {name!r} (Conv1d) has stride {stride}, groups {groups}; stride 1, groups 1 is"
             )
         if c_in != v.width:
-            raise _LayoutError(f"{name}: {c_in} channels, the value holds {v.width}")
+            raise self.mismatch(name, c_in, v)
         need = (k - 1) * dilation
         if (padding, v.pad) not in ((need, 0), (0, need)) and need:
             raise _refuse(
