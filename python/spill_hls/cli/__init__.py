@@ -19,6 +19,7 @@ COMMANDS: tuple[str, ...] = (
     "identify",
     "compare_reference",
     "train",
+    "import_model",
     "evaluate",
     "experiment",
     "models",

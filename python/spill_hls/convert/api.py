@@ -12,11 +12,12 @@ from spill_hls.convert.vectors import make_vectors
 from spill_hls.errors import SpillHlsError
 from spill_hls.hls.destination import check_destination
 from spill_hls.hls.project import write_project
+from spill_hls.hls.self_check import raw_words
 from spill_hls.ir import IR
 from spill_hls.ir.core import BACKENDS
 from spill_hls.targets.parts import lookup_part
 
-#: Converted when no model is named: the shipped Tiny GRU.
+#: The example model `convert` names when none is given: the shipped Tiny GRU.
 DEFAULT_MODEL = "builtin:gru16"
 
 
@@ -64,5 +65,7 @@ def convert(model: str | Path, out: str | Path, config: HLSConfig | None = None,
     check_target(config)
     controller, source, name = load_for_convert(model)
     ir = build_ir(controller, config, name, source)
-    write_project(ir, make_vectors(controller, ir), out, force=force)
+    vectors = make_vectors(controller, ir)
+    vectors.expected_raw = raw_words(ir, vectors.intensity)  # the project's own bit-exact ctest
+    write_project(ir, vectors, out, force=force)
     return ir

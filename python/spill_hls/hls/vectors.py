@@ -25,6 +25,9 @@ class Vectors:
     bound_kind: str  # "worst-case" | "sanity"
     seeds: list[int]  # the spill-model seeds of the rows
     loop: str = "open-loop"  # whose intensity: "open-loop", or "closed-loop" under the float model
+    #: (spills, steps) the emulator's raw action words on `intensity` (hls/self_check.py), computed
+    #: by convert and written as tb_data/expected_raw.txt, the project's own bit-exact ctest
+    expected_raw: np.ndarray | None = None
 
     def to_json(self) -> str:
         """The vectors as JSON (Python's float repr: every value read back exactly)."""
@@ -37,6 +40,7 @@ class Vectors:
                 "bound_kind": self.bound_kind,
                 "seeds": list(self.seeds),
                 "loop": self.loop,
+                **({} if self.expected_raw is None else {"expected_raw": self.expected_raw.tolist()}),
             }
         )
 
@@ -51,6 +55,9 @@ class Vectors:
             expected = np.asarray(d["expected"], dtype=np.float64)
             if intensity.ndim != 2 or expected.shape != intensity.shape or not intensity.size:
                 raise ValueError("intensity and expected must be the same (spills, steps) shape")
+            raw = None if d.get("expected_raw") is None else np.asarray(d["expected_raw"], dtype=np.int64)
+            if raw is not None and raw.shape != intensity.shape:
+                raise ValueError("expected_raw must be the intensity's (spills, steps) shape")
             return Vectors(
                 intensity,
                 expected,
@@ -58,6 +65,7 @@ class Vectors:
                 str(d["bound_kind"]),
                 [int(s) for s in d["seeds"]],
                 str(d["loop"]),
+                raw,
             )
         except (ValueError, KeyError, TypeError, AttributeError) as exc:
             raise SpillHlsError(f"vectors: not a spill-hls vectors file ({exc})") from None
@@ -97,6 +105,10 @@ def write_tb_data(v: Vectors, root: Path) -> None:
         f.write(f"# bound {v.bound_kind}\n")
         for x in v.expected.reshape(-1):
             f.write(repr(float(x)) + "\n")
+    if v.expected_raw is not None:
+        from spill_hls.hls.self_check import write_expected_raw
+
+        write_expected_raw(v.expected_raw, d)
 
 
 def __getattr__(name: str) -> Any:

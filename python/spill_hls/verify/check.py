@@ -21,6 +21,7 @@ from spill_hls.errors import SpillHlsError
 from spill_hls.hls.project import MODEL_FILE
 from spill_hls.ir import IR, load_ir
 from spill_hls.loop import run_loop
+from spill_hls.progress import CountingController, Reporter
 from spill_hls.sim import SpillBatch, summarize
 from spill_hls.sim.gaps import STRESS
 from spill_hls.sim.sets import evaluation_seeds
@@ -180,18 +181,21 @@ def verify_project(
     plant: str | None = None,
     machine: str | None = None,
     stress: int = 0,
+    reporter: Reporter | None = None,
 ) -> VerifyResult:
     """Run every check of `spill-hls verify` on a project folder; with `constants` (written for
     `machine`, default the loop's machine `plant`), on the design reloaded with them
     (verify/reloaded.py); with `stress` > 0, the stress sequences and that many gap spills too
-    (verify/stress.py)."""
+    (verify/stress.py). `reporter`: where each stage's progress goes (None: nowhere)."""
+    rep = reporter or Reporter(quiet=True)
     project = Path(project)
     refuse_links(project)
     ir = load_ir(project)
     check_runs(ir)  # the emulator's own refusal first, in one line
-    controller, source, notes = float_model(ir, project)
-    check_conversion(ir, controller, source, project)  # ir.json is the model's conversion, or one line
-    check_target_files(ir, project)  # and the synthesis scripts are ir.json's
+    with rep.stage("conversion: the model converted again and compared with ir.json"):
+        controller, source, notes = float_model(ir, project)
+        check_conversion(ir, controller, source, project)  # ir.json is the model's conversion, or one line
+        check_target_files(ir, project)  # and the synthesis scripts are ir.json's
     notes.append("conversion: ir.json equals the float model converted again with its recorded configuration")
     controller.eval()
     # a model-based controller is evaluated on the machine it was built for (the default for others)
@@ -200,11 +204,15 @@ def verify_project(
         ir, controller, loop_machine, more = reloaded_design(ir, controller, constants, plant, machine)
         notes += more
     controller.eval()
+    rep.release()  # the project passed its checks: the header and the checks' times now
     batch = SpillBatch.draw(evaluation_seeds(spills), loop_machine)
+    ticks = batch.config.cycles
     with torch.no_grad():
-        ref = run_loop(controller, batch)
+        with rep.stage(f"float model, {spills} spills", ticks, "ticks") as st:
+            ref = run_loop(CountingController(controller, st), batch)
         emu = EmulatedController(ir, threads=threads)
-        fix = run_loop(emu, batch)
+        with rep.stage(f"fixed point (emulator), {spills} spills", ticks, "ticks") as st:
+            fix = run_loop(CountingController(emu, st), batch)
     sets = []  # what the csim checks, in one private build
     if csim_spills > 0:
         n = min(csim_spills, spills)
@@ -213,7 +221,10 @@ def verify_project(
         stress_in, stress_raw, finite = stress_words(ir, batch.config.cycles)
         if csim_spills > 0:
             sets.append((stress_in, stress_raw))
-    checked = check_bit_accuracy_sets(project, sets, constants=constants) if sets else []
+    checked = []
+    if sets:
+        with rep.stage(f"csim: build, run {len(sets)} set(s) of spills, compare every raw word"):
+            checked = check_bit_accuracy_sets(project, sets, constants=constants)
     bit = checked[0] if csim_spills > 0 else None
     est = None
     if estimate:
