@@ -8,9 +8,10 @@ there is a new one. Where the latency's posterior reaches `confident`, the fixed
 rebuilt for the machine with the tuned constants of builtin:observer and runs from then on;
 otherwise the PID runs one more spill, which joins the identification (a latency one cycle off
 costs more than the PID: on the slow-share x1.3 machine, latency 1 at posterior 0.78 gave 0.14
-against the PID's 0.77). A deployed observer whose spill falls `revert_margin` below the PID's
-mean spill is withdrawn: the PID runs again and the next identification leaves its latency out
-(the unmodelled 90 Hz line made the scan choose latency 6: 0.03). Spills the adapted observer
+against the PID's 0.77). A deployed observer whose spills' running mean falls `revert_margin`
+below the PID's mean spill is withdrawn: the PID runs again and the next identification leaves
+its latency out (the unmodelled 90 Hz line made the scan choose latency 6: 0.03); with every
+latency withdrawn, the PID stays. Spills the adapted observer
 ran are logged but not identified from: on them the latency scan goes wrong (measured on the
 nominal machine: from spills 1-4, three of them the observer's, latency 1 instead of 2 and an
 SDF of 0.12), since its actions follow the disturbance it predicts; bench/results/adaptation.md.
@@ -102,7 +103,7 @@ class AdaptationCell:
     window: int = 10
     max_lines: int = 2
     confident: float = 0.9  #: the latency posterior at which the rebuilt observer replaces the PID
-    #: a deployed observer whose spill falls this far below the PID's mean spill is withdrawn
+    #: a deployed observer whose spills' mean falls this far below the PID's mean spill is withdrawn
     revert_margin: float = 0.2
 
     @property
@@ -153,7 +154,7 @@ def run_machine(
     cell: AdaptationCell, eval_spills: int, *, device: Any = "cpu", progress: bool = False
 ) -> dict[str, Any]:
     """The loop across spills on one machine, and the baselines on its evaluation spills."""
-    from spill_hls.identify.machine import identify_machine
+    from spill_hls.identify.machine import LATENCIES, identify_machine
     from spill_hls.loop import run_loop
     from spill_hls.training.common import tune_threads
     from spill_hls.training.evaluate import batch_sdf
@@ -180,11 +181,17 @@ def run_machine(
     found: dict[str, float] = {}
     posterior = 0.0
     pid_delivered: list[float] = []
+    deployed: list[float] = []  # the deployed observer's spills
     failed: list[int] = []  # latencies whose observer was withdrawn
     reverted: list[int] = []  # the spills after which it was
     scored: dict[str, list[float]] = {}  # the same controller is scored once
     for i in range(1, last + 1):
-        if i > cell.safe_spills and controller is pid and len(logged_s) != identified_from:
+        if (
+            i > cell.safe_spills
+            and controller is pid
+            and len(logged_s) != identified_from
+            and len(failed) < len(LATENCIES)  # every latency withdrawn: the PID stays
+        ):
             s, a = np.stack(logged_s[-cell.window :]), np.stack(logged_a[-cell.window :])
             t_id = time.perf_counter()
             ident = identify_machine(
@@ -206,9 +213,16 @@ def run_machine(
             logged_s.append(res.intensity[0].double().cpu().numpy())
             logged_a.append(res.action[0].double().cpu().numpy())
             pid_delivered.append(delivered)
-        elif delivered < float(np.mean(pid_delivered)) - cell.revert_margin:
-            # the observer did far worse than the PID on a real spill: its latency is taken as
-            # wrong, the PID runs again and the next identification leaves that latency out
+        else:
+            deployed.append(delivered)
+        if (
+            controller is not pid
+            and float(np.mean(deployed)) < float(np.mean(pid_delivered)) - cell.revert_margin
+        ):
+            # the observer's spills so far are far worse than the PID's (a running mean: one bad
+            # spill of a good observer is no evidence): its latency is taken as wrong, the PID runs
+            # again and the next identification leaves that latency out
+            deployed = []
             failed.append(int(found["latency"]))
             reverted.append(i)
             controller, built_for = pid, f"PID (the observer for latency {failed[-1]} withdrawn)"
