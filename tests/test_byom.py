@@ -431,7 +431,7 @@ def test_config_reference_example_converts_and_hls4ml_keys_point_to_it(tmp_path,
         capsys, "convert", "builtin:gru16", "--config", tmp_path / "hls.yaml", "-o", tmp_path / "p"
     )
     assert code == 0 and "warning" not in err, err
-    assert "reuse 4 (W_hh 8)" in out
+    assert "reuse 4 (W_ih) / 8 (W_hh)" in out
     (tmp_path / "h.yaml").write_text("Model:\n  Precision: ap_fixed<16,6>\n  Strategy: Latency\n")
     line = one_error_line(
         capsys, "convert", "builtin:gru16", "--config", tmp_path / "h.yaml", "-o", tmp_path / "q"

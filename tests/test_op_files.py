@@ -13,8 +13,14 @@ import pytest
 from spill_hls.ir.ops import OPS
 
 ROOT = Path(__file__).resolve().parents[1]
-#: Where any op may be named: the IR's specification and the frontend that emits the ops.
-SHARED = {"python/spill_hls/convert/IR.md", "python/spill_hls/convert/frontend.py"}
+#: Where any op may be named: the IR's specification and the frontends that emit the ops (the
+#: shipped controllers' and a user's network's: its torch graph reader and the IR it builds).
+SHARED = {
+    "python/spill_hls/convert/IR.md",
+    "python/spill_hls/convert/frontend.py",
+    "python/spill_hls/convert/graph_build.py",
+    "python/spill_hls/convert/torch_import.py",
+}
 #: Files named after the op (OP: the op's name): the IR module, the emulator kernel, the
 #: templates, the firmware kernel, the estimator's rules, each backend's schedule; and any file whose
 #: name holds the op's (firmware/spill_observer.h, convert/observer_values.py).
