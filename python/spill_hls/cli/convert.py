@@ -48,7 +48,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--backend",
         metavar="NAME",
-        help="vitis (the default: ap_fixed, Vitis HLS) or oneapi (ac_fixed, Intel oneAPI FPGA flow)",
+        help="vitis (the default: ap_fixed, Vitis HLS), oneapi (ac_fixed, Intel oneAPI FPGA flow) or rtl "
+        '(Verilog through da4ml; pip install "spill-hls[rtl]")',
     )
     p.add_argument(
         "--part", help="FPGA part (default xcu50-fsvh2104-2-e for vitis, 10AS066N3F40E2SG for oneapi)"
@@ -174,6 +175,9 @@ def run(args: argparse.Namespace) -> int:
         f"  output {out}, clipped to +-{ir.output.bound_raw * out.lsb:g} A; "
         f"part {ir.target.part} at {ir.target.clock_period_ns:g} ns"
     )
+    if ir.target.backend == "rtl":  # no csim: Verilator's simulation and yosys, in verify
+        print(f"simulate and synthesise: spill-hls verify {args.output}")
+        return 0
     print(
         f"build the csim: cmake -S {args.output} -B {args.output}/build && cmake --build {args.output}/build "
         f"&& ctest --test-dir {args.output}/build"

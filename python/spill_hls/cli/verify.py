@@ -51,6 +51,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="with --constants: the machine of the loop and of the float reference (FIELD=VALUE "
         "pairs or a machine.json; default the model's)",
     )
+    p.add_argument(
+        "--place",
+        choices=["ecp5"],
+        help="an RTL project: place and route with nextpnr on a Lattice ECP5 (LFE5U-85F) for its Fmax",
+    )
     p.set_defaults(run=run)
 
 
@@ -80,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
         threads,
         constants=args.constants,
         plant=args.plant,
+        place=args.place,
     )
     files = write_report(result)
     if args.json:

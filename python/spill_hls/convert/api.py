@@ -39,7 +39,7 @@ def check_target(config: HLSConfig) -> None:
     backend, or whose name is not a plain part number (it is written into build_prj.tcl); set
     `config.part` to the part's checked name (what ir.json records)."""
     part = lookup_part(config.part_name)
-    vendor = {"vitis": "xilinx", "oneapi": "intel"}[config.backend]
+    vendor = {"vitis": "xilinx", "oneapi": "intel", "rtl": "xilinx"}[config.backend]
     if part.family.vendor != vendor:
         raise SpillHlsError(
             f"part {config.part_name} is of the {part.family.name} family; --backend {config.backend} takes "

@@ -24,7 +24,7 @@ DEFAULT_PART = "xcu50-fsvh2104-2-e"
 #: The part of each backend when none is given: an Alveo U50 for Vitis; for oneAPI, the Arria 10
 #: SX 660 of Intel's Arria 10 SoC development kit (the family of Fermilab's READS and Mu2e
 #: AC-dipole systems).
-DEFAULT_PARTS = {"vitis": DEFAULT_PART, "oneapi": "10AS066N3F40E2SG"}
+DEFAULT_PARTS = {"vitis": DEFAULT_PART, "oneapi": "10AS066N3F40E2SG", "rtl": DEFAULT_PART}
 DEFAULT_CLOCK_NS = 5.0
 #: (size, range) of each activation table.
 DEFAULT_TABLES = {"sigmoid": (1024, 8.0), "tanh": (1024, 4.0)}

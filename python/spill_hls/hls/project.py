@@ -75,8 +75,11 @@ def write_project(ir: IR, controller: TorchController, out: str | Path, force: b
     with staged_project(root) as stage:
         write_rendered(files, stage)
         inc = include_dir()
-        for sub in backend_unit(ir.target.backend).includes:
+        backend = backend_unit(ir.target.backend)
+        for sub in backend.includes:
             shutil.copytree(inc / sub, stage / "include" / sub)
+        if backend.generate is not None:
+            backend.generate(ir, stage)
         _write_vectors(vectors, stage)
         if model is not None:
             # The float reference travels with the project, so `verify` needs only the folder.

@@ -124,7 +124,7 @@ def render_project(
     todo = [*backend.files] + ([CONSTANTS_FILE] if ctx["consts_op"] is not None else [])
     wanted = [(src, dst) for src, dst in todo if only is None or dst in only]
     files = {dst: env.get_template(src).render(**ctx) for src, dst in wanted}
-    if only is None:
+    if only is None and backend.generate is None:  # the C++ headers of the HLS backends
         files.update({rel: (templates_dir() / rel).read_text(encoding="utf-8") for rel in static_headers()})
         files.update({dst: (backend.folder / src).read_text(encoding="utf-8") for src, dst in backend.copied})
     return files

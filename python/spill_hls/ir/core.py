@@ -154,7 +154,7 @@ CLOCK_MIN_NS, CLOCK_MAX_NS = 0.5, 1000.0
 
 
 #: The backends and the precision family each one's types are of.
-BACKENDS = {"vitis": "ap", "oneapi": "ac"}
+BACKENDS = {"vitis": "ap", "oneapi": "ac", "rtl": "ap"}
 
 
 @dataclass(kw_only=True)

@@ -45,6 +45,7 @@ class VerifyResult:
     bit: BitAccuracy | None
     estimate: dict[str, Any] | None = None
     notes: list[str] = field(default_factory=list)
+    synthesis: dict[str, Any] | None = None  #: an RTL project's measured figures (backends/rtl)
 
     @property
     def sdf_loss(self) -> np.ndarray:
@@ -124,6 +125,8 @@ class VerifyResult:
                 if k in self.estimate:
                     d[k] = self.estimate[k]
             d["layers"] = self.estimate.get("layers")
+        if self.synthesis is not None:
+            d["synthesis"] = self.synthesis
         d["notes"] = self.notes
         d["passed"] = not self.failures
         d["failures"] = self.failures
@@ -165,6 +168,7 @@ def verify_project(
     estimate: bool = True,
     constants: str | Path | None = None,
     plant: str | None = None,
+    place: str | None = None,
 ) -> VerifyResult:
     """Run every check of `spill-hls verify` on a project folder; with `constants` (and the machine
     `plant`), on the design reloaded with them (verify/reloaded.py)."""
@@ -187,8 +191,13 @@ def verify_project(
         ref = run_loop(controller, batch)
         emu = EmulatedController(ir, threads=threads)
         fix = run_loop(emu, batch)
-    bit = None
-    if csim_spills > 0:
+    bit, synthesis = None, None
+    if csim_spills > 0 and ir.target.backend == "rtl":  # Verilator's RTL, then yosys
+        from spill_hls.hls.backends.rtl.verify import rtl_checks
+
+        n = min(csim_spills, spills)
+        bit, synthesis = rtl_checks(project, emu.inputs[:n], emu.raw[:n], place=place)
+    elif csim_spills > 0:
         n = min(csim_spills, spills)
         bit = check_bit_accuracy(project, emu.inputs[:n], emu.raw[:n], constants=constants)
     est = None
@@ -212,4 +221,5 @@ def verify_project(
         bit=bit,
         estimate=est,
         notes=notes + list(ir.warnings),
+        synthesis=synthesis,
     )

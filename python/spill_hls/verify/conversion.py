@@ -21,6 +21,7 @@ from spill_hls.ir import IR
 TARGET_FILES = {
     "vitis": ("build_prj.tcl", "firmware/parameters.h"),
     "oneapi": ("CMakeLists.txt", "firmware/parameters.h"),
+    "rtl": (),  # its hardware is checked by simulation (backends/rtl/simulate.py)
 }
 
 #: What of ir.json's `source` a conversion determines (the rest, such as the model's path, its

@@ -37,8 +37,15 @@ def summary_lines(r: VerifyResult) -> list[str]:
             if s["overflows"]
             else ""
         ),
-        "  bit accuracy vs csim: " + (NOT_CHECKED if r.bit is None else r.bit.summary()),
+        "  bit accuracy vs "
+        + ("RTL" if r.synthesis is not None else "csim")
+        + ": "
+        + (NOT_CHECKED if r.bit is None else r.bit.summary()),
     ]
+    if r.synthesis is not None:
+        from spill_hls.hls.backends.rtl.verify import synthesis_lines
+
+        lines += synthesis_lines(r.synthesis)
     if r.estimate is not None:
         from spill_hls.estimate.bands import ERROR_BANDS
         from spill_hls.estimate.estimate import uncalibrated_text

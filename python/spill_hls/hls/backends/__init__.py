@@ -8,9 +8,10 @@ from __future__ import annotations
 from spill_hls.errors import SpillHlsError
 from spill_hls.hls.backends.base import Backend, Schedule, Unroll
 from spill_hls.hls.backends.oneapi import ONEAPI
+from spill_hls.hls.backends.rtl import RTL
 from spill_hls.hls.backends.vitis import VITIS
 
-BACKEND_UNITS: dict[str, Backend] = {b.name: b for b in (VITIS, ONEAPI)}
+BACKEND_UNITS: dict[str, Backend] = {b.name: b for b in (VITIS, ONEAPI, RTL)}
 
 
 def backend_unit(name: str) -> Backend:

@@ -50,6 +50,8 @@ class Backend:
     schedules: dict[str, Callable[[Any], Schedule]] = field(repr=False)
     #: what SPILL_UNROLL(n) means to this backend's compiler, for the comments in parameters.h
     unroll_spelling: str = "unroll {n}"
+    #: writes what no template renders (the rtl backend's hardware), given the IR and the folder
+    generate: Callable[[Any, Path], Any] | None = field(default=None, repr=False)
 
     @property
     def folder(self) -> Path:
