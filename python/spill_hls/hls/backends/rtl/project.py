@@ -5,9 +5,11 @@ Vivado and Quartus scripts) under rtl/, the project's top and testbench, and the
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
+from spill_hls.hls.backends.rtl.tools import require
 from spill_hls.hls.backends.rtl.top import slots, top_verilog
 from spill_hls.hls.backends.rtl.trace import Traced, trace
 from spill_hls.ir import IR
@@ -60,8 +62,17 @@ def ecp5_script(files: list[str]) -> str:
     )
 
 
+def _free_rom_style(path: Path) -> None:
+    """Drop da4ml's `rom_style = "distributed"` on its tables: yosys finds no distributed ROM of
+    1024 entries for UltraScale+ and stops; without it each tool picks LUTs or block RAM."""
+    text = path.read_text(encoding="utf-8")
+    out = re.sub(r"\(\*\s*rom_style[^*]*\*\)", "// (rom_style left to the tool: spill-hls)", text)
+    path.write_text(out, encoding="utf-8")
+
+
 def write_rtl(ir: IR, root: Path) -> dict[str, Any]:
     """Write the hardware of `ir` into the project folder `root`; returns rtl.json's content."""
+    require("da4ml")
     from da4ml.codegen import RTLModel
 
     t = trace(ir)
@@ -78,6 +89,7 @@ def write_rtl(ir: IR, root: Path) -> dict[str, Any]:
     )
     model.write()
     src = root / RTL_DIR / "src"
+    _free_rom_style(src / "static" / "lookup_table.v")
     (src / f"{TOP}.v").write_text(top_verilog(t, CORE, stages, TOP), encoding="utf-8")
     (root / "tb").mkdir(exist_ok=True)
     (root / "tb" / "tb_rtl.cpp").write_text(

@@ -77,6 +77,10 @@ def build(project: Path, root: Path) -> tuple[Path, float]:
         f"-O1 -DIN_W={int(m['input_width'])} -DOUT_W={int(m['output_width'])}",
         "-j",
         str(max(1, min(4, os.cpu_count() or 1))),
+        # the wheel's verilated.mk leaves the precompiled header's -include flag empty, which
+        # breaks the build of a design large enough to be split into several files
+        "-MAKEFLAGS",
+        "CFG_CXXFLAGS_PCH_I=-include",
         "-o",
         "tb_rtl",
         *(str(f) for f in files),
