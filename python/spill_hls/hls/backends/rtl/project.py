@@ -9,6 +9,7 @@ import re
 from pathlib import Path
 from typing import Any
 
+from spill_hls.estimate.rtl import features
 from spill_hls.hls.backends.rtl.tools import require
 from spill_hls.hls.backends.rtl.top import slots, top_verilog
 from spill_hls.hls.backends.rtl.trace import Traced, trace
@@ -101,6 +102,7 @@ def write_rtl(ir: IR, root: Path) -> dict[str, Any]:
     (synth / "xilinx.ys").write_text(yosys_script(files), encoding="utf-8")
     (synth / "ecp5.ys").write_text(ecp5_script(files), encoding="utf-8")
     outs = slots(list(t.comb.out_qint))
+    state_bits = sum(p.width for _, _, p in t.inputs[1:])
     meta = {
         "top": TOP,
         "core": CORE,
@@ -109,7 +111,8 @@ def write_rtl(ir: IR, root: Path) -> dict[str, Any]:
         "latency_cutoff": LATENCY_CUTOFF,
         "input_width": t.inputs[0][2].width,
         "output_width": t.outputs[0][2].width,
-        "state_bits": sum(p.width for _, _, p in t.inputs[1:]),
+        "state_bits": state_bits,
+        "features": features(t.comb, int(pipe.reg_bits), state_bits),  # the RTL cost model's
         "da4ml_cost_lut": float(pipe.cost),
         "da4ml_reg_bits": int(pipe.reg_bits),
         "ports": {

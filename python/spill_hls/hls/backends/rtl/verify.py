@@ -9,7 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from spill_hls.hls.backends.rtl.simulate import check_rtl
+from spill_hls.estimate.rtl import load, predict
+from spill_hls.hls.backends.rtl.simulate import check_rtl, meta
 from spill_hls.hls.backends.rtl.synth import DEFAULT_ECP5, place_ecp5, synthesise
 from spill_hls.ir import load_ir
 from spill_hls.verify.csim import BitAccuracy
@@ -35,6 +36,14 @@ def rtl_checks(
         "simulator_build_s": run.build_s,
         "simulation_s": run.run_s,
     }
+    model = load()
+    est = predict(meta(project)["features"], model) if model is not None else None
+    if est is not None and model is not None:
+        out["model_estimate"] = {
+            **est,
+            "fit_designs": len(model["fit_set"]),
+            "held_out_median_lut_error": model["held_out_median_lut_error"],
+        }
     if synth:
         s = synthesise(project)
         out.update({k: v for k, v in s.to_dict().items() if k not in ("fmax_mhz", "place")})
@@ -57,6 +66,13 @@ def synthesis_lines(s: dict[str, Any]) -> list[str]:
         lines.append(
             f"  synthesised by {s['tool']} in {s['wall_s']:.0f} s: LUT {s['lut']}, FF {s['ff']}, "
             f"CARRY {s['carry']}, DSP {s['dsp']}, BRAM36 {s['bram']:g}, LUTRAM/SRL {s['lutram']}"
+        )
+    m = s.get("model_estimate")
+    if m:
+        err = 100 * m["held_out_median_lut_error"]
+        lines.append(
+            f"  RTL model  LUT {m['lut']:.0f}, FF {m['ff']:.0f} (estimate: fitted on yosys counts of "
+            f"{m['fit_designs']} designs, held-out median LUT error {err:.0f} %)"
         )
     p = s.get("place")
     if p:
