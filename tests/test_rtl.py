@@ -184,3 +184,26 @@ def test_without_the_extra_convert_names_the_install_command(
     monkeypatch.setattr(tools, "available", lambda tool: False)
     line = one_error_line(capsys, "convert", "builtin:pid", "--backend", "rtl", "-o", tmp_path / "p")
     assert 'pip install "spill-hls[rtl]"' in line and "da4ml" in line
+
+
+def test_the_cost_models_fit_keeps_costs_nonnegative() -> None:
+    """A feature whose least-squares coefficient would be negative is dropped, the rest refitted."""
+    from spill_hls.estimate.rtl import fit_nonnegative
+
+    rng = np.random.default_rng(0)
+    x = rng.uniform(1, 10, size=(12, 3))
+    y = x @ np.array([2.0, 0.5, 0.0]) - 0.3 * x[:, 2]  # the third feature "saves" LUTs
+    c = fit_nonnegative(x, y)
+    assert c[2] == 0.0 and (c >= 0).all()
+    assert np.allclose(fit_nonnegative(x, x @ np.array([2.0, 0.5, 1.0])), [2.0, 0.5, 1.0])
+
+
+def test_the_features_count_the_traced_operations(projects: dict[str, Path]) -> None:
+    from spill_hls.estimate.rtl import LUT_FEATURES, features
+    from spill_hls.hls.backends.rtl.trace import trace
+
+    f = features(trace(load_ir(projects["gru3"])).comb, 0, 0)
+    assert set(LUT_FEATURES) <= set(f)
+    assert f["add_bits"] > 0 and f["table_bits"] > 0 and f["mul_bits"] > 0  # adders, tables, r*ah
+    pid = features(trace(load_ir(projects["pid"])).comb, 0, 0)
+    assert pid["table_bits"] == 0 and pid["mul_bits"] == 0  # constant gains: adders only
