@@ -149,12 +149,14 @@ def place_ecp5(project: str | Path, part: str = DEFAULT_ECP5, clock_mhz: float =
         try:
             _run(cmd, SYNTH_TIMEOUT_S, "nextpnr", "place and route", cwd=work)
         except SpillHlsError as exc:
-            text = (
-                (work / "nextpnr.log").read_text(errors="replace") if (work / "nextpnr.log").is_file() else ""
+            log_file = work / "nextpnr.log"
+            text = log_file.read_text(errors="replace") if log_file.is_file() else str(exc)
+            why = next(
+                (ln.strip() for ln in text.splitlines() if "ERROR" in ln), text.strip().splitlines()[-1]
             )
-            if "Unable to place" in text or "utilisation" in text.lower() and "ERROR" in text:
-                raise SpillHlsError(f"the design does not fit {part}: {str(exc).splitlines()[-1]}") from None
-            raise
+            raise SpillHlsError(
+                f"nextpnr could not place the design on {part} (it does not fit?): {why}"
+            ) from None
         place_s = time.perf_counter() - t0
         log = (work / "nextpnr.log").read_text(encoding="utf-8", errors="replace")
     fmax = [float(m) for m in re.findall(r"Max frequency for clock\s+'[^']*':\s+([\d.]+) MHz", log)]
