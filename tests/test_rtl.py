@@ -207,3 +207,15 @@ def test_the_features_count_the_traced_operations(projects: dict[str, Path]) -> 
     assert f["add_bits"] > 0 and f["table_bits"] > 0 and f["mul_bits"] > 0  # adders, tables, r*ah
     pid = features(trace(load_ir(projects["pid"])).comb, 0, 0)
     assert pid["table_bits"] == 0 and pid["mul_bits"] == 0  # constant gains: adders only
+
+
+def test_a_rounding_mode_da4ml_lacks_is_one_line() -> None:
+    from spill_hls.convert.frontend import build_ir, load_for_convert
+    from spill_hls.convert.precision import apply_overrides, load_config
+    from spill_hls.hls.backends.rtl.trace import trace
+
+    cfg = apply_overrides(load_config(None), "ap_fixed<16,6,AP_RND_CONV,AP_SAT>", backend="rtl")
+    c, src, name = load_for_convert("builtin:pid")
+    with pytest.raises(SpillHlsError, match=r"AP_RND_CONV.* uses a mode da4ml cannot express") as e:
+        trace(build_ir(c, cfg, name, src))
+    assert "\n" not in str(e.value)
