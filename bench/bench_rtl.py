@@ -20,6 +20,8 @@ from pathlib import Path
 from typing import Any
 
 RESULTS = Path(__file__).resolve().parent / "results" / "rtl.md"
+#: Rows already measured (a long model is measured once across runs).
+CACHE = Path(tempfile.gettempdir()) / "spill-hls-bench-rtl-cache.json"
 
 
 def _run(cmd: list[str]) -> tuple[str, float]:
@@ -32,14 +34,25 @@ def _run(cmd: list[str]) -> tuple[str, float]:
 
 
 def one(model: str, spills: int, csim_spills: int, place: bool, work: Path) -> dict[str, Any]:
+    from spill_hls.errors import SpillHlsError
+    from spill_hls.hls.backends.rtl.synth import place_ecp5
+
     out = work / model.replace(":", "_")
     exe = [sys.executable, "-m", "spill_hls"]
     _, convert_s = _run([*exe, "convert", model, "--backend", "rtl", "-o", str(out)])
     cmd = [*exe, "verify", str(out), "--spills", str(spills), "--csim-spills", str(csim_spills), "--json"]
-    text, verify_s = _run(cmd + (["--place", "ecp5"] if place else []))
+    text, verify_s = _run(cmd)
     v = json.loads(text)
     rtl = json.loads((out / "rtl.json").read_text())
-    return {"model": model, "convert_s": convert_s, "verify_s": verify_s, "verify": v, "rtl": rtl}
+    row = {"model": model, "convert_s": convert_s, "verify_s": verify_s, "verify": v, "rtl": rtl}
+    if place:
+        s = v["synthesis"]
+        try:
+            p = place_ecp5(out, clock_mhz=1e3 / s["clock_period_ns"])
+            s["place"], s["latency_placed_ns"] = p, s["latency_cycles"] * 1e3 / p["fmax_mhz"]
+        except SpillHlsError as exc:
+            row["place_error"] = str(exc)
+    return row
 
 
 def _fmt(r: dict[str, Any]) -> list[str]:
@@ -49,7 +62,7 @@ def _fmt(r: dict[str, Any]) -> list[str]:
         f"{p['fmax_mhz']:.1f} MHz ({'meets' if p['meets_target'] else 'fails'} {p['target_mhz']:g}); "
         f"{s['latency_placed_ns']:.1f} ns"
         if p
-        else "-"
+        else r.get("place_error", "-")
     )
     return [
         f"| {r['model']} | {'yes' if v['bit_exact'] else 'NO'} ({v['csim_spills']} spills) "
@@ -70,11 +83,16 @@ def main() -> None:
     ap.add_argument("--csim-spills", type=int, default=20, help="spills compared word for word")
     ap.add_argument("--out", type=Path, default=RESULTS)
     args = ap.parse_args()
+    done = json.loads(CACHE.read_text()) if CACHE.is_file() else {}
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench-rtl-") as tmp:
         for m in args.models:
-            print(f"{m} ...", flush=True)
-            rows.append(one(m, args.spills, args.csim_spills, m in args.place, Path(tmp)))
+            key = f"{m} place={m in args.place} spills={args.spills}/{args.csim_spills}"
+            if key not in done:  # a row measured by an earlier run of the same arguments is kept
+                print(f"{m} ...", flush=True)
+                done[key] = one(m, args.spills, args.csim_spills, m in args.place, Path(tmp))
+                CACHE.write_text(json.dumps(done))
+            rows.append(done[key])
             print(_fmt(rows[-1])[0], flush=True)
     tool = rows[0]["verify"]["synthesis"]["tool"] if rows else "-"
     placer = next(
