@@ -126,7 +126,7 @@ def main() -> None:
         "# RTL cost model: fitted on yosys counts, tested on held-out designs",
         "",
         f"`python bench/fit_rtl_cost.py` on {platform.node()} ({platform.machine()}), {stamp}; "
-        f"counts by {rows[0]['tool']} (synth_xilinx -family xcup).",
+        f"counts by {rows[0]['tool']}. Fit set: every other design below, the rest held out.",
         "",
         f"LUT = sum of coefficient x feature over {', '.join(cost.LUT_FEATURES)}: "
         + ", ".join(f"{k} {c:.4g}" for k, c in zip(cost.LUT_FEATURES, lut_c, strict=True))
