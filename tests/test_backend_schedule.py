@@ -16,7 +16,7 @@ from spill_hls.convert.frontend import build_ir, load_for_convert
 from spill_hls.convert.precision import HLSConfig, apply_overrides, config_from_dict, load_config
 from spill_hls.estimate.estimate import estimate, format_estimate, layer_estimates
 from spill_hls.estimate.parts import checked_part_name
-from spill_hls.hls.backends import BACKEND_UNITS
+from spill_hls.hls.backends import BACKEND_UNITS as ALL_UNITS
 from spill_hls.hls.render import render_project
 from spill_hls.ir import GRU, IR
 from spill_hls.ir.ops import OPS, Op
@@ -24,6 +24,9 @@ from spill_hls.ir.ops import OPS, Op
 #: Models that hold every op of the IR between them (checked by the first test).
 MODELS = ("builtin:gru16", "builtin:tcn16", "builtin:pid", "builtin:observer")
 EXTRA = {"spills": 1, "steps": 1, "tolerance": 0.1, "bound_kind": "-", "loop": "open-loop", "seeds": "0..0"}
+
+#: The backends that render C++ (the rtl backend writes Verilog: tests/test_rtl.py).
+BACKEND_UNITS = {k: b for k, b in ALL_UNITS.items() if b.generate is None}
 
 
 def _ir(model: str, backend: str, reuse: int | str, config: HLSConfig | None = None) -> IR:
