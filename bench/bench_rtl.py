@@ -130,6 +130,22 @@ def main() -> None:
         t = r["rtl"]
         cost, regs = f"{t['da4ml_cost_lut']:.0f}", t["da4ml_reg_bits"]
         lines.append(f"| {r['model']} | {t['stages']} | {t['state_bits']} | {cost} | {regs} |")
+    lines += [
+        "",
+        "The RTL cost model (bench/results/rtl_cost.md, fitted on tiny designs) against these counts:",
+        "",
+        "| model | cost model LUT | yosys LUT | error | cost model FF | yosys FF |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        s = r["verify"]["synthesis"]
+        m = s.get("model_estimate")
+        if m:
+            err = f"{100 * (m['lut'] - s['lut']) / s['lut']:+.0f} %"
+            lines.append(
+                f"| {r['model']} | {m['lut']:.0f} | {s['lut']} | {err} | {m['ff']:.0f} | {s['ff']} |"
+            )
+    lines += ["", *(f"{r['model']}: place and route {r['place_error']}." for r in rows if "place_error" in r)]
     args.out.write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"wrote {args.out}")
 
