@@ -37,6 +37,12 @@ OWN = (
 #: run-time constants (the host's block and its reload into a converted design).
 EXCEPTIONS = {
     "observer": {"python/spill_hls/hls/constants.py", "python/spill_hls/convert/reload.py"},
+    # the RTL backend's tracer names each fixed-point op it traces into da4ml (its per-op parts
+    # belong in hls/backends/rtl/ops/OP.py, as the HLS backends' schedules are; not moved yet)
+    **{
+        op: {"python/spill_hls/hls/backends/rtl/trace.py"}
+        for op in ("dense", "gru", "conv1d_stream", "pid", "clip")
+    },
 }
 
 

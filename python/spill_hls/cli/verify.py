@@ -68,6 +68,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="also the stress sequences (gaps, lost beam, no beam, floor, zero and ceiling samples) "
         "against the csim, and N evaluation spills with a random 1-10 ms gap (default 200)",
     )
+    p.add_argument(
+        "--place",
+        choices=["ecp5"],
+        help="an RTL project: place and route with nextpnr on a Lattice ECP5 (LFE5U-85F) for its Fmax",
+    )
     p.set_defaults(run=run)
 
 
@@ -115,6 +120,7 @@ def run(args: argparse.Namespace) -> int:
             machine=args.machine,
             stress=args.stress,
             reporter=reporter,
+            place=args.place,
         )
         files = write_report(result)
     if args.json:

@@ -49,6 +49,7 @@ class VerifyResult:
     estimate: dict[str, Any] | None = None
     notes: list[str] = field(default_factory=list)
     stress: StressResult | None = None  #: verify --stress
+    synthesis: dict[str, Any] | None = None  #: an RTL project's measured figures (backends/rtl)
 
     @property
     def sdf_loss(self) -> np.ndarray:
@@ -138,6 +139,8 @@ class VerifyResult:
             d["layers"] = self.estimate.get("layers")
         if self.stress is not None:
             d["stress"] = self.stress.summary()
+        if self.synthesis is not None:
+            d["synthesis"] = self.synthesis
         d["notes"] = self.notes
         d["passed"] = not self.failures
         d["failures"] = self.failures
@@ -182,6 +185,7 @@ def verify_project(
     machine: str | None = None,
     stress: int = 0,
     reporter: Reporter | None = None,
+    place: str | None = None,
 ) -> VerifyResult:
     """Run every check of `spill-hls verify` on a project folder; with `constants` (written for
     `machine`, default the loop's machine `plant`), on the design reloaded with them
@@ -213,19 +217,27 @@ def verify_project(
         emu = EmulatedController(ir, threads=threads)
         with rep.stage(f"fixed point (emulator), {spills} spills", ticks, "ticks") as st:
             fix = run_loop(CountingController(emu, st), batch)
+    rtl = ir.target.backend == "rtl"
+    rtl_bit, synthesis = None, None
     sets = []  # what the csim checks, in one private build
-    if csim_spills > 0:
+    if csim_spills > 0 and rtl:  # Verilator's RTL, then yosys
+        from spill_hls.hls.backends.rtl.verify import rtl_checks
+
+        n = min(csim_spills, spills)
+        with rep.stage(f"RTL: Verilator on {n} spills, every raw word; yosys"):
+            rtl_bit, synthesis = rtl_checks(project, emu.inputs[:n], emu.raw[:n], place=place)
+    elif csim_spills > 0:
         n = min(csim_spills, spills)
         sets.append((emu.inputs[:n], emu.raw[:n]))
     if stress > 0:
         stress_in, stress_raw, finite = stress_words(ir, batch.config.cycles)
-        if csim_spills > 0:
+        if csim_spills > 0 and not rtl:
             sets.append((stress_in, stress_raw))
     checked = []
     if sets:
         with rep.stage(f"csim: build, run {len(sets)} set(s) of spills, compare every raw word"):
             checked = check_bit_accuracy_sets(project, sets, constants=constants)
-    bit = checked[0] if csim_spills > 0 else None
+    bit = rtl_bit if rtl else (checked[0] if csim_spills > 0 else None)
     est = None
     if estimate:
         from spill_hls.estimate.estimate import estimate as _estimate
@@ -235,7 +247,7 @@ def verify_project(
     stressed = None
     if stress > 0:
         gap_float, gap_fixed = gap_loop(ir, controller, batch.config, stress, threads)
-        stress_bit = checked[-1] if csim_spills > 0 else None
+        stress_bit = checked[-1] if csim_spills > 0 and not rtl else None
         stressed = StressResult(STRESS, finite, stress_bit, stress, gap_float, gap_fixed)
     return VerifyResult(
         project=str(project),
@@ -253,4 +265,5 @@ def verify_project(
         estimate=est,
         notes=notes + list(ir.warnings),
         stress=stressed,
+        synthesis=synthesis,
     )
