@@ -91,6 +91,12 @@ def main() -> None:
             + f"; {cpu:.1f} s",
             flush=True,
         )
+        summarise(rows, args, final=False)
+    summarise(rows, args, final=True)
+
+
+def summarise(rows: list[dict], args: argparse.Namespace, final: bool) -> None:
+    """The coverage summary of the machines so far; written to --output after every machine."""
     right = [r["latency"]["true"] == r["latency"]["est"] for r in rows]
     sure = [r["latency_posterior"] >= CONFIDENT for r in rows]
     summary = {
@@ -109,10 +115,12 @@ def main() -> None:
             "median_abs_error": float(np.median(err)),
         }
     summary["cpu_s_per_spill"] = float(np.mean([r["cpu_s"] for r in rows])) / args.spills
-    print(json.dumps(summary, indent=1))
+    if final:
+        print(json.dumps(summary, indent=1))
     if args.output:
         doc = {
-            "machines": args.machines,
+            "machines": len(rows),
+            "planned": args.machines,
             "spills": args.spills,
             "summary": summary,
             "rows": rows,
