@@ -74,10 +74,13 @@ def write_adaptation(out: Path, cache: Any, quick: bool) -> list[Path]:
     lines = [
         "# Adaptation between spills",
         "",
-        f"Mean SDF on {cache.budget.eval_spills} evaluation spills of each machine. Spills 1-3 run "
-        "under the PID; after them the machine is identified from those three spills, and the "
-        "fixed observer is rebuilt for it with builtin:observer's tuned constants (`spill-hls "
-        "identify`, `train observer --machine`). The other columns do not adapt: the PID, "
+        f"Mean SDF on {cache.budget.eval_spills} evaluation spills of each machine, of the "
+        "controller that ran that spill. Spills 1-3 run under the PID; before each later spill "
+        "with a new PID spill logged, the machine is identified from the PID's spills, and the "
+        "fixed observer rebuilt for it with builtin:observer's tuned constants (`spill-hls "
+        "identify`, `train observer --machine`) replaces the PID once the latency's posterior "
+        "reaches 0.9; an observer whose spills fall 0.2 below the PID's is withdrawn and its "
+        "latency left out (training/adaptation.py). The other columns do not adapt: the PID, "
         "builtin:observer (nominal), builtin:observer-adaptive-lines (in-spill hypotheses; not "
         "deployable), and the observer built for the true machine (the matched ceiling).",
         "",
