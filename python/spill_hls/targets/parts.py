@@ -34,6 +34,8 @@ class Family:
     luts_per_logic_unit: float  # LUT6-equivalents per counted logic unit (1 LUT, or 1 ALM ~ 2)
 
 
+#: A Xilinx BRAM18K's shapes (depth, width) in both families.
+XILINX_BRAM18K = ((16384, 1), (8192, 2), (4096, 4), (2048, 9), (1024, 18), (512, 36))
 ULTRASCALE_PLUS = Family(
     "UltraScale+",
     "xilinx",
@@ -42,7 +44,7 @@ ULTRASCALE_PLUS = Family(
     18,
     None,
     "BRAM18K",
-    ((16384, 1), (8192, 2), (4096, 4), (2048, 9), (1024, 18), (512, 36)),
+    XILINX_BRAM18K,
     "LUT",
     1.0,
 )
@@ -54,7 +56,7 @@ SERIES7 = Family(
     18,
     None,
     "BRAM18K",
-    ((16384, 1), (8192, 2), (4096, 4), (2048, 9), (1024, 18), (512, 36)),
+    XILINX_BRAM18K,
     "LUT",
     1.0,
 )
